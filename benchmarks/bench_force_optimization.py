@@ -33,13 +33,13 @@ import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
 
-from drake_grasp.contact import Contact
 from drake_grasp.errors import InfeasibleGraspError
-from drake_grasp.force_optimization import (
+from drake_grasp.force.optimizer import (
     GraspForceOptimizer,
     optimize_grasp_forces,
 )
-from drake_grasp.grasp import Grasp
+from drake_grasp.mechanics.contact import Contact
+from drake_grasp.mechanics.grasp import Grasp
 
 RESULTS = Path(__file__).resolve().parent / "RESULTS.md"
 SECTION = "## force_optimization"

@@ -32,7 +32,7 @@ SECTION = "## pipeline (issue 5)"
 
 
 def baseline_trial() -> tuple[float, float, float]:
-    from drake_grasp.simulation import GraspTrial, run_grasp_trial
+    from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
 
     wall, cpu = time.perf_counter(), time.process_time()
     result = run_grasp_trial(GraspTrial(squeeze_force=40.0))
@@ -41,7 +41,7 @@ def baseline_trial() -> tuple[float, float, float]:
 
 
 def run_batch(grasps: int, workers: int):
-    from drake_grasp.pipeline import PipelineConfig, run_pipeline
+    from drake_grasp.pipeline.core import PipelineConfig, run_pipeline
 
     out = Path(tempfile.mkdtemp(prefix="bench_pipeline_"))
     start = time.perf_counter()

@@ -32,11 +32,11 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import minimize
 
-from drake_grasp.position_optimization import (
+from drake_grasp.geometry.shapes import Box, ConvexPolyhedron, Ellipsoid, Sphere
+from drake_grasp.position.controllers import (
     optimize_contact_positions,
     optimize_contact_positions_batch,
 )
-from drake_grasp.shapes import Box, ConvexPolyhedron, Ellipsoid, Sphere
 
 TOL = 1e-12
 MAX_ITERATIONS = 300

@@ -1,4 +1,4 @@
-"""Benchmark drake_grasp.quality against baselines run in the same process.
+"""Benchmark drake_grasp.mechanics.quality against baselines run in the same process.
 
 Random grasps on the thesis cube (edge 0.05 m, mu = 0.33, gamma = 0.2): two soft fingers on
 random faces, and four mixed contacts. Measured per grasp (best of ``--rounds``):
@@ -23,10 +23,10 @@ from pathlib import Path
 import numpy as np
 import scipy.optimize
 
-from drake_grasp.contact import Contact, ContactModel
-from drake_grasp.friction_cone import pyramid_edges
-from drake_grasp.grasp import Grasp
-from drake_grasp.quality import (
+from drake_grasp.mechanics.cones import pyramid_edges
+from drake_grasp.mechanics.contact import Contact, ContactModel
+from drake_grasp.mechanics.grasp import Grasp
+from drake_grasp.mechanics.quality import (
     ellipsoid_volume,
     epsilon_metric,
     force_closure_margin,

@@ -18,7 +18,7 @@ from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_grasp.scene import (
+from drake_grasp.sim.scene import (
     GRIPPER_URL,
     OBJECT_URLS,
     TABLE_URL,
@@ -26,7 +26,7 @@ from drake_grasp.scene import (
     configure_parser,
     object_pose_transform,
 )
-from drake_grasp.simulation import GraspTrial, run_grasp_trial
+from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
 
 HERE = Path(__file__).resolve().parent
 SECTION = "## simulation"

@@ -1,4 +1,4 @@
-"""Cost of the LeafSystems in drake_grasp.systems, each as a ratio to a baseline run in the
+"""Cost of the LeafSystems in drake_grasp.sim.systems, each as a ratio to a baseline run in the
 same process (appends a ``## systems`` section to RESULTS.md).
 
 1. GraspForceController: one periodic update (ports + Grasp from the readings + solve)
@@ -48,9 +48,9 @@ def bench_force_controller(repeats: int) -> dict:
     from pydrake.math import RigidTransform
     from test_systems import MASS, MU, _antipodal, _force_controller
 
-    from drake_grasp.contact import ContactModel
-    from drake_grasp.force_optimization import GraspForceOptimizer
-    from drake_grasp.grasp import Grasp
+    from drake_grasp.force.optimizer import GraspForceOptimizer
+    from drake_grasp.mechanics.contact import ContactModel
+    from drake_grasp.mechanics.grasp import Grasp
 
     controller = _force_controller(initial_force=1.0)
     context = controller.CreateDefaultContext()

@@ -13,10 +13,10 @@ __version__ = "0.1.0"
 
 _EXPORTS = {
     "errors": ["GraspInputError", "InfeasibleGraspError", "InaccurateSolutionError"],
-    "contact": ["Contact", "ContactModel", "selection_matrix"],
-    "grasp": ["Grasp"],
-    "friction_cone": ["pyramid_edges", "pyramid_matrix"],
-    "quality": [
+    "mechanics.contact": ["Contact", "ContactModel", "selection_matrix"],
+    "mechanics.grasp": ["Grasp"],
+    "mechanics.cones": ["pyramid_edges", "pyramid_matrix"],
+    "mechanics.quality": [
         "minimum_singular_value",
         "ellipsoid_volume",
         "isotropy_index",
@@ -29,9 +29,9 @@ _EXPORTS = {
         "two_finger_force_closure_geometric",
         "primitive_wrenches",
     ],
-    "force_optimization": ["optimize_grasp_forces", "GraspForceOptimizer", "ForceSolution"],
-    "shapes": ["Shape", "Box", "ConvexPolyhedron", "Sphere", "Ellipsoid"],
-    "residuals": [
+    "force.optimizer": ["optimize_grasp_forces", "GraspForceOptimizer", "ForceSolution"],
+    "geometry.shapes": ["Shape", "Box", "ConvexPolyhedron", "Sphere", "Ellipsoid"],
+    "mechanics.residuals": [
         "force_residual",
         "force_residual_vector",
         "moment_residual",
@@ -39,7 +39,7 @@ _EXPORTS = {
         "force_residual_jacobian",
         "moment_residual_jacobian",
     ],
-    "position_optimization": [
+    "position.controllers": [
         "optimize_contact_positions",
         "optimize_contact_positions_batch",
         "PositionSolution",
@@ -47,7 +47,7 @@ _EXPORTS = {
         "ContactPositionController",
         "ControllerStep",
     ],
-    "systems": [
+    "sim.systems": [
         "FingerContact",
         "ContactPoints",
         "FingerContactSensor",
@@ -56,8 +56,8 @@ _EXPORTS = {
         "ParallelJawGeometry",
         "gripper_command_from_targets",
     ],
-    "scene": ["SceneConfig", "build_scene", "configure_parser"],
-    "simulation": [
+    "sim.scene": ["SceneConfig", "build_scene", "configure_parser"],
+    "sim.trial": [
         "Disturbance",
         "RegraspResult",
         "run_trial_and_report",
@@ -65,7 +65,7 @@ _EXPORTS = {
         "TrialResult",
         "run_grasp_trial",
     ],
-    "initial_guess": [
+    "initial.standin": [
         "InitialPose",
         "InitialGrasp",
         "sample_initial_poses",
@@ -73,7 +73,7 @@ _EXPORTS = {
         "load_contacts",
         "load_gripper_poses",
     ],
-    "pipeline": [
+    "pipeline.core": [
         "PipelineConfig",
         "run_pipeline",
         "process_grasp",

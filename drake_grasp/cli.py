@@ -112,7 +112,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _demo(args) -> int:
-    from drake_grasp.pipeline import demo_tables
+    from drake_grasp.pipeline.core import demo_tables
 
     print(demo_tables(objective=args.objective))
     return 0
@@ -120,7 +120,7 @@ def _demo(args) -> int:
 
 def _run(args) -> int:
     from drake_grasp.errors import GraspInputError
-    from drake_grasp.pipeline import PipelineConfig, run_pipeline
+    from drake_grasp.pipeline.core import PipelineConfig, run_pipeline
 
     config = PipelineConfig(
         grasps=args.grasps,
@@ -147,8 +147,8 @@ def _run(args) -> int:
 
 
 def _trial(args) -> int:
-    from drake_grasp import simulation
     from drake_grasp.errors import GraspInputError
+    from drake_grasp.sim import trial as simulation
 
     if args.config:
         from pydrake.common.yaml import yaml_load_typed

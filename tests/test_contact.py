@@ -1,4 +1,5 @@
-"""Specifications for drake_grasp.contact: models, selection matrices (Fig. 2.3), frames."""
+"""Specifications for drake_grasp.mechanics.contact: models, selection matrices (Fig. 2.3),
+frames."""
 
 from __future__ import annotations
 
@@ -7,14 +8,14 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from drake_grasp.contact import (
+from drake_grasp.errors import GraspInputError
+from drake_grasp.mechanics.contact import (
     Contact,
     ContactModel,
     contact_rotation,
     default_tangent,
     selection_matrix,
 )
-from drake_grasp.errors import GraspInputError
 
 coordinate = st.floats(-1.0, 1.0, allow_nan=False)
 vector3 = st.tuples(coordinate, coordinate, coordinate).map(np.array)

@@ -1,4 +1,4 @@
-"""Specifications of drake_grasp.force_optimization (thesis chapter 4).
+"""Specifications of drake_grasp.force.optimizer (thesis chapter 4).
 
 Expected numbers are derived by hand in the comments, or come from an independent cvxpy
 formulation written here from contact positions, normals and tangents (not from the grasp
@@ -16,9 +16,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pydrake.solvers import GurobiSolver, SolutionResult
 
-from drake_grasp.contact import Contact, ContactModel
 from drake_grasp.errors import GraspInputError, InfeasibleGraspError
-from drake_grasp.force_optimization import (
+from drake_grasp.force.optimizer import (
     ForceSolution,
     GraspForceOptimizer,
     InaccurateSolutionError,
@@ -26,8 +25,9 @@ from drake_grasp.force_optimization import (
     optimize_grasp_forces,
     pyramid_filter_matrices,
 )
-from drake_grasp.friction_cone import cone_violation, pyramid_matrix, pyramid_violation
-from drake_grasp.grasp import Grasp
+from drake_grasp.mechanics.cones import cone_violation, pyramid_matrix, pyramid_violation
+from drake_grasp.mechanics.contact import Contact, ContactModel
+from drake_grasp.mechanics.grasp import Grasp
 
 MASS, G_ACC, MU, GAMMA, HALF = 2.0, 9.81, 0.33, 0.2, 0.025
 WEIGHT = MASS * G_ACC

@@ -1,4 +1,4 @@
-"""Specifications for drake_grasp.friction_cone: exact cones (2.3, 2.4), pyramids (2.5-2.9)."""
+"""Specifications for drake_grasp.mechanics.cones: exact cones (2.3, 2.4), pyramids (2.5-2.9)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from drake_grasp.errors import GraspInputError
-from drake_grasp.friction_cone import (
+from drake_grasp.mechanics.cones import (
     check_edges,
     cone_violation,
     pyramid_edges,

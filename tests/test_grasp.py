@@ -1,4 +1,4 @@
-"""Specifications for drake_grasp.grasp: the grasp matrix G = G~ B (2.13-2.22)."""
+"""Specifications for drake_grasp.mechanics.grasp: the grasp matrix G = G~ B (2.13-2.22)."""
 
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from drake_grasp.contact import Contact, ContactModel
 from drake_grasp.errors import GraspInputError
-from drake_grasp.grasp import Grasp, grasp_matrix_from_partials, hat, partial_grasp_matrix
+from drake_grasp.mechanics.contact import Contact, ContactModel
+from drake_grasp.mechanics.grasp import Grasp, grasp_matrix_from_partials, hat, partial_grasp_matrix
 
 coordinate = st.floats(-1.0, 1.0, allow_nan=False)
 vector3 = st.tuples(coordinate, coordinate, coordinate).map(np.array)

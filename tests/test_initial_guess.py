@@ -1,4 +1,4 @@
-"""Tests for drake_grasp.initial_guess: the stand-in sampler, the kinematic closing, loaders."""
+"""Tests for drake_grasp.initial.standin: the stand-in sampler, the kinematic closing, loaders."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from drake_grasp.errors import GraspInputError
-from drake_grasp.initial_guess import (
+from drake_grasp.initial.standin import (
     POSE_COLUMNS,
     InitialPose,
     closing_contacts,
@@ -237,7 +237,7 @@ def test_load_gripper_poses(tmp_path):
     st.floats(-0.01, 0.01), st.floats(-0.01, 0.01), st.floats(-math.radians(40), math.radians(40))
 )
 def test_closing_on_a_box_shape_agrees_with_the_slab_method(dx, dz, psi):
-    from drake_grasp.shapes import Box
+    from drake_grasp.geometry.shapes import Box
 
     pose = InitialPose(0, np.array([dx, 0.0, dz, psi]), 1.0)
     generic = closing_contacts(Box(2 * H), pose)
@@ -249,7 +249,7 @@ def test_closing_on_a_box_shape_agrees_with_the_slab_method(dx, dz, psi):
 @pytest.mark.slow
 def test_simulated_closing_agrees_with_the_kinematic_one_without_yaw():
     pytest.importorskip("pydrake.systems.analysis")
-    from drake_grasp.initial_guess import close_in_simulation
+    from drake_grasp.initial.standin import close_in_simulation
 
     pose = InitialPose(3, np.array([0.005, 0.0, 0.003, 0.0]), 90.0)
     measured = close_in_simulation(pose)

@@ -17,7 +17,8 @@ from pydrake.multibody.tree import CalcSpatialInertia
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_grasp.scene import (
+from drake_grasp.geometry.shapes import ConvexPolyhedron
+from drake_grasp.sim.scene import (
     FINGER_JOINTS,
     FINGER_TRAVEL,
     GRIPPER_URL,
@@ -29,7 +30,6 @@ from drake_grasp.scene import (
     configure_parser,
     models_directory,
 )
-from drake_grasp.shapes import ConvexPolyhedron
 
 REPO = Path(__file__).resolve().parents[1]
 URLS = [GRIPPER_URL, TABLE_URL, *OBJECT_URLS.values()]
@@ -197,7 +197,7 @@ def test_models_ship_in_the_wheel_and_load_from_an_install(tmp_path):
         assert f"drake_grasp/models/{model}" in names
     zipfile.ZipFile(wheel).extractall(target)
     code = (
-        "import drake_grasp, drake_grasp.scene as s\n"
+        "import drake_grasp, drake_grasp.sim.scene as s\n"
         "from pydrake.multibody.parsing import Parser\n"
         "from pydrake.multibody.plant import MultibodyPlant\n"
         "plant = MultibodyPlant(0.001)\n"

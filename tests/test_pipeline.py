@@ -1,4 +1,4 @@
-"""Tests for drake_grasp.pipeline and drake_grasp.reporting."""
+"""Tests for drake_grasp.pipeline.core and drake_grasp.pipeline.report."""
 
 from __future__ import annotations
 
@@ -10,11 +10,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from drake_grasp.contact import Contact
 from drake_grasp.errors import GraspInputError
-from drake_grasp.grasp import Grasp
-from drake_grasp.initial_guess import InitialGrasp, InitialPose, sample_initial_poses
-from drake_grasp.pipeline import (
+from drake_grasp.initial.standin import InitialGrasp, InitialPose, sample_initial_poses
+from drake_grasp.mechanics.contact import Contact
+from drake_grasp.mechanics.grasp import Grasp
+from drake_grasp.pipeline.core import (
     RESULT_COLUMNS,
     GraspJob,
     PipelineConfig,
@@ -25,7 +25,7 @@ from drake_grasp.pipeline import (
     run_pipeline,
     unit_residuals,
 )
-from drake_grasp.reporting import (
+from drake_grasp.pipeline.report import (
     force_against_edges,
     gravity_wrench,
     summary_markdown,
@@ -62,8 +62,8 @@ def test_unit_residuals_by_hand():
 def test_unit_residuals_agree_with_the_position_optimiser_start(x0, x1, z):
     # Independent implementation: the position optimiser's history row 0 for on-surface
     # contacts (its normals are the shape's, equal to the face normals here).
-    from drake_grasp.position_optimization import optimize_contact_positions
-    from drake_grasp.shapes import Box
+    from drake_grasp.geometry.shapes import Box
+    from drake_grasp.position.controllers import optimize_contact_positions
 
     positions = np.array([[x0, H, z], [x1, -H, -z]])
     start = optimize_contact_positions(Box(2 * H), positions, max_iterations=1).history.iloc[0]
@@ -157,8 +157,8 @@ def test_process_grasp_yawed_grasp_is_improved():
 
 
 def test_centre_on_com_by_hand():
-    from drake_grasp.pipeline import centre_on_com
-    from drake_grasp.shapes import Box
+    from drake_grasp.geometry.shapes import Box
+    from drake_grasp.pipeline.core import centre_on_com
 
     box = Box(2 * H)
     p = np.array([[0.008, H, 0.006], [0.008, -H, 0.006]])
@@ -264,7 +264,7 @@ PAD = 0.008  # half spacing of the simulated 2 x 2 sphere pads
 def _pad_points(x0: float, columns=(-1, 1), a: float = PAD):
     """Both fingers' contact points: a pad on each face y = +-H centred at (x0, 0) with
     columns at x0 + c a and rows at z = +-a (normals +-y)."""
-    from drake_grasp.systems import ContactPoints
+    from drake_grasp.sim.systems import ContactPoints
 
     fingers = []
     for side in (1.0, -1.0):
@@ -323,7 +323,7 @@ def test_per_point_optimum_is_the_bound_iff_the_pad_straddles_the_com(d, a):
     on tight cones, f_z,k = mu f_n,k >= 0, and sum_k x_k f_z,k = 0 (moment about y), which
     is possible iff 0 lies between the columns x = d -+ a. Otherwise more is needed. (The
     optimiser may then load one column only: a lower bound, not what a compliant pad does.)"""
-    from drake_grasp.pipeline import optimize_point_forces
+    from drake_grasp.pipeline.core import optimize_point_forces
 
     totals, solution, slices = optimize_point_forces(
         _pad_points(d, a=a), gravity_wrench(2.0), _no_sim()
@@ -345,7 +345,7 @@ def test_per_point_infeasible_is_a_status_and_no_force_only_trial():
     """One point per finger at (0.005, +-H, 0): point contacts on the grasp line cannot resist
     the weight's moment about y (d m g), the soft fingers can by torsion. The row is ok, the
     per-point status says infeasible and there is no force-only squeeze."""
-    from drake_grasp.systems import ContactPoints
+    from drake_grasp.sim.systems import ContactPoints
 
     d = 0.005
     points = tuple(
@@ -388,7 +388,7 @@ def test_pad_model_by_hand():
     column through the COM and needs only BOUND; the even pad cannot, it needs more, but
     no more than the hand-made even split BOUND sqrt(1 + (d / a)^2) (its 45-degree
     friction is on an edge)."""
-    from drake_grasp.pipeline import optimize_pad_forces, optimize_point_forces
+    from drake_grasp.pipeline.core import optimize_pad_forces, optimize_point_forces
 
     wrench, config = gravity_wrench(2.0), _no_sim()
     centred = optimize_pad_forces(_pad_points(0.0), wrench, config)
@@ -414,8 +414,8 @@ def test_pad_model_is_a_restriction_of_the_per_point_model(d, z, weights):
     """Fixing the pads' force shares can only cost more than the free per-point optimum
     (the pyramid is inscribed too); both fingers balance along y."""
     from drake_grasp.errors import InfeasibleGraspError
-    from drake_grasp.pipeline import optimize_pad_forces, optimize_point_forces
-    from drake_grasp.systems import ContactPoints
+    from drake_grasp.pipeline.core import optimize_pad_forces, optimize_point_forces
+    from drake_grasp.sim.systems import ContactPoints
 
     base = _pad_points(d)
     points = tuple(
@@ -435,9 +435,9 @@ def test_pad_model_is_a_restriction_of_the_per_point_model(d, z, weights):
 
 
 def test_point_contact_grasp_drops_unloaded_points_and_rejects_empty_fingers():
-    from drake_grasp.contact import ContactModel
-    from drake_grasp.pipeline import point_contact_grasp
-    from drake_grasp.systems import ContactPoints
+    from drake_grasp.mechanics.contact import ContactModel
+    from drake_grasp.pipeline.core import point_contact_grasp
+    from drake_grasp.sim.systems import ContactPoints
 
     points = list(_pad_points(0.0))
     loaded = ContactPoints(
@@ -546,7 +546,7 @@ def test_hexagonal_prism_centred_grasp_without_simulation_by_hand():
 
 
 def test_sampled_offsets_map_to_the_prism_frame():
-    from drake_grasp.pipeline import object_model, sampled_pose_in_object_frame
+    from drake_grasp.pipeline.core import object_model, sampled_pose_in_object_frame
 
     pose = InitialPose(0, np.array([0.004, 0.0, 0.007, 0.1]), 80.0)
     _, _, R_cube, yaw_cube = object_model("cube")

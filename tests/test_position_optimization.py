@@ -10,19 +10,19 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from drake_grasp.errors import GraspInputError
-from drake_grasp.position_optimization import (
-    ContactPositionController,
-    optimize_contact_positions,
-    optimize_contact_positions_batch,
-)
-from drake_grasp.residuals import (
+from drake_grasp.geometry.shapes import Box, ConvexPolyhedron, Ellipsoid, Sphere
+from drake_grasp.mechanics.residuals import (
     force_residual,
     force_residual_jacobian,
     moment_residual,
     moment_residual_jacobian,
 )
-from drake_grasp.shapes import Box, ConvexPolyhedron, Ellipsoid, Sphere
-from drake_grasp.spherical_control import (
+from drake_grasp.position.controllers import (
+    ContactPositionController,
+    optimize_contact_positions,
+    optimize_contact_positions_batch,
+)
+from drake_grasp.position.spherical import (
     choose_v,
     rotation,
     sphere_angles,
@@ -299,7 +299,7 @@ def test_ellipsoid_moment_gradient_needs_the_curvature_term():
     n = shape.normal(p)
     t1, t2 = shape.tangent_frame(p)
     ctrl = ContactPositionController(shape, moment_jacobian="exact")
-    state = ctrl._evaluate(p[None])
+    state = ctrl.evaluate_batch(p[None])
     frames = ctrl._frames(state)
     g_exact = ctrl._moment_gradient(state, *frames, exact=True)[0]
     g_approx = ctrl._moment_gradient(state, *frames, exact=False)[0]

@@ -1,4 +1,5 @@
-"""Specifications for drake_grasp.quality: Q_MSV, Q_VEW, Q_GII (2.32-2.34), centroid distance,
+"""Specifications for drake_grasp.mechanics.quality: Q_MSV, Q_VEW, Q_GII (2.32-2.34), centroid
+distance,
 force closure (2.27, 2.28) and the Ferrari-Canny epsilon metric."""
 
 from __future__ import annotations
@@ -12,10 +13,10 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from drake_grasp.contact import Contact, ContactModel
 from drake_grasp.errors import GraspInputError
-from drake_grasp.grasp import Grasp
-from drake_grasp.quality import (
+from drake_grasp.mechanics.contact import Contact, ContactModel
+from drake_grasp.mechanics.grasp import Grasp
+from drake_grasp.mechanics.quality import (
     centroid_distance,
     ellipsoid_volume,
     epsilon_metric,

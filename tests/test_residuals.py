@@ -1,4 +1,5 @@
-"""Tests for drake_grasp.residuals: hand values, eq. (6.3), finite-difference Jacobians."""
+"""Tests for drake_grasp.mechanics.residuals: hand values, eq. (6.3), finite-difference
+Jacobians."""
 
 from __future__ import annotations
 
@@ -8,7 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from drake_grasp.errors import GraspInputError
-from drake_grasp.residuals import (
+from drake_grasp.geometry.shapes import Box, ConvexPolyhedron, Ellipsoid, Sphere
+from drake_grasp.mechanics.residuals import (
     force_residual,
     force_residual_jacobian,
     force_residual_vector,
@@ -16,7 +18,6 @@ from drake_grasp.residuals import (
     moment_residual_jacobian,
     moment_residual_vector,
 )
-from drake_grasp.shapes import Box, ConvexPolyhedron, Ellipsoid, Sphere
 
 SQ = 1.0 / np.sqrt(2.0)
 FAST = settings(max_examples=15, deadline=None)

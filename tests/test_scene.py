@@ -10,7 +10,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
 from drake_grasp.errors import GraspInputError
-from drake_grasp.scene import (
+from drake_grasp.sim.scene import (
     FINGER_FORCE,
     FINGER_FORCE_INPUT,
     FINGER_LENGTH,
@@ -187,7 +187,7 @@ def test_driver_without_controllers_refuses_their_modes():
 
 
 def test_palm_pose_agrees_with_the_systems_geometry():
-    from drake_grasp.systems import ParallelJawGeometry, gripper_command_from_targets
+    from drake_grasp.sim.systems import ParallelJawGeometry, gripper_command_from_targets
 
     X_WO = RigidTransform(RollPitchYaw(0.0, 0.0, 0.3), [0.1, -0.05, 0.0255])
     targets = np.array([[0.004, 0.025, 0.003], [0.004, -0.025, 0.003]])

@@ -1,4 +1,4 @@
-"""Tests for drake_grasp.shapes: hand values, independent formulations, properties."""
+"""Tests for drake_grasp.geometry.shapes: hand values, independent formulations, properties."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from scipy.integrate import quad
 from scipy.optimize import minimize
 
 from drake_grasp.errors import GraspInputError
-from drake_grasp.shapes import (
+from drake_grasp.geometry.shapes import (
     _SMALL_BATCH,
     Box,
     ConvexPolyhedron,

@@ -14,10 +14,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from drake_grasp.contact import Contact, ContactModel
 from drake_grasp.errors import GraspInputError
-from drake_grasp.grasp import Grasp
-from drake_grasp.simulation import (
+from drake_grasp.mechanics.contact import Contact, ContactModel
+from drake_grasp.mechanics.grasp import Grasp
+from drake_grasp.sim.trial import (
     OBJECT_FRICTION,
     OBJECT_MASS,
     OBJECT_TORSIONAL_FRICTION,
@@ -37,7 +37,7 @@ F_BOUND = CUBE_WEIGHT / (2 * OBJECT_FRICTION)
 
 def optimal_force(contacts) -> float:
     """The optimiser's minimal normal force for measured contacts (soft fingers, gravity)."""
-    from drake_grasp.force_optimization import optimize_grasp_forces
+    from drake_grasp.force.optimizer import optimize_grasp_forces
 
     grasp = Grasp(
         [Contact(c.position, c.normal, ContactModel.SOFT_FINGER) for c in contacts],
@@ -110,7 +110,7 @@ def test_contacts_carry_the_pad_points(above, below, f_star):
     their normal forces summing to the finger's; the per-point model (one point contact per
     sphere) needs the hand bound m g / (2 mu) per finger on a centred grasp, like the
     soft-finger one."""
-    from drake_grasp.pipeline import PipelineConfig, optimize_point_forces
+    from drake_grasp.pipeline.core import PipelineConfig, optimize_point_forces
 
     for reading, side in zip(above.contacts, (1.0, -1.0)):
         points = reading.points
@@ -127,7 +127,7 @@ def test_contacts_carry_the_pad_points(above, below, f_star):
     np.testing.assert_allclose(totals, F_BOUND, rtol=5e-3)
     # while holding: the same four points per pad carry the squeeze, and the pad model (their
     # measured shares fixed) also needs the bound on this centred grasp
-    from drake_grasp.pipeline import optimize_pad_forces
+    from drake_grasp.pipeline.core import optimize_pad_forces
 
     assert [len(c.points) for c in above.hold_contacts] == [4, 4]
     held = np.array([c.points.normal_forces.sum() for c in above.hold_contacts])
@@ -160,7 +160,7 @@ def regrasp():
 
 
 def test_residual_controller_regrasps_to_an_antipodal_force_closure_grasp(regrasp):
-    from drake_grasp.quality import is_force_closure
+    from drake_grasp.mechanics.quality import is_force_closure
 
     assert regrasp.status == "ok"
     assert regrasp.regrasp is not None and regrasp.regrasp.converged
@@ -305,7 +305,7 @@ def test_off_centre_grasp_needs_more_torsion_than_the_pads_have():
     # The per-point model on the pads' measured points (columns 8 mm either side of the pad
     # centre, so the COM, 15 mm off, is outside them) asks for more than the command that
     # dropped: it would not have been fooled.
-    from drake_grasp.pipeline import PipelineConfig, optimize_point_forces
+    from drake_grasp.pipeline.core import PipelineConfig, optimize_point_forces
 
     wrench = np.array([0.0, 0.0, -CUBE_WEIGHT, 0.0, 0.0, 0.0])
     totals, _, _ = optimize_point_forces(
@@ -316,7 +316,7 @@ def test_off_centre_grasp_needs_more_torsion_than_the_pads_have():
 
 def test_an_error_inside_the_simulation_becomes_a_status(monkeypatch):
     # Fault injection: a system callback that fails mid-trial (as a solver failure would).
-    from drake_grasp import scene
+    from drake_grasp.sim import scene
 
     original = scene.GripperCommand.CalcActuation
 
@@ -346,9 +346,9 @@ def test_contact_targets_map_to_the_systems_gripper_pose(x1, z1, x2, z2, object_
     gripper_command_from_targets (no simulation)."""
     from pydrake.math import RigidTransform, RollPitchYaw
 
-    from drake_grasp.scene import palm_pose_for_midpoint
-    from drake_grasp.simulation import _initial_pad_pose
-    from drake_grasp.systems import ParallelJawGeometry, gripper_command_from_targets
+    from drake_grasp.sim.scene import palm_pose_for_midpoint
+    from drake_grasp.sim.systems import ParallelJawGeometry, gripper_command_from_targets
+    from drake_grasp.sim.trial import _initial_pad_pose
 
     targets = [[x1, 0.025, z1], [x2, -0.025, z2]]
     X_WO = RigidTransform(RollPitchYaw(0, 0, object_yaw), [0.1, 0.0, 0.0255])

@@ -1,4 +1,4 @@
-"""Tests of the LeafSystems in drake_grasp.systems.
+"""Tests of the LeafSystems in drake_grasp.sim.systems.
 
 Each system is tested alone (CreateDefaultContext / FixValue / Eval, Drake's
 authoring_leaf_systems tutorial); the contact sensor also on tiny simulated plants (a 2 kg box
@@ -20,9 +20,9 @@ from pydrake.multibody.plant import AddMultibodyPlant, ContactResults, Multibody
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_grasp.contact import ContactModel
 from drake_grasp.errors import GraspInputError
-from drake_grasp.systems import (
+from drake_grasp.mechanics.contact import ContactModel
+from drake_grasp.sim.systems import (
     FingerContact,
     FingerContactSensor,
     ParallelJawGeometry,
@@ -388,7 +388,7 @@ def _antipodal(in_contact=(True, True)):
 
 
 def _force_controller(**kwargs):
-    from drake_grasp.systems import GraspForceController
+    from drake_grasp.sim.systems import GraspForceController
 
     options = dict(num_fingers=2, object_mass=MASS, friction=MU, torsional_friction=GAMMA)
     options.update(kwargs)
@@ -550,7 +550,7 @@ def test_force_controller_clips_and_adds_external_wrench():
 
 def test_force_controller_builds_one_program(monkeypatch):
     """The optimiser is built once in the constructor, not per update."""
-    from drake_grasp import force_optimization
+    from drake_grasp.force import optimizer as force_optimization
 
     built = []
     original = force_optimization.GraspForceOptimizer
@@ -624,8 +624,8 @@ def test_force_controller_rejects_bad_input(kwargs, match):
 
 
 def _residual_controller(targets, **kwargs):
-    from drake_grasp.shapes import Box
-    from drake_grasp.systems import ResidualGraspController
+    from drake_grasp.geometry.shapes import Box
+    from drake_grasp.sim.systems import ResidualGraspController
 
     return ResidualGraspController(Box([2 * HALF] * 3), targets, **kwargs)
 
@@ -672,7 +672,7 @@ def test_residual_controller_one_step_per_period():
 def test_residual_controller_converges_to_antipodal_and_holds():
     """From adjacent faces (force residual |n1 + n2|^2 / 2 = 1) to an antipodal grasp:
     opposite normals (eps_f = 0) on the line through both contacts (eps_tau = 0)."""
-    from drake_grasp.shapes import Box
+    from drake_grasp.geometry.shapes import Box
 
     controller = _residual_controller(ADJACENT)
     context = controller.CreateDefaultContext()
@@ -702,7 +702,7 @@ def test_residual_controller_projects_and_validates():
     controller = _residual_controller(off_surface)
     context = controller.CreateDefaultContext()
     x = controller.targets(context)
-    from drake_grasp.shapes import Box
+    from drake_grasp.geometry.shapes import Box
 
     np.testing.assert_allclose(Box([2 * HALF] * 3).signed_distance(x), 0.0, atol=1e-12)
     with pytest.raises(GraspInputError, match="initial_targets"):

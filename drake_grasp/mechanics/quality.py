@@ -1,6 +1,7 @@
 """Grasp quality metrics and force closure (thesis 2.3.2, 2.4), numpy/scipy only.
 
-All functions take a :class:`~drake_grasp.grasp.Grasp`. The grasp matrix ``G`` (2.22) maps the
+All functions take a :class:`~drake_grasp.mechanics.grasp.Grasp`. The grasp matrix ``G`` (2.22)
+maps the
 stacked contact-frame components ``f_c`` to the wrench ``[force; torque]`` on the object at the
 centre of mass, in O; forces are in N, torques in N m, so the torque rows of ``G`` carry a length
 [m] and the singular values mix units (see ``docs/quality_metrics.md``).
@@ -34,10 +35,10 @@ import scipy.optimize
 import scipy.spatial
 
 from drake_grasp._validation import as_positive_float
-from drake_grasp.contact import ContactModel
 from drake_grasp.errors import GraspInputError
-from drake_grasp.friction_cone import check_edges, pyramid_edges
-from drake_grasp.grasp import Grasp
+from drake_grasp.mechanics.cones import check_edges, pyramid_edges
+from drake_grasp.mechanics.contact import ContactModel
+from drake_grasp.mechanics.grasp import Grasp
 
 __all__ = [
     "ForceClosureMargin",

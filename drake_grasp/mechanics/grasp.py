@@ -19,8 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from drake_grasp._validation import as_finite_array, as_nonnegative_float
-from drake_grasp.contact import Contact, ContactModel, selection_matrix
 from drake_grasp.errors import GraspInputError
+from drake_grasp.mechanics.contact import Contact, ContactModel, selection_matrix
 
 _FRICTIONLESS = ContactModel.FRICTIONLESS
 _SOFT_FINGER = ContactModel.SOFT_FINGER

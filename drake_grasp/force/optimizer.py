@@ -7,7 +7,7 @@ Given a grasp (contacts, friction mu, torsional friction gamma) and the external
 * lie in every contact's friction cone, and
 * minimise a convex objective.
 
-Conventions are those of :mod:`drake_grasp.contact`: components are normal first,
+Conventions are those of :mod:`drake_grasp.mechanics.contact`: components are normal first,
 ``[f_n, f_t1, f_t2, tau_n]`` for a soft finger, ``[f_n, f_t1, f_t2]`` for a point contact with
 friction and ``[f_n]`` for a frictionless contact, with ``f_n >= 0`` compressive.
 
@@ -28,7 +28,7 @@ for ``mu = 0`` (where ``mu f_n >= 0`` would say nothing about ``f_n``).
     G T x = -w_ext,   N T x = F W x,   W x >= 0,   x_{i,1} >= 0,
 
 ``F = blockdiag(F_c, ..., F_c)`` (4.10) built from the s INSCRIBED edge vectors of
-:func:`drake_grasp.friction_cone.pyramid_edges` (2.5). ``T x = f_c`` (4.19) selects the force
+:func:`drake_grasp.mechanics.cones.pyramid_edges` (2.5). ``T x = f_c`` (4.19) selects the force
 block of x, so ``G T x = -w_ext`` is bound to that block directly (the same constraint without
 multiplying zeros). Frictionless contacts have no edges: they contribute no rows to N and
 no alpha block (the thesis defines N_ci only for soft fingers and point contacts, 4.23).
@@ -50,8 +50,8 @@ Objectives (``objective=``), always over the FORCE components f_c only (alpha ha
 
 Accuracy: a solver's success flag is not trusted on its own. Every returned solution has
 been checked to satisfy ``||G f_c + w_ext||_inf <= tol`` and every cone (exact:
-:func:`~drake_grasp.friction_cone.cone_violation`; pyramid:
-:func:`~drake_grasp.friction_cone.pyramid_violation`, ``alpha >= -tol`` and
+:func:`~drake_grasp.mechanics.cones.cone_violation`; pyramid:
+:func:`~drake_grasp.mechanics.cones.pyramid_violation`, ``alpha >= -tol`` and
 ``||N T x - F W x||_inf <= tol``) with ``tol = 1e-6 * max(1, ||w_ext||_inf, ||f_c||_inf)``
 (absolute 1e-6 N for forces up to 1 N, relative above). A solver that reports success on a
 solution outside these bounds (SCS with its default tolerances can) raises
@@ -94,13 +94,13 @@ from pydrake.solvers import (
 )
 
 from drake_grasp._validation import as_finite_array, choose
-from drake_grasp.contact import ContactModel, _as_model
 from drake_grasp.errors import GraspInputError, InaccurateSolutionError, InfeasibleGraspError
-from drake_grasp.friction_cone import (
+from drake_grasp.mechanics.cones import (
     check_edges,
     pyramid_matrix,
 )
-from drake_grasp.grasp import Grasp
+from drake_grasp.mechanics.contact import ContactModel, _as_model
+from drake_grasp.mechanics.grasp import Grasp
 
 __all__ = [
     "CONES",
@@ -624,8 +624,8 @@ class GraspForceOptimizer:
     def _cone_residual(self, x: np.ndarray, mu: float, gamma: float, f_list=None) -> float:
         """The largest constraint violation of x (0 if feasible).
 
-        The same number as the maximum of :func:`~drake_grasp.friction_cone.cone_violation`
-        (exact cone) or :func:`~drake_grasp.friction_cone.pyramid_violation` (pyramid) over
+        The same number as the maximum of :func:`~drake_grasp.mechanics.cones.cone_violation`
+        (exact cone) or :func:`~drake_grasp.mechanics.cones.pyramid_violation` (pyramid) over
         the contacts (the tests check this), plus, for the pyramid, ``-min(alpha)`` and
         ``||N T x - F W x||_inf``. Written with Python floats for the handful of
         components of a grasp (numpy's per-call overhead dominates at this size);

@@ -35,9 +35,10 @@ from pydrake.multibody.tree import RigidBody
 from pydrake.systems.framework import LeafSystem
 
 from drake_grasp._validation import as_finite_array, as_nonnegative_float
-from drake_grasp.contact import Contact, ContactModel
 from drake_grasp.errors import GraspInputError, InfeasibleGraspError
-from drake_grasp.grasp import Grasp
+from drake_grasp.mechanics.contact import Contact, ContactModel
+from drake_grasp.mechanics.grasp import Grasp
+from drake_grasp.position.state import PHASE_NAMES
 
 __all__ = [
     "ContactPoints",
@@ -89,7 +90,7 @@ class ContactPoints:
     def to_contacts(
         self, model: ContactModel = ContactModel.POINT_WITH_FRICTION, min_force: float = 0.0
     ) -> list[Contact]:
-        """One :class:`drake_grasp.contact.Contact` per point whose normal force exceeds
+        """One :class:`drake_grasp.mechanics.contact.Contact` per point whose normal force exceeds
         ``min_force`` [N] (point contact with friction by default: each sphere of a pad
         touches the object at a point)."""
         return [
@@ -140,7 +141,7 @@ class FingerContact:
         return cls(nan3, nan3.copy(), 0.0, np.zeros(3), np.zeros(3), False, 0)
 
     def to_contact(self, model: ContactModel = ContactModel.SOFT_FINGER) -> Contact:
-        """This reading as a :class:`drake_grasp.contact.Contact` (position, normal)."""
+        """This reading as a :class:`drake_grasp.mechanics.contact.Contact` (position, normal)."""
         if not self.in_contact:
             raise GraspInputError(f"finger is not in contact (num_points={self.num_points})")
         return Contact(self.position, self.normal, model)
@@ -459,7 +460,7 @@ class GraspForceController(LeafSystem):
 
     with R_OW from ``object_pose`` (abstract RigidTransform X_WO) and ``w_extra`` the optional
     ``external_wrench`` input (6, [force; torque] in O at the centre of mass; zero when not
-    connected). A :class:`~drake_grasp.force_optimization.GraspForceOptimizer`, built once in
+    connected). A :class:`~drake_grasp.force.optimizer.GraspForceOptimizer`, built once in
     the constructor (not one program per update), solves the force optimisation 4.25
     (soft fingers, exact Lorentz cones by default) for ``G f = -w_ext``; the command is
 
@@ -516,7 +517,7 @@ class GraspForceController(LeafSystem):
         model: ContactModel | None = None,
     ):
         LeafSystem.__init__(self)
-        from drake_grasp import force_optimization
+        from drake_grasp.force import optimizer as force_optimization
 
         # Failures that hold the last good command: no admissible forces, degenerate
         # readings, and a solver answer that fails the optimiser's residual check.
@@ -631,7 +632,8 @@ class GraspForceController(LeafSystem):
             raise GraspInputError(f"fingers {missing} are not in contact")
 
     def grasp(self, contacts: Sequence[FingerContact]) -> Grasp:
-        """The :class:`~drake_grasp.grasp.Grasp` of these readings (all fingers in contact)."""
+        """The :class:`~drake_grasp.mechanics.grasp.Grasp` of these readings (all fingers in
+        contact)."""
         self._check_readings(contacts)
         return Grasp(
             [c.to_contact(self._model) for c in contacts],
@@ -646,7 +648,7 @@ class GraspForceController(LeafSystem):
         Contact objects, whose validation costs more than the solve at controller rates.
 
         For reading i with outward normal n_i, R_OC_i = [-n_i, t1_i, t2_i] (t1_i from
-        :func:`drake_grasp.contact.default_tangent`, t2_i = -n_i x t1_i) and
+        :func:`drake_grasp.mechanics.contact.default_tangent`, t2_i = -n_i x t1_i) and
         r_i = p_i - p_com, the columns are [c; r_i x c] for c in the model's force axes and
         [0; -n_i] for the soft-finger torsion.
         """
@@ -741,7 +743,7 @@ class ParallelJawGeometry:
 
 
 def _default_tangent(n0: float, n1: float, n2: float) -> list[float]:
-    """:func:`drake_grasp.contact.default_tangent` in scalar arithmetic (same axis rule:
+    """:func:`drake_grasp.mechanics.contact.default_tangent` in scalar arithmetic (same axis rule:
     the first coordinate axis least aligned with n, made orthogonal to n)."""
     magnitudes = (abs(n0), abs(n1), abs(n2))
     axis = magnitudes.index(min(magnitudes))
@@ -806,9 +808,6 @@ def gripper_command_from_targets(
     return np.array([*p_WP, yaw]), float(np.linalg.norm(d))
 
 
-_PHASES = ("force", "moment", "null_space", "converged")
-
-
 class ResidualGraspController(LeafSystem):
     """Platt's residual grasp controllers (thesis ch. 3) acting through a parallel jaw.
 
@@ -828,7 +827,7 @@ class ResidualGraspController(LeafSystem):
     O (group ``contact_targets``, 6 numbers, projected onto the shape at construction) and
     ``[step_size, converged, force_residual, moment_residual, updates, phase]``. Every
     ``period`` seconds (first at t = ``period``) the update performs ONE step of a
-    :class:`~drake_grasp.position_optimization.ContactPositionController` (the descent of
+    :class:`~drake_grasp.position.controllers.ContactPositionController` (the descent of
     the unit frictionless force residual 3.1-3.2 and moment residual 3.3-3.4 of
     Algorithms 1-2, combined by the switching rule 3.32-3.33 by default), i.e. roughly
     ``p_i <- project(p_i - lambda grad_i eps)`` on the shape, and stores the new targets, the
@@ -868,7 +867,7 @@ class ResidualGraspController(LeafSystem):
         **controller_options,
     ):
         LeafSystem.__init__(self)
-        from drake_grasp.position_optimization import ContactPositionController
+        from drake_grasp.position.controllers import ContactPositionController
 
         geometry = ParallelJawGeometry() if geometry is None else geometry
         if not isinstance(geometry, ParallelJawGeometry):
@@ -946,7 +945,7 @@ class ResidualGraspController(LeafSystem):
     def phase(self, context) -> str | None:
         """The phase of the last step (``"force"``, ``"moment"``, ...; None before any)."""
         code = int(context.get_discrete_state(self._info_index).GetAtIndex(self._PHASE))
-        return _PHASES[code] if 0 <= code < len(_PHASES) else None
+        return PHASE_NAMES[code] if 0 <= code < len(PHASE_NAMES) else None
 
     def SetTargets(self, context, targets) -> None:
         """Restart the controller from ``targets`` (2, 3) in O (projected onto the shape;
@@ -968,7 +967,7 @@ class ResidualGraspController(LeafSystem):
         info[self._FORCE] = step.force_residual
         info[self._MOMENT] = step.moment_residual
         info[self._UPDATES] += 1
-        info[self._PHASE] = _PHASES.index(step.phase) if step.phase in _PHASES else -1
+        info[self._PHASE] = PHASE_NAMES.index(step.phase) if step.phase in PHASE_NAMES else -1
         positions = np.asarray(step.positions, dtype=float).reshape(-1)
         discrete_state.get_mutable_vector(self._targets_index).SetFromVector(positions)
         discrete_state.get_mutable_vector(self._info_index).SetFromVector(info)

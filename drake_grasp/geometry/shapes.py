@@ -8,7 +8,8 @@ Conventions (thesis 3.2, eq. 3.5-3.6, 3.16-3.18):
 
 * ``normal`` is the OUTWARD unit surface normal n at the (projected) point.
 * ``tangent_frame`` returns unit tangents (t1, t2) with ``t1 x t2 = n`` (the thesis' right-hand
-  frame (grad_u r, grad_v r, n) of 3.5). Note that :mod:`drake_grasp.contact` uses the frame
+  frame (grad_u r, grad_v r, n) of 3.5). Note that :mod:`drake_grasp.mechanics.contact` uses
+  the frame
   ``[-n, t1', t2']`` with ``t1' x t2' = -n``: pass ``t1`` as ``Contact(tangent=...)`` and the
   contact frame's second tangent is ``-t2``.
 * ``curvature`` is the Weingarten map (shape operator) K in the (t1, t2) basis:
@@ -113,7 +114,8 @@ def default_tangents(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Deterministic tangent frames (t1, t2), t1 x t2 = n, for unit normals (n, 3).
 
     t1 is the coordinate axis least aligned with n (lowest index on ties), with its component
-    along n removed and normalised (the rule of :func:`drake_grasp.contact.default_tangent`);
+    along n removed and normalised (the rule of
+    :func:`drake_grasp.mechanics.contact.default_tangent`);
     t2 = n x t1. The field is smooth except where the chosen axis switches.
     """
     k = np.argmin(np.abs(normals), axis=1)

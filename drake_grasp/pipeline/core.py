@@ -4,14 +4,14 @@ simulated validation (thesis chapter 5), one results row per grasp.
 Per grasp (:func:`process_grasp`):
 
 1. **Initial grasp.** The gripper closes at the initial pose with the initial squeeze (75-160 N
-   per finger from the stand-in sampler, :mod:`drake_grasp.initial_guess`), lifts and holds
+   per finger from the stand-in sampler, :mod:`drake_grasp.initial.standin`), lifts and holds
    the object in the Drake simulation; the contacts (positions, outward normals, normal forces)
    are read from the contact results (``held_initial``, ``normal_force_initial``). Grasps from a
    contacts file skip this trial (their forces are the file's).
 2. **Residuals before:** the unit frictionless force residual eps_f = 0.5 |sum n_i|^2 (3.1,
    3.2) and moment residual eps_tau = 0.5 |sum r_i x n_i|^2 (3.3, 3.4), r_i about the contact
    centroid.
-3. **Position optimisation** (:func:`drake_grasp.position_optimization.optimize_contact_positions`,
+3. **Position optimisation** (:func:`drake_grasp.position.controllers.optimize_contact_positions`,
    the switching controller by default, thesis 3.4) from the measured contacts, then (an
    extension, on by default, ``centre_on_com``) the UFE grasp is slid across its faces so its
    axis passes through the centre of mass (:func:`centre_on_com` says why).
@@ -45,8 +45,8 @@ Per grasp (:func:`process_grasp`):
 
 A physics or optimisation failure does not stop a batch: that grasp's row gets a ``status``
 naming the failure and keeps the columns computed before it. Without the simulation
-(``simulate=False``, or when :mod:`drake_grasp.simulation` cannot be imported) the closing is
-kinematic (:func:`drake_grasp.initial_guess.closing_contacts`: the fingertips meet the surface
+(``simulate=False``, or when :mod:`drake_grasp.sim.trial` cannot be imported) the closing is
+kinematic (:func:`drake_grasp.initial.standin.closing_contacts`: the fingertips meet the surface
 along the closing axis, with the commanded squeeze as normal force), the held/slip columns are
 NaN and ``simulation_status`` says why.
 
@@ -67,10 +67,8 @@ import numpy as np
 import pandas as pd
 
 from drake_grasp._validation import choose
-from drake_grasp.contact import Contact, ContactModel
 from drake_grasp.errors import GraspInputError, InfeasibleGraspError
-from drake_grasp.grasp import Grasp
-from drake_grasp.initial_guess import (
+from drake_grasp.initial.standin import (
     CUBE_EDGE,
     CUBE_MASS,
     FRICTION,
@@ -83,7 +81,9 @@ from drake_grasp.initial_guess import (
     load_gripper_poses,
     sample_initial_poses,
 )
-from drake_grasp.reporting import (
+from drake_grasp.mechanics.contact import Contact, ContactModel
+from drake_grasp.mechanics.grasp import Grasp
+from drake_grasp.pipeline.report import (
     DEFAULT_EDGES,
     force_against_edges,
     gravity_wrench,
@@ -139,7 +139,7 @@ class PipelineConfig:
     :func:`optimize_pad_forces`), ``"points"`` (:func:`optimize_point_forces`, a lower
     bound) or ``"soft_finger"`` (the thesis' one contact per finger; also used whenever no
     per-point contacts are known, e.g. contacts files). ``trial_options`` are extra
-    :class:`~drake_grasp.simulation.GraspTrial` fields for every trial; ``regrasp_options``
+    :class:`~drake_grasp.sim.trial.GraspTrial` fields for every trial; ``regrasp_options``
     those of the regrasp, which only needs the contacts after the closing (no lift, no hold by
     default).
     """
@@ -193,7 +193,7 @@ class GraspJob:
 
 def make_shape(name: str):
     """The object's geometry for position optimisation (object frame O at its centre)."""
-    from drake_grasp import shapes
+    from drake_grasp.geometry import shapes
 
     choose(name, "object", OBJECTS)
     if name == "cube":
@@ -214,12 +214,12 @@ def rotation_from_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
 def object_model(name: str) -> tuple[object, float, np.ndarray, float]:
     """(shape, mass [kg], R_WO at rest) of a simulated object: the geometry for position
     optimisation and the weight w_ext = [R_OW (0, 0, -m g); 0] for force optimisation. The
-    mass and rest pose are the simulation's (:data:`drake_grasp.simulation.OBJECT_MASS`,
-    :data:`drake_grasp.scene.DEFAULT_OBJECT_POSES`): the hexagonal prism stands on its end
+    mass and rest pose are the simulation's (:data:`drake_grasp.sim.trial.OBJECT_MASS`,
+    :data:`drake_grasp.sim.scene.DEFAULT_OBJECT_POSES`): the hexagonal prism stands on its end
     (roll 90 degrees), so its weight is along -y of O. The last element is the object's
-    default grasp yaw (:data:`drake_grasp.simulation.DEFAULT_GRASP_YAW`)."""
-    from drake_grasp.scene import DEFAULT_OBJECT_POSES
-    from drake_grasp.simulation import DEFAULT_GRASP_YAW, OBJECT_MASS
+    default grasp yaw (:data:`drake_grasp.sim.trial.DEFAULT_GRASP_YAW`)."""
+    from drake_grasp.sim.scene import DEFAULT_OBJECT_POSES
+    from drake_grasp.sim.trial import DEFAULT_GRASP_YAW, OBJECT_MASS
 
     pose = DEFAULT_OBJECT_POSES[name]
     return (
@@ -234,9 +234,9 @@ def object_model(name: str) -> tuple[object, float, np.ndarray, float]:
 
 
 def _simulation_module():
-    """``drake_grasp.simulation`` or the reason it is unavailable."""
+    """``drake_grasp.sim.trial`` or the reason it is unavailable."""
     try:
-        from drake_grasp import simulation
+        from drake_grasp.sim import trial as simulation
     except Exception as exc:  # any import failure: the run records it and goes on
         return None, f"simulation unavailable: {type(exc).__name__}: {exc}"
     return simulation, None
@@ -252,7 +252,7 @@ def _force_optimizer(
     objective: str | None = None,
 ):
     """One :class:`GraspForceOptimizer` per (process, structure), built once, reused."""
-    from drake_grasp.force_optimization import GraspForceOptimizer
+    from drake_grasp.force.optimizer import GraspForceOptimizer
 
     objective = config.objective if objective is None else objective
     key = (num_contacts, model, config.cone, config.edges, objective)
@@ -317,7 +317,7 @@ def optimize_pad_forces(
     """
     from scipy.optimize import linprog
 
-    from drake_grasp.friction_cone import pyramid_edges
+    from drake_grasp.mechanics.cones import pyramid_edges
 
     grasp, slices = point_contact_grasp(points, config.friction)
     num_points, num_fingers = grasp.num_contacts, len(slices)
@@ -401,10 +401,10 @@ def _grasp(positions, normals, config: PipelineConfig) -> Grasp:
 
 def unit_residuals(positions, normals) -> tuple[float, float]:
     """(eps_f, eps_tau) of (3.1)-(3.4) for the given (measured) contacts, from
-    :mod:`drake_grasp.residuals`: eps_f = 0.5 |sum_i n_i|^2 and
+    :mod:`drake_grasp.mechanics.residuals`: eps_f = 0.5 |sum_i n_i|^2 and
     eps_tau = 0.5 |sum_i (p_i - c) x n_i|^2, c the contacts' centroid (the thesis' "contact
     centroid reference frame"). Measured normals are renormalised first."""
-    from drake_grasp import residuals
+    from drake_grasp.mechanics import residuals
 
     n = np.asarray(normals, dtype=float)
     n = n / np.linalg.norm(n, axis=1, keepdims=True)
@@ -451,7 +451,7 @@ def centre_on_com(
 
 def quality_columns(grasp: Grasp, suffix: str) -> dict:
     """Q_MSV, Q_VEW, Q_GII, epsilon (L1, 8 edges), centroid distance and force closure."""
-    from drake_grasp import quality
+    from drake_grasp.mechanics import quality
 
     return {
         f"q_msv_{suffix}": quality.minimum_singular_value(grasp),
@@ -606,7 +606,7 @@ def process_grasp(job: GraspJob, config: PipelineConfig, replay_dir: str | None 
 
         # 3. position optimisation --------------------------------------------------------
         stage = "position optimisation"
-        from drake_grasp.position_optimization import optimize_contact_positions
+        from drake_grasp.position.controllers import optimize_contact_positions
 
         t0 = time.perf_counter()
         solution = optimize_contact_positions(
@@ -910,11 +910,11 @@ def demo_grasps() -> dict[str, Grasp]:
 
     * ``centred``: the fingertips at the centres of the +-y faces;
     * ``offset``: a closing 8 mm off-centre along x, 5 mm high and yawed by 10 degrees (the
-      kinematic closing of :func:`drake_grasp.initial_guess.closing_contacts`), so the two
+      kinematic closing of :func:`drake_grasp.initial.standin.closing_contacts`), so the two
       contacts are not opposite each other and friction must also resist the normal forces'
       moment about z.
     """
-    from drake_grasp.shapes import Box
+    from drake_grasp.geometry.shapes import Box
 
     half = CUBE_EDGE / 2
     centred = _grasp([[0, half, 0], [0, -half, 0]], [[0, 1, 0], [0, -1, 0]], PipelineConfig())
@@ -930,7 +930,7 @@ def demo_tables(objective: str = "seed") -> str:
     """The text ``drake-grasp demo`` prints: optimal forces for the centred and the offset
     cube grasp under the cube's weight (2.0 kg), the closed-form m g / (2 mu) for the centred
     one, and the Table 4.1 analogue (normal force against s, plus the exact cone) for both."""
-    from drake_grasp.force_optimization import optimize_grasp_forces
+    from drake_grasp.force.optimizer import optimize_grasp_forces
 
     wrench = gravity_wrench(CUBE_MASS)
     lines = [

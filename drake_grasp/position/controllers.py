@@ -57,7 +57,7 @@ Parametrisations (``parametrization=``):
   elsewhere; 0 % of three-contact ellipsoid grasps reach 1e-12 in 300 steps, 98 % with this
   step). On polyhedra J_f = 0 and nothing changes.
 * ``"spherical"`` -- the thesis' own version, Algorithms 1 and 2 in the sphere coordinates
-  (3.9)-(3.11): see :mod:`drake_grasp.spherical_control`.
+  (3.9)-(3.11): see :mod:`drake_grasp.position.spherical`.
 
 Scaling (so that one set of defaults works from 1 cm to 1 m): with L the shape's
 ``characteristic_length`` (bounding-sphere radius), the step size ``lambda`` is dimensionless
@@ -118,7 +118,15 @@ from drake_grasp._validation import (
     choose,
 )
 from drake_grasp.errors import GraspInputError
-from drake_grasp.shapes import ConvexPolyhedron
+from drake_grasp.geometry.shapes import ConvexPolyhedron
+from drake_grasp.position.state import (
+    DONE,
+    FORCE,
+    MOMENT,
+    NULL_SPACE,
+    PHASE_NAMES,
+    BatchState,
+)
 
 __all__ = [
     "CONTROLLERS",
@@ -134,13 +142,6 @@ __all__ = [
 CONTROLLERS = ("switching", "force", "moment", "null_space")
 PARAMETRIZATIONS = ("pole_free", "spherical")
 
-# Phase labels used in ControllerStep.phase and the history.
-PHASE_FORCE = "force"
-PHASE_MOMENT = "moment"
-PHASE_NULL_SPACE = "null_space"
-PHASE_CONVERGED = "converged"
-_PHASE_NAMES = (PHASE_FORCE, PHASE_MOMENT, PHASE_NULL_SPACE, PHASE_CONVERGED)
-_F, _M, _NS, _DONE = range(4)
 
 _ARMIJO = 0.25
 _NORMAL_CHANGE = 1e-9
@@ -182,18 +183,6 @@ class ControllerStep:
     alternation: bool = False
 
 
-@dataclass
-class _Batch:
-    """Evaluated state of a batch of grasps (B grasps, n contacts)."""
-
-    positions: np.ndarray  # (B, n, 3)
-    normals: np.ndarray  # (B, n, 3)
-    f: np.ndarray  # (B, 3)
-    tau: np.ndarray  # (B, 3)
-    eps_f: np.ndarray  # (B,)
-    eps_tau: np.ndarray  # (B,) scaled by 1/L^2
-
-
 class ContactPositionController:
     """Step-wise contact-position controller (one call per control period).
 
@@ -202,7 +191,7 @@ class ContactPositionController:
     step size in its discrete state) and the offline optimiser cannot diverge.
 
     Args:
-        shape: a :class:`drake_grasp.shapes.Shape`.
+        shape: a :class:`drake_grasp.geometry.shapes.Shape`.
         controller: one of ``CONTROLLERS`` (module docstring).
         parametrization: ``"pole_free"`` or ``"spherical"``.
         tol: tolerance on eps_f and on the scaled eps_tau~ = eps_tau / L^2 (default 1e-12).
@@ -214,7 +203,7 @@ class ContactPositionController:
         max_step_size: cap on the dimensionless step (default 2).
         moment_jacobian: ``"exact"`` (default) or ``"approximate"`` (the thesis' J^_tau 3.27).
         sphere_radius, spherical_step: the spherical version's options
-            (:mod:`drake_grasp.spherical_control`).
+            (:mod:`drake_grasp.position.spherical`).
         force_step: ``"gauss_newton"`` (default: Gauss-Newton force step, and null-space
             moment step, when all contacts are on curved patches) or ``"gradient"`` (the
             thesis' gradient steps everywhere); see the module docstring.
@@ -292,7 +281,7 @@ class ContactPositionController:
         return ControllerStep(
             positions=out["positions"][0],
             normals=out["normals"][0],
-            phase=_PHASE_NAMES[int(out["phase"][0])],
+            phase=PHASE_NAMES[int(out["phase"][0])],
             force_residual=float(out["eps_f"][0]),
             moment_residual=float(out["eps_tau"][0]) * self.length**2,
             scaled_moment_residual=float(out["eps_tau"][0]),
@@ -312,12 +301,12 @@ class ContactPositionController:
     def evaluate(self, positions) -> dict:
         """Residuals of (B, n, 3) surface points: ``eps_f``, ``eps_tau`` (scaled), ``normals``."""
         points, _ = _as_grasps(positions)
-        state = self._evaluate(points)
+        state = self.evaluate_batch(points)
         return {
             "normals": state.normals,
             "eps_f": state.eps_f,
             "eps_tau": state.eps_tau,
-            "converged": self._converged(state),
+            "converged": self.converged_mask(state),
         }
 
     def step_batch(
@@ -330,17 +319,17 @@ class ContactPositionController:
         ``normals`` (B, n, 3), if given, must be ``shape.normal(positions)`` (the previous
         step's output); it saves evaluating them again."""
         if normals is None:
-            state = self._evaluate(positions)
+            state = self.evaluate_batch(positions)
         else:
             state = self._state(positions, normals)
         lam = np.asarray(step_size, dtype=float).copy()
         return self._advance(state, lam)[0]
 
-    def _advance(self, state: _Batch, lam: np.ndarray) -> tuple[dict, _Batch]:
+    def _advance(self, state: BatchState, lam: np.ndarray) -> tuple[dict, BatchState]:
         """One update from an evaluated state: the output dict of :meth:`step_batch` and the
         evaluated state after the step (the next step's input, without re-evaluating it)."""
         if self.parametrization == "spherical":
-            from drake_grasp.spherical_control import spherical_step_batch
+            from drake_grasp.position.spherical import spherical_step_batch
 
             out = spherical_step_batch(self, state, lam)
             return out, self._state(out["positions"], out["normals"])
@@ -348,13 +337,13 @@ class ContactPositionController:
 
     # ----------------------------------------------------------------------------------------
     # evaluation
-    def _evaluate(self, positions: np.ndarray) -> _Batch:
+    def evaluate_batch(self, positions: np.ndarray) -> BatchState:
         b, n, _ = positions.shape
         normals = np.asarray(self.shape.normal(positions.reshape(-1, 3)), dtype=float)
         normals = normals.reshape(b, n, 3)
         return self._state(positions, normals)
 
-    def _state(self, positions: np.ndarray, normals: np.ndarray) -> _Batch:
+    def _state(self, positions: np.ndarray, normals: np.ndarray) -> BatchState:
         f = normals.sum(axis=1)
         # sum / n is what np.mean computes, without its Python-level overhead
         r = positions - positions.sum(axis=1, keepdims=True) / positions.shape[1]
@@ -362,9 +351,9 @@ class ContactPositionController:
         eps_f = 0.5 * np.einsum("bi,bi->b", f, f)
         tau_s = tau / self.length
         eps_tau = 0.5 * np.einsum("bi,bi->b", tau_s, tau_s)
-        return _Batch(positions, normals, f, tau, eps_f, eps_tau)
+        return BatchState(positions, normals, f, tau, eps_f, eps_tau)
 
-    def _converged(self, state: _Batch) -> np.ndarray:
+    def converged_mask(self, state: BatchState) -> np.ndarray:
         if state.eps_f.shape[0] == 1:  # one grasp: the same tests on Python floats
             return np.array([self._converged_one(float(state.eps_f[0]), float(state.eps_tau[0]))])
         if self.controller == "force":
@@ -383,41 +372,43 @@ class ContactPositionController:
     def _phase_one(self, eps_f: float, eps_tau: float) -> int:
         """:meth:`_phases` for one grasp, on Python floats (the same IEEE operations)."""
         if self._converged_one(eps_f, eps_tau):
-            return _DONE
+            return DONE
         if self.controller == "force":
-            return _F
+            return FORCE
         if self.controller == "moment":
-            return _M
+            return MOMENT
         force_left = math.sqrt(2.0 * eps_f) > self.beta or (
             eps_tau <= self.tol and eps_f > self.tol
         )
         if self.controller == "null_space":
-            return _NS if force_left else _NS + 10
-        return _F if force_left else _M
+            return NULL_SPACE if force_left else NULL_SPACE + 10
+        return FORCE if force_left else MOMENT
 
-    def _phases(self, state: _Batch) -> np.ndarray:
+    def phases(self, state: BatchState) -> np.ndarray:
         """Phase per grasp from the residuals at the start of the step (3.33)."""
         if state.eps_f.shape[0] == 1:
             return np.array([self._phase_one(float(state.eps_f[0]), float(state.eps_tau[0]))])
-        done = self._converged(state)
+        done = self.converged_mask(state)
         if self.controller == "force":
-            phase = np.full(done.shape, _F)
+            phase = np.full(done.shape, FORCE)
         elif self.controller == "moment":
-            phase = np.full(done.shape, _M)
+            phase = np.full(done.shape, MOMENT)
         else:
             force_norm = np.sqrt(2.0 * state.eps_f)
             force_left = (force_norm > self.beta) | (
                 (state.eps_tau <= self.tol) & (state.eps_f > self.tol)
             )
             if self.controller == "null_space":
-                phase = np.where(force_left, _NS, _NS + 10)  # _NS + 10: null-space moment step
+                phase = np.where(
+                    force_left, NULL_SPACE, NULL_SPACE + 10
+                )  # NULL_SPACE + 10: null-space moment step
             else:
-                phase = np.where(force_left, _F, _M)
-        return np.where(done, _DONE, phase)
+                phase = np.where(force_left, FORCE, MOMENT)
+        return np.where(done, DONE, phase)
 
     # ----------------------------------------------------------------------------------------
     # pole-free descent directions (B, n, 3), in the tangent planes
-    def _frames(self, state: _Batch):
+    def _frames(self, state: BatchState):
         flat = state.positions.reshape(-1, 3)
         b, n, _ = state.positions.shape
         t1, t2 = self.shape.tangent_frame(flat)
@@ -428,7 +419,7 @@ class ContactPositionController:
             curvature,
         )
 
-    def _force_direction(self, state: _Batch) -> np.ndarray:
+    def _force_direction(self, state: BatchState) -> np.ndarray:
         """-L P_i f: (3.19) with J^_f (unit curvature) in the tangent basis."""
         n = state.normals
         f = state.f[:, None, :]
@@ -446,7 +437,7 @@ class ContactPositionController:
         coords = -np.einsum("bkx,bx->bk", pinv, f).reshape(b, n, 2)
         return coords[..., 0:1] * t1 + coords[..., 1:2] * t2
 
-    def _moment_gauss_newton(self, state: _Batch, t1, t2, curvature, null_space: bool):
+    def _moment_gauss_newton(self, state: BatchState, t1, t2, curvature, null_space: bool):
         """Gauss-Newton moment step on curved patches: du = -J_tau^+ tau with the exact J_tau
         (3.24-3.25 plus the centroid motion), restricted to the null space of J_f for the
         null-space controller (du = -N (J_tau N)^+ tau)."""
@@ -473,7 +464,7 @@ class ContactPositionController:
         coords = coords.reshape(b, n, 2)
         return coords[..., 0:1] * t1 + coords[..., 1:2] * t2
 
-    def _moment_gradient(self, state: _Batch, t1, t2, curvature, exact: bool) -> np.ndarray:
+    def _moment_gradient(self, state: BatchState, t1, t2, curvature, exact: bool) -> np.ndarray:
         """Gradient of eps_tau [m^2] w.r.t. each contact's tangent displacement (3.23-3.25),
         as a 3-vector in the tangent plane (module docstring)."""
         n = state.normals
@@ -511,7 +502,7 @@ class ContactPositionController:
 
     # ----------------------------------------------------------------------------------------
     # retraction
-    def _retract(self, state: _Batch, displacement: np.ndarray, flat: np.ndarray) -> np.ndarray:
+    def _retract(self, state: BatchState, displacement: np.ndarray, flat: np.ndarray) -> np.ndarray:
         """``project(p + dp)``, unfolding the overshoot past an edge of a flat face (module
         docstring). ``flat`` (B, n) marks contacts on K = 0 patches."""
         b, n, _ = displacement.shape
@@ -538,10 +529,10 @@ class ContactPositionController:
 
     # ----------------------------------------------------------------------------------------
     # the pole-free step with its line search
-    def _pole_free_step(self, state: _Batch, lam: np.ndarray) -> dict:
+    def _pole_free_step(self, state: BatchState, lam: np.ndarray) -> dict:
         b = state.positions.shape[0]
-        phase = self._phases(state)
-        active = phase != _DONE
+        phase = self.phases(state)
+        active = phase != DONE
         if self._polyhedral:  # K = 0 everywhere: no frames or curvature terms needed
             t1 = t2 = None
             curvature = None
@@ -551,16 +542,16 @@ class ContactPositionController:
             flat = np.all(np.abs(curvature) <= 1e-12 / self.length, axis=(2, 3))
 
         direction = np.zeros_like(state.positions)
-        moment_like = (phase == _M) | (phase == _NS + 10)
-        need_force = (phase == _F) | (phase == _NS)
+        moment_like = (phase == MOMENT) | (phase == NULL_SPACE + 10)
+        need_force = (phase == FORCE) | (phase == NULL_SPACE)
         if b == 1:  # which phases occur, without array reductions
             phase_set = {int(phase[0])}
         else:
             phase_set = set(np.unique(phase).tolist())
-        any_force = _F in phase_set or _NS in phase_set
-        any_null_space_phase = _NS in phase_set
-        any_ns = any_null_space_phase or _NS + 10 in phase_set
-        any_moment = _M in phase_set or _NS + 10 in phase_set
+        any_force = FORCE in phase_set or NULL_SPACE in phase_set
+        any_null_space_phase = NULL_SPACE in phase_set
+        any_ns = any_null_space_phase or NULL_SPACE + 10 in phase_set
+        any_moment = MOMENT in phase_set or NULL_SPACE + 10 in phase_set
         if any_force:
             direction[need_force] = self._force_direction(state)[need_force]
             curved = need_force & ~flat.any(axis=1)
@@ -577,7 +568,7 @@ class ContactPositionController:
             else:
                 g = g_exact
             moment_dir = -g
-            ns = (phase == _NS) | (phase == _NS + 10)
+            ns = (phase == NULL_SPACE) | (phase == NULL_SPACE + 10)
             if any_ns and not self._polyhedral:
                 moment_dir[ns] = self._null_space_project(
                     moment_dir[ns], t1[ns], t2[ns], curvature[ns]
@@ -585,7 +576,7 @@ class ContactPositionController:
             if self.force_step == "gauss_newton" and not self._polyhedral:
                 # null-space controller: both of its phases; switching: its moment phase,
                 # taken in the tangent space of the force-equilibrium manifold
-                gn = (ns | (phase == _M)) & ~flat.any(axis=1)
+                gn = (ns | (phase == MOMENT)) & ~flat.any(axis=1)
                 if gn.any():
                     moment_dir[gn] = self._moment_gauss_newton(
                         _take(state, np.flatnonzero(gn)),
@@ -596,7 +587,7 @@ class ContactPositionController:
                     )
             direction[moment_like] = moment_dir[moment_like]
             if any_null_space_phase:
-                direction[phase == _NS] += moment_dir[phase == _NS]
+                direction[phase == NULL_SPACE] += moment_dir[phase == NULL_SPACE]
             # Armijo slope of the merit eps_tau~ (+ eps_f, stationary there) along the step
             moment_slope = np.einsum("bij,bij->b", g_exact, moment_dir) / self.length**2
             slope = np.where(moment_like, np.minimum(moment_slope, 0.0), slope)
@@ -639,7 +630,7 @@ class ContactPositionController:
                 sub = _take(state, rows)
                 disp = trial_lam[rows, None, None] * direction[rows]
                 new_pos = self._retract(sub, disp, flat[rows])
-            new = self._evaluate(new_pos)
+            new = self.evaluate_batch(new_pos)
             dn = new.normals - sub.normals
             changed = np.sqrt((dn * dn).sum(axis=2)) > _NORMAL_CHANGE  # np.linalg.norm
             if b == 1:  # one grasp: the acceptance test on Python floats
@@ -687,7 +678,7 @@ class ContactPositionController:
                 k_rows = np.flatnonzero(wait)
                 frozen = disp[k_rows] * ~changed[k_rows][..., None]
                 held = _take(sub, k_rows)
-                moved = self._evaluate(self._retract(held, frozen, flat[rows][k_rows]))
+                moved = self.evaluate_batch(self._retract(held, frozen, flat[rows][k_rows]))
                 g_rows = g_exact[rows][k_rows]
                 wait_slope = np.einsum("bij,bij->b", g_rows, frozen) / self.length**2
                 merit = moved.eps_tau + moved.eps_f
@@ -732,8 +723,8 @@ class ContactPositionController:
                 np.full(b, self.initial_step_size()),  # none acceptable: restart the search
             )
             next_lam = np.where(active, next_lam, lam)
-        final = _Batch(out_pos, out_n, out_f, out_tau, out_eps_f, out_eps_tau)
-        public_phase = np.where(phase == _NS + 10, _NS, phase)
+        final = BatchState(out_pos, out_n, out_f, out_tau, out_eps_f, out_eps_tau)
+        public_phase = np.where(phase == NULL_SPACE + 10, NULL_SPACE, phase)
         out = {
             "positions": out_pos,
             "normals": out_n,
@@ -742,7 +733,7 @@ class ContactPositionController:
             "eps_tau": out_eps_tau,
             "step": taken,
             "next_step": next_lam,
-            "converged": self._converged(final),
+            "converged": self.converged_mask(final),
             "accepted": accepted,
             "alternation": alternation,
         }
@@ -789,7 +780,7 @@ class ContactPositionController:
                 d = np.zeros_like(disp[k : k + 1])
                 d[0, i] = disp[k, i]
                 positions = self._retract(one, d, flat[k : k + 1])
-                trial = self._evaluate(positions)
+                trial = self.evaluate_batch(positions)
                 if trial.eps_f[0] < one.eps_f[0] * (1.0 - 1e-12) and (
                     best is None or trial.eps_f[0] < best[1].eps_f[0]
                 ):
@@ -947,7 +938,7 @@ def optimize_contact_positions(
     surface are projected onto it first.
 
     Args:
-        shape: a :class:`drake_grasp.shapes.Shape`.
+        shape: a :class:`drake_grasp.geometry.shapes.Shape`.
         positions: (n, 3) initial contact positions in O.
         controller: ``"switching"`` (3.32-3.33), ``"force"`` (3.19), ``"moment"`` (3.28) or
             ``"null_space"`` (Platt et al. 2010).
@@ -1017,11 +1008,11 @@ def _run_single(ctrl: ContactPositionController, points, max_iterations, stall_i
     # ``points`` (n, 3) is already validated (a finite float array): skip the public checks
     count = points.shape[0]
     current = np.asarray(ctrl.shape.project(points), dtype=float).reshape(1, count, 3)
-    state = ctrl._evaluate(current)
+    state = ctrl.evaluate_batch(current)
     eps_f = float(state.eps_f[0])
     eps_tau = float(state.eps_tau[0])
     normals = state.normals[0]
-    converged = bool(ctrl._converged(state)[0])
+    converged = bool(ctrl.converged_mask(state)[0])
     rows = [(0, "start", eps_f, eps_tau, 0.0, True, False)]
     lam = np.array([ctrl.initial_step_size()])
     best = eps_f + eps_tau
@@ -1041,7 +1032,7 @@ def _run_single(ctrl: ContactPositionController, points, max_iterations, stall_i
         rows.append(
             (
                 iterations,
-                _PHASE_NAMES[int(out["phase"][0])],
+                PHASE_NAMES[int(out["phase"][0])],
                 eps_f,
                 eps_tau,
                 float(out["step"][0]),
@@ -1154,8 +1145,8 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
-def _take(state: _Batch, rows: np.ndarray) -> _Batch:
-    return _Batch(
+def _take(state: BatchState, rows: np.ndarray) -> BatchState:
+    return BatchState(
         state.positions[rows],
         state.normals[rows],
         state.f[rows],

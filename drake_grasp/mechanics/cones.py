@@ -1,6 +1,6 @@
 """Friction cones: exact (2.3, 2.4) and inscribed linearised pyramids (2.5-2.9, 4.10).
 
-Components are normal first (see :mod:`drake_grasp.contact`), so the thesis' edge vector
+Components are normal first (see :mod:`drake_grasp.mechanics.contact`), so the thesis' edge vector
 ``f_j = [mu cos(2 pi (j-1)/s), mu sin(2 pi (j-1)/s), 1]`` (normal along z) becomes
 ``[1, mu cos(2 pi (j-1)/s), mu sin(2 pi (j-1)/s)]`` here. Each edge lies on the exact cone's
 surface, so the pyramid is INSCRIBED: every pyramid force is admissible for the exact cone,

@@ -1,6 +1,6 @@
 """The thesis' residual controllers in sphere coordinates (Algorithms 1-2, 3.9-3.31, 6.4-6.5).
 
-Used by :class:`drake_grasp.position_optimization.ContactPositionController` with
+Used by :class:`drake_grasp.position.controllers.ContactPositionController` with
 ``parametrization="spherical"``. This is a faithful reproduction, kept beside the pole-free
 default so the two can be compared; where the thesis is ambiguous the most reasonable reading is
 taken and said so below.
@@ -58,6 +58,7 @@ import math
 import numpy as np
 
 from drake_grasp.errors import GraspInputError
+from drake_grasp.position.state import DONE, FORCE, MOMENT, BatchState
 
 __all__ = [
     "choose_v",
@@ -204,14 +205,12 @@ def spherical_moment_update(normals: np.ndarray, tau: np.ndarray, gamma: float):
 
 def spherical_step_batch(ctrl, state, lam: np.ndarray) -> dict:
     """One spherical-parametrisation step for a batch (see ContactPositionController)."""
-    from drake_grasp.position_optimization import _DONE, _F, _M
-
     if ctrl.controller == "null_space":
         raise GraspInputError(
             "controller 'null_space' is only defined for parametrization 'pole_free'"
         )
     b, n, _ = state.positions.shape
-    phase = ctrl._phases(state)
+    phase = ctrl.phases(state)
     rho = ctrl.sphere_radius
     out_pos = state.positions.copy()
     out_n = state.normals.copy()
@@ -222,7 +221,7 @@ def spherical_step_batch(ctrl, state, lam: np.ndarray) -> dict:
     accepted = np.zeros(b, dtype=bool)
     alternation = np.zeros(b, dtype=bool)
     gamma = lam.copy()
-    pending = phase != _DONE
+    pending = phase != DONE
     for _ in range(ctrl.max_backtracks + 1):
         rows = np.flatnonzero(pending)
         if rows.size == 0:
@@ -230,7 +229,7 @@ def spherical_step_batch(ctrl, state, lam: np.ndarray) -> dict:
         targets = np.empty((rows.size, n, 3))
         for k, row in enumerate(rows):
             normals = state.normals[row]
-            if phase[row] == _M:
+            if phase[row] == MOMENT:
                 points, _ = spherical_moment_update(
                     normals, state.tau[row] / ctrl.length, ctrl.spherical_step
                 )
@@ -238,26 +237,24 @@ def spherical_step_batch(ctrl, state, lam: np.ndarray) -> dict:
                 points, _ = spherical_force_update(normals, state.f[row], gamma[row])
             targets[k] = state.positions[row] + rho * (points - normals)
         projected = np.asarray(ctrl.shape.project(targets.reshape(-1, 3)), dtype=float)
-        new = ctrl._evaluate(projected.reshape(rows.size, n, 3))
+        new = ctrl.evaluate_batch(projected.reshape(rows.size, n, 3))
         changed = np.linalg.norm(new.normals - state.normals[rows], axis=2) > 1e-9
         same_f = np.abs(new.eps_f - state.eps_f[rows]) <= 1e-12 * state.eps_f[rows] + 1e-30
-        alt = (phase[rows] == _F) & same_f & (changed.sum(axis=1) >= 2)
+        alt = (phase[rows] == FORCE) & same_f & (changed.sum(axis=1) >= 2)
         ok = ~alt
         good = rows[ok]
         out_pos[good] = new.positions[ok]
         out_n[good] = new.normals[ok]
         out_eps_f[good] = new.eps_f[ok]
         out_eps_tau[good] = new.eps_tau[ok]
-        moment = phase[good] == _M
+        moment = phase[good] == MOMENT
         taken[good] = np.where(moment, ctrl.spherical_step, gamma[good])
         next_lam[good] = np.where(moment, lam[good], gamma[good])
         accepted[good] = True
         pending[good] = False
         alternation[rows[alt]] = True
         gamma[pending] *= 0.5
-    from drake_grasp.position_optimization import _Batch
-
-    final = _Batch(out_pos, out_n, None, None, out_eps_f, out_eps_tau)
+    final = BatchState(out_pos, out_n, None, None, out_eps_f, out_eps_tau)
     return {
         "positions": out_pos,
         "normals": out_n,
@@ -266,7 +263,7 @@ def spherical_step_batch(ctrl, state, lam: np.ndarray) -> dict:
         "eps_tau": out_eps_tau,
         "step": taken,
         "next_step": next_lam,
-        "converged": ctrl._converged(final),
+        "converged": ctrl.converged_mask(final),
         "accepted": accepted,
         "alternation": alternation,
     }

@@ -95,7 +95,7 @@ class InitialGrasp:
         source: where it came from ("file", "simulation", "kinematic").
         points: per finger, the individual measured contact points behind the summary
             contact (objects with ``positions`` (k, 3), ``normals`` (k, 3) and
-            ``normal_forces`` (k,) in O, :class:`drake_grasp.systems.ContactPoints` for a
+            ``normal_forces`` (k,) in O, :class:`drake_grasp.sim.systems.ContactPoints` for a
             simulated closing); None when unknown (files, kinematic closing).
         hold_points: the same, read at the end of the hold of the trial (the points that
             carried the lifted object; the pads may settle onto more points than at the
@@ -210,7 +210,8 @@ def closing_contacts(
     shape, pose: InitialPose, grasp_id=None, R_WO=None, base_yaw: float = 0.0
 ) -> InitialGrasp:
     """The kinematic closing of :func:`kinematic_closing` on any convex ``shape``
-    (:class:`drake_grasp.shapes.Shape`): each fingertip moves along -+a from far outside until
+    (:class:`drake_grasp.geometry.shapes.Shape`): each fingertip moves along -+a from far outside
+    until
     it meets the surface, found by bisection on ``shape.signed_distance`` along the line
     c + t a (to 1e-12 of the shape's size); the normal is ``shape.normal`` there, evaluated a
     hair outside so a polyhedron assigns the face the finger arrives on.
@@ -218,8 +219,8 @@ def closing_contacts(
     The closing axis is horizontal in the world: a_W = R_z(yaw_O + yaw) e_y with yaw_O the
     object's yaw at rest, expressed in O as a = R_OW a_W (``R_WO``: the object's rest
     orientation, identity by default), the convention of
-    :class:`drake_grasp.simulation.GraspTrial`'s ``initial_gripper_pose``; ``base_yaw`` is
-    the object's default grasp yaw (``drake_grasp.simulation.DEFAULT_GRASP_YAW``), added to
+    :class:`drake_grasp.sim.trial.GraspTrial`'s ``initial_gripper_pose``; ``base_yaw`` is
+    the object's default grasp yaw (``drake_grasp.sim.trial.DEFAULT_GRASP_YAW``), added to
     yaw_O."""
     c = np.asarray(pose.pose[:3], dtype=float)
     R = np.eye(3) if R_WO is None else as_finite_array(R_WO, "R_WO", (3, 3))
@@ -247,7 +248,7 @@ def closing_contacts(
 
 def initial_grasp_from_trial(result, grasp_id, pose=None) -> InitialGrasp:
     """The measured contacts of a simulated closing: ``result.contacts`` (one
-    ``drake_grasp.systems.FingerContact`` per finger, read from Drake's contact results after
+    ``drake_grasp.sim.systems.FingerContact`` per finger, read from Drake's contact results after
     the closing) with the normal forces measured at the end of the trial
     (``result.normal_forces``; the contacts' own forces if missing). Raises RuntimeError when
     a finger is not in contact. Each finger's individual contact points (``contact.points``,
@@ -286,7 +287,7 @@ def close_in_simulation(pose: InitialPose, object: str = "cube", **trial_options
     """Close the simulated gripper at ``pose`` with its squeeze (no lift, no hold) and read
     the contacts from the contact results: the stand-in for the thesis' MuJoCo roll-out of
     the learned policy. ``trial_options`` are extra ``GraspTrial`` fields."""
-    from drake_grasp.simulation import GraspTrial, run_grasp_trial
+    from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
 
     options = {"lift_height": 0.0, "lift_duration": 0.01, "hold_duration": 0.0, **trial_options}
     result = run_grasp_trial(

@@ -351,7 +351,7 @@ def build_scene(
     meshcat: Meshcat | None = None,
 ) -> Scene:
     """Build the grasp Diagram: plant (SAP, ``config.time_step``), SceneGraph, gripper command,
-    the FingerContactSensor (drake_grasp.systems), optional controllers, a
+    the FingerContactSensor (drake_grasp.sim.systems), optional controllers, a
     state logger and optional Meshcat visualisation.
 
     ``force_controller_factory()`` / ``residual_controller_factory()`` return LeafSystems with
@@ -412,7 +412,7 @@ def build_scene(
     pose_source.set_name("object_pose")
     builder.Connect(plant.get_body_poses_output_port(), pose_source.get_input_port(0))
 
-    from drake_grasp.systems import FingerContactSensor
+    from drake_grasp.sim.systems import FingerContactSensor
 
     sensor = builder.AddSystem(
         FingerContactSensor(plant, object_body, [[body] for body in finger_bodies])

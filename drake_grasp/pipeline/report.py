@@ -2,7 +2,7 @@
 Figs. 5.2-5.4).
 
 Everything here reads a results table (one row per grasp, the columns of
-:data:`drake_grasp.pipeline.RESULT_COLUMNS`) and writes Markdown and PNG files; the only
+:data:`drake_grasp.pipeline.core.RESULT_COLUMNS`) and writes Markdown and PNG files; the only
 computation is :func:`force_against_edges`, the Table 4.1 sweep (optimal normal force against
 the number s of pyramid edges, plus the exact cone), which calls the force optimiser.
 
@@ -21,7 +21,7 @@ import numpy as np
 import pandas as pd
 
 from drake_grasp.errors import InfeasibleGraspError
-from drake_grasp.grasp import Grasp
+from drake_grasp.mechanics.grasp import Grasp
 
 DEFAULT_EDGES = (4, 8, 16, 32, 64)
 GRAVITY = 9.81
@@ -53,7 +53,7 @@ def force_against_edges(
     infeasible row holds NaN. Columns: ``cone``, ``edges`` (0 for exact), ``finger_<i>`` (N),
     ``mean`` (N).
     """
-    from drake_grasp.force_optimization import optimize_grasp_forces
+    from drake_grasp.force.optimizer import optimize_grasp_forces
 
     rows = []
     for cone, s in [("pyramid", int(s)) for s in edges] + [("lorentz", 0)]:
@@ -491,7 +491,7 @@ def convergence_histories(
     the thesis' sphere-coordinate Algorithms 1-2 (``"spherical"``) against the pole-free
     tangent-basis descent (``"pole_free"``). Columns: ``grasp``, ``parametrization``,
     ``iteration``, ``force_residual``, ``moment_residual`` (3.1, 3.3) and ``converged``."""
-    from drake_grasp.position_optimization import optimize_contact_positions
+    from drake_grasp.position.controllers import optimize_contact_positions
 
     frames = []
     for index, positions in enumerate(initial_positions):

@@ -35,7 +35,7 @@ import numpy as np
 
 from drake_grasp._validation import as_finite_array, choose
 from drake_grasp.errors import GraspInputError
-from drake_grasp.shapes import Shape, cross, row_norm
+from drake_grasp.geometry.shapes import Shape, cross, row_norm
 
 __all__ = [
     "force_residual",
@@ -102,7 +102,7 @@ def moment_residual(positions, normals) -> float:
 
 def _surface_data(shape: Shape, positions, face_hint):
     if not isinstance(shape, Shape):
-        raise GraspInputError(f"shape must be a drake_grasp.shapes.Shape, got {shape!r}")
+        raise GraspInputError(f"shape must be a drake_grasp.geometry.shapes.Shape, got {shape!r}")
     p = _as_contacts(positions, "positions")
     q, n, t1, t2 = shape.surface_frame(p, face_hint)
     frame = np.stack([t1, t2], axis=2)  # (n_c, 3, 2) = T_i
@@ -118,7 +118,7 @@ def force_residual_jacobian(
         shape: the object.
         positions: (n_c, 3) contact points; they are projected onto the surface first, and
             normals, frames and curvature are those at the projections.
-        face_hint: optional face per contact (polyhedra), see :mod:`drake_grasp.shapes`.
+        face_hint: optional face per contact (polyhedra), see :mod:`drake_grasp.geometry.shapes`.
         curvature: ``"exact"``: ``J_f = J^_f K`` with the shape's Weingarten maps (zero on
             flat faces); ``"unit"``: the thesis' controller Jacobian ``J^_f = [T_1 ... T_n]``
             of (3.19) (K = I).

@@ -1,12 +1,12 @@
 """Simulated grasp trials: approach and close, optional regrasp, optional force control, lift,
 hold, optional disturbance (issue 4, section 4).
 
-A trial builds the scene of :mod:`drake_grasp.scene` and advances a Simulator phase by phase in
+A trial builds the scene of :mod:`drake_grasp.sim.scene` and advances a Simulator phase by phase in
 chunks of ``log_period``; after every chunk it records the logs and checks the physics (NaN
 state, runaway object velocity). A ``RuntimeError`` from the simulator, a NaN or a runaway ends
 the trial with a failure ``status``: no physics failure escapes :func:`run_grasp_trial`.
 
-Measured quantities (frames as in :mod:`drake_grasp.scene`):
+Measured quantities (frames as in :mod:`drake_grasp.sim.scene`):
 
 * ``slip``: the object's motion relative to the fingers over the hold,
   ``|p_MO(t_end) - p_MO(t_start)|`` where M is the midpoint of the two pad faces with the palm's
@@ -38,7 +38,7 @@ from drake_grasp._validation import (
     choose,
 )
 from drake_grasp.errors import GraspInputError
-from drake_grasp.scene import (
+from drake_grasp.sim.scene import (
     FINGER_FORCE,
     FINGER_FORCE_INPUT,
     FINGER_LENGTH,
@@ -164,10 +164,10 @@ class RegraspResult:
 class TrialResult:
     """Outcome of :func:`run_grasp_trial` (see the module docstring for the definitions).
 
-    ``contacts`` is the sensor's ``list[drake_grasp.systems.FingerContact]`` read at the end
+    ``contacts`` is the sensor's ``list[drake_grasp.sim.systems.FingerContact]`` read at the end
     of the closing (after the regrasp when the residual controller runs), one per finger;
     each carries the finger's individual contact points in ``.points``
-    (:class:`drake_grasp.systems.ContactPoints`, in the object frame O). Empty if the trial
+    (:class:`drake_grasp.sim.systems.ContactPoints`, in the object frame O). Empty if the trial
     failed before the closing ended.
     """
 
@@ -378,7 +378,7 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
     )
     force_factory = None
     if trial.use_force_controller:
-        from drake_grasp.systems import GraspForceController
+        from drake_grasp.sim.systems import GraspForceController
 
         def force_factory():
             return GraspForceController(
@@ -394,7 +394,7 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
     p_WF, yaw = _initial_pad_pose(trial, X_WO)
     residual_factory = None
     if trial.use_residual_controller:
-        from drake_grasp.systems import ParallelJawGeometry, ResidualGraspController
+        from drake_grasp.sim.systems import ParallelJawGeometry, ResidualGraspController
 
         geometry = ParallelJawGeometry(p_PF=(0.0, 0.0, -FINGER_LENGTH), reference_yaw=yaw)
         expected = _expected_contacts(trial, X_WO, p_WF, yaw)
@@ -504,8 +504,8 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
 
 
 def object_shape(name: str):
-    """The shape model (drake_grasp.shapes, frame O) matching models/<name>.sdf."""
-    from drake_grasp.shapes import Box, ConvexPolyhedron
+    """The shape model (drake_grasp.geometry.shapes, frame O) matching models/<name>.sdf."""
+    from drake_grasp.geometry.shapes import Box, ConvexPolyhedron
 
     if name == "cube":
         return Box((0.05, 0.05, 0.05))
