@@ -18,14 +18,9 @@ from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_grasp.sim.scene import (
-    GRIPPER_URL,
-    OBJECT_URLS,
-    TABLE_URL,
-    SceneConfig,
-    configure_parser,
-    object_pose_transform,
-)
+from drake_grasp.hands import load_hand
+from drake_grasp.objects import load_object
+from drake_grasp.sim.scene import TABLE_URL, configure_parser, object_pose_transform
 from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
 
 HERE = Path(__file__).resolve().parent
@@ -39,13 +34,14 @@ def bare_plant_rate(duration: float) -> tuple[float, float]:
         MultibodyPlantConfig(time_step=1e-3, discrete_contact_approximation="sap"), builder
     )
     parser = configure_parser(Parser(plant))
-    (gripper,) = parser.AddModels(url=GRIPPER_URL)
+    cube = load_object("cube")
+    (gripper,) = parser.AddModels(url=load_hand().model_url)
     parser.AddModels(url=TABLE_URL)
-    parser.AddModels(url=OBJECT_URLS["cube"])
+    parser.AddModels(url=cube.model_url)
     plant.mutable_gravity_field().set_enabled(gripper, False)
     plant.Finalize()
     plant.SetDefaultFloatingBaseBodyPose(
-        plant.GetBodyByName("cube"), object_pose_transform(SceneConfig().rest_pose())
+        plant.GetBodyByName("cube"), object_pose_transform(cube.rest_pose)
     )
     diagram = builder.Build()
     simulator = Simulator(diagram)

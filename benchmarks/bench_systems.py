@@ -1,4 +1,4 @@
-"""Cost of the LeafSystems in drake_grasp.sim.systems, each as a ratio to a baseline run in the
+"""Cost of the LeafSystems in drake_grasp.sim, each as a ratio to a baseline run in the
 same process (appends a ``## systems`` section to RESULTS.md).
 
 1. GraspForceController: one periodic update (ports + Grasp from the readings + solve)

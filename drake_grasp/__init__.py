@@ -47,15 +47,15 @@ _EXPORTS = {
         "ContactPositionController",
         "ControllerStep",
     ],
-    "sim.systems": [
-        "FingerContact",
-        "ContactPoints",
-        "FingerContactSensor",
-        "GraspForceController",
+    "sim.contact_sensor": ["FingerContact", "ContactPoints", "FingerContactSensor"],
+    "sim.force_controller": ["GraspForceController"],
+    "sim.residual_controller": [
         "ResidualGraspController",
         "ParallelJawGeometry",
         "gripper_command_from_targets",
     ],
+    "objects": ["GraspObject", "load_object"],
+    "hands": ["load_hand", "ParallelJawHand"],
     "sim.scene": ["SceneConfig", "build_scene", "configure_parser"],
     "sim.trial": [
         "Disturbance",
@@ -73,15 +73,11 @@ _EXPORTS = {
         "load_contacts",
         "load_gripper_poses",
     ],
-    "pipeline.core": [
-        "PipelineConfig",
-        "run_pipeline",
-        "process_grasp",
-        "demo_tables",
-        "optimize_point_forces",
-        "optimize_pad_forces",
-        "point_contact_grasp",
-    ],
+    "pipeline.config": ["PipelineConfig"],
+    "pipeline.run": ["run_pipeline"],
+    "pipeline.stages": ["process_grasp"],
+    "pipeline.demo": ["demo_tables"],
+    "force.point_models": ["optimize_point_forces", "optimize_pad_forces", "point_contact_grasp"],
 }
 
 _NAME_TO_MODULE = {name: module for module, names in _EXPORTS.items() for name in names}

@@ -3,7 +3,8 @@
 Subcommands::
 
     drake-grasp demo                  optimal forces on the thesis cube + the Table 4.1 analogue
-    drake-grasp run [--grasps N] [--seed S] [--object cube|hexagonal_prism] [--out DIR]
+    drake-grasp run [--grasps N] [--seed S] [--object NAME] [--hand NAME] [--friction MU]
+                    [--mass KG] [--out DIR]
                     [--workers K] [--resume] [--meshcat] [--contacts FILE | --poses FILE]
     drake-grasp trial [--object ...] [--squeeze N] [--pose x y z yaw] [--out DIR] [--meshcat]
 
@@ -60,7 +61,20 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--grasps", type=_positive_int, default=20, help="number of grasps (20)")
     run.add_argument("--seed", type=_nonnegative_int, default=0, help="sampler seed (0)")
-    run.add_argument("--object", default="cube", choices=["cube", "hexagonal_prism"])
+    run.add_argument("--object", default="cube", help="object name (cube, hexagonal_prism)")
+    run.add_argument("--hand", default="parallel_jaw", help="hand name (parallel_jaw)")
+    run.add_argument(
+        "--friction", type=_positive_float, default=None, help="mu (default: the object's)"
+    )
+    run.add_argument(
+        "--mass", type=_positive_float, default=None, help="kg (default: the object's)"
+    )
+    run.add_argument(
+        "--torsional-friction",
+        type=_positive_float,
+        default=None,
+        help="gamma [m] of the soft-finger model (default: the object's)",
+    )
     run.add_argument("--out", default="drake_grasp_results", help="output directory")
     run.add_argument(
         "--workers", type=_positive_int, default=None, help="worker processes (default: cores)"
@@ -94,7 +108,10 @@ def build_parser() -> argparse.ArgumentParser:
         "given override it) and write replay.html, summary.json, summary.txt, logs.csv.",
     )
     trial.add_argument("--config", help="YAML file of GraspTrial fields (yaml_load_typed)")
-    trial.add_argument("--object", default=None, choices=["cube", "hexagonal_prism"])
+    trial.add_argument("--object", default=None, help="object name (cube, hexagonal_prism)")
+    trial.add_argument("--hand", default=None, help="hand name (parallel_jaw)")
+    trial.add_argument("--friction", type=_positive_float, default=None, help="mu override")
+    trial.add_argument("--mass", type=_positive_float, default=None, help="kg override")
     trial.add_argument("--squeeze", type=_positive_float, default=None, help="N per finger")
     trial.add_argument(
         "--pose",
@@ -112,7 +129,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _demo(args) -> int:
-    from drake_grasp.pipeline.core import demo_tables
+    from drake_grasp.pipeline.demo import demo_tables
 
     print(demo_tables(objective=args.objective))
     return 0
@@ -120,12 +137,29 @@ def _demo(args) -> int:
 
 def _run(args) -> int:
     from drake_grasp.errors import GraspInputError
-    from drake_grasp.pipeline.core import PipelineConfig, run_pipeline
+    from drake_grasp.pipeline.config import PipelineConfig
+    from drake_grasp.pipeline.run import run_pipeline
 
-    config = PipelineConfig(
+    try:
+        config = _run_config(args, PipelineConfig)
+        results = run_pipeline(config, progress=True)
+    except GraspInputError as exc:
+        print(f"drake-grasp run: error: {exc}", file=sys.stderr)
+        return 2
+    ok = int((results["status"] == "ok").sum()) if len(results) else 0
+    print(f"{ok}/{len(results)} grasps ok; results in {args.out}/ (summary.md, figures/)")
+    return 0
+
+
+def _run_config(args, PipelineConfig):
+    return PipelineConfig(
         grasps=args.grasps,
         seed=args.seed,
         object=args.object,
+        hand=args.hand,
+        friction=args.friction,
+        mass=args.mass,
+        torsional_friction=args.torsional_friction,
         out=args.out,
         workers=args.workers,
         resume=args.resume,
@@ -136,14 +170,6 @@ def _run(args) -> int:
         centre_on_com=not args.no_centre,
         trial_options={"meshcat": True} if args.meshcat else {},
     )
-    try:
-        results = run_pipeline(config, progress=True)
-    except GraspInputError as exc:
-        print(f"drake-grasp run: error: {exc}", file=sys.stderr)
-        return 2
-    ok = int((results["status"] == "ok").sum()) if len(results) else 0
-    print(f"{ok}/{len(results)} grasps ok; results in {args.out}/ (summary.md, figures/)")
-    return 0
 
 
 def _trial(args) -> int:
@@ -162,6 +188,9 @@ def _trial(args) -> int:
         trial = simulation.GraspTrial(squeeze_force=100.0)
     overrides = {
         "object": args.object,
+        "hand": args.hand,
+        "friction": args.friction,
+        "mass": args.mass,
         "squeeze_force": args.squeeze,
         "initial_gripper_pose": None if args.pose is None else list(args.pose),
     }

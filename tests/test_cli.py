@@ -52,9 +52,17 @@ def test_run_flags_and_defaults():
         2,
     )
     assert args.resume and args.meshcat
-    for bad in (["run", "--grasps", "0"], ["run", "--object", "sphere"], ["run", "--seed", "-1"]):
+    for bad in (["run", "--grasps", "0"], ["run", "--friction", "-1"], ["run", "--seed", "-1"]):
         with pytest.raises(SystemExit):
             build_parser().parse_args(bad)
+
+
+def test_run_unknown_object_or_hand_exits_2_naming_it(tmp_path, capsys):
+    for flag, name in (("--object", "sphere"), ("--hand", "claw")):
+        code = main(["run", flag, name, "--out", str(tmp_path / name), "--no-simulation"])
+        assert code == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and name in err[0]
 
 
 def test_no_command_prints_help(capsys):

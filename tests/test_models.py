@@ -18,12 +18,9 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_grasp.geometry.shapes import ConvexPolyhedron
+from drake_grasp.hands import load_hand
+from drake_grasp.objects import REGISTERED
 from drake_grasp.sim.scene import (
-    FINGER_JOINTS,
-    FINGER_TRAVEL,
-    GRIPPER_URL,
-    OBJECT_URLS,
-    PALM_JOINTS,
     TABLE_URL,
     SceneConfig,
     build_scene,
@@ -32,6 +29,10 @@ from drake_grasp.sim.scene import (
 )
 
 REPO = Path(__file__).resolve().parents[1]
+HAND = load_hand("parallel_jaw")
+GRIPPER_URL = HAND.model_url
+OBJECT_URLS = {name: entry.model_url for name, entry in REGISTERED.items()}
+PALM_JOINTS, FINGER_JOINTS, FINGER_TRAVEL = HAND.palm_joints, HAND.finger_joints, HAND.finger_travel
 URLS = [GRIPPER_URL, TABLE_URL, *OBJECT_URLS.values()]
 
 

@@ -1,4 +1,4 @@
-"""Tests for drake_grasp.pipeline.core and drake_grasp.pipeline.report."""
+"""Tests for drake_grasp.pipeline (config, stages, run) and drake_grasp.pipeline.report."""
 
 from __future__ import annotations
 
@@ -11,26 +11,17 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from drake_grasp.errors import GraspInputError
+from drake_grasp.force.edge_sweep import force_against_edges
 from drake_grasp.initial.standin import InitialGrasp, InitialPose, sample_initial_poses
 from drake_grasp.mechanics.contact import Contact
 from drake_grasp.mechanics.grasp import Grasp
-from drake_grasp.pipeline.core import (
-    RESULT_COLUMNS,
-    GraspJob,
-    PipelineConfig,
-    demo_tables,
-    process_grasp,
-    results_frame,
-    run_jobs,
-    run_pipeline,
-    unit_residuals,
-)
-from drake_grasp.pipeline.report import (
-    force_against_edges,
-    gravity_wrench,
-    summary_markdown,
-    write_figures,
-)
+from drake_grasp.mechanics.wrenches import gravity_wrench
+from drake_grasp.pipeline.config import RESULT_COLUMNS, GraspJob, PipelineConfig
+from drake_grasp.pipeline.demo import demo_tables
+from drake_grasp.pipeline.report import summary_markdown, write_figures
+from drake_grasp.pipeline.run import results_frame, run_jobs, run_pipeline
+from drake_grasp.pipeline.stages import process_grasp
+from drake_grasp.position.centring import unit_residuals
 
 H = 0.025
 MU = 0.33
@@ -158,7 +149,7 @@ def test_process_grasp_yawed_grasp_is_improved():
 
 def test_centre_on_com_by_hand():
     from drake_grasp.geometry.shapes import Box
-    from drake_grasp.pipeline.core import centre_on_com
+    from drake_grasp.position.centring import centre_on_com
 
     box = Box(2 * H)
     p = np.array([[0.008, H, 0.006], [0.008, -H, 0.006]])
@@ -264,7 +255,7 @@ PAD = 0.008  # half spacing of the simulated 2 x 2 sphere pads
 def _pad_points(x0: float, columns=(-1, 1), a: float = PAD):
     """Both fingers' contact points: a pad on each face y = +-H centred at (x0, 0) with
     columns at x0 + c a and rows at z = +-a (normals +-y)."""
-    from drake_grasp.sim.systems import ContactPoints
+    from drake_grasp.sim.contact_sensor import ContactPoints
 
     fingers = []
     for side in (1.0, -1.0):
@@ -323,11 +314,9 @@ def test_per_point_optimum_is_the_bound_iff_the_pad_straddles_the_com(d, a):
     on tight cones, f_z,k = mu f_n,k >= 0, and sum_k x_k f_z,k = 0 (moment about y), which
     is possible iff 0 lies between the columns x = d -+ a. Otherwise more is needed. (The
     optimiser may then load one column only: a lower bound, not what a compliant pad does.)"""
-    from drake_grasp.pipeline.core import optimize_point_forces
+    from drake_grasp.force.point_models import optimize_point_forces
 
-    totals, solution, slices = optimize_point_forces(
-        _pad_points(d, a=a), gravity_wrench(2.0), _no_sim()
-    )
+    totals, solution, slices = optimize_point_forces(_pad_points(d, a=a), gravity_wrench(2.0), MU)
     assert [sl.stop - sl.start for sl in slices] == [4, 4]
     np.testing.assert_allclose(totals, [solution.normal_forces[sl].sum() for sl in slices])
     np.testing.assert_allclose(totals[0], totals[1], rtol=1e-6)  # balance along y
@@ -345,7 +334,7 @@ def test_per_point_infeasible_is_a_status_and_no_force_only_trial():
     """One point per finger at (0.005, +-H, 0): point contacts on the grasp line cannot resist
     the weight's moment about y (d m g), the soft fingers can by torsion. The row is ok, the
     per-point status says infeasible and there is no force-only squeeze."""
-    from drake_grasp.sim.systems import ContactPoints
+    from drake_grasp.sim.contact_sensor import ContactPoints
 
     d = 0.005
     points = tuple(
@@ -388,15 +377,15 @@ def test_pad_model_by_hand():
     column through the COM and needs only BOUND; the even pad cannot, it needs more, but
     no more than the hand-made even split BOUND sqrt(1 + (d / a)^2) (its 45-degree
     friction is on an edge)."""
-    from drake_grasp.pipeline.core import optimize_pad_forces, optimize_point_forces
+    from drake_grasp.force.point_models import optimize_pad_forces, optimize_point_forces
 
-    wrench, config = gravity_wrench(2.0), _no_sim()
-    centred = optimize_pad_forces(_pad_points(0.0), wrench, config)
+    wrench = gravity_wrench(2.0)
+    centred = optimize_pad_forces(_pad_points(0.0), wrench, MU)
     np.testing.assert_allclose(centred, BOUND, rtol=1e-7)
-    column = optimize_pad_forces(_pad_points(PAD, columns=(0,)), wrench, config)
+    column = optimize_pad_forces(_pad_points(PAD, columns=(0,)), wrench, MU)
     np.testing.assert_allclose(column, BOUND * math.sqrt(2.0), rtol=1e-7)
-    pad = optimize_pad_forces(_pad_points(PAD), wrench, config)
-    free, _, _ = optimize_point_forces(_pad_points(PAD), wrench, config)
+    pad = optimize_pad_forces(_pad_points(PAD), wrench, MU)
+    free, _, _ = optimize_point_forces(_pad_points(PAD), wrench, MU)
     np.testing.assert_allclose(free, BOUND, rtol=1e-6)
     assert np.all(pad > 1.2 * BOUND) and np.all(pad <= BOUND * math.sqrt(2.0) * (1 + 1e-7))
     row = process_grasp(_with_points(PAD, _pad_points(PAD)), _no_sim(force_only_model="pad"))
@@ -414,8 +403,8 @@ def test_pad_model_is_a_restriction_of_the_per_point_model(d, z, weights):
     """Fixing the pads' force shares can only cost more than the free per-point optimum
     (the pyramid is inscribed too); both fingers balance along y."""
     from drake_grasp.errors import InfeasibleGraspError
-    from drake_grasp.pipeline.core import optimize_pad_forces, optimize_point_forces
-    from drake_grasp.sim.systems import ContactPoints
+    from drake_grasp.force.point_models import optimize_pad_forces, optimize_point_forces
+    from drake_grasp.sim.contact_sensor import ContactPoints
 
     base = _pad_points(d)
     points = tuple(
@@ -424,10 +413,10 @@ def test_pad_model_is_a_restriction_of_the_per_point_model(d, z, weights):
         )
         for f, w in zip(base, (weights[:4], weights[4:]))
     )
-    wrench, config = gravity_wrench(2.0), _no_sim()
-    free, _, _ = optimize_point_forces(points, wrench, config)
+    wrench = gravity_wrench(2.0)
+    free, _, _ = optimize_point_forces(points, wrench, MU)
     try:
-        pad = optimize_pad_forces(points, wrench, config)
+        pad = optimize_pad_forces(points, wrench, MU)
     except InfeasibleGraspError:
         return  # the shares may make it infeasible; the free model stays feasible
     assert np.all(pad >= free * (1 - 1e-6))
@@ -435,9 +424,9 @@ def test_pad_model_is_a_restriction_of_the_per_point_model(d, z, weights):
 
 
 def test_point_contact_grasp_drops_unloaded_points_and_rejects_empty_fingers():
+    from drake_grasp.force.point_models import point_contact_grasp
     from drake_grasp.mechanics.contact import ContactModel
-    from drake_grasp.pipeline.core import point_contact_grasp
-    from drake_grasp.sim.systems import ContactPoints
+    from drake_grasp.sim.contact_sensor import ContactPoints
 
     points = list(_pad_points(0.0))
     loaded = ContactPoints(
@@ -546,13 +535,15 @@ def test_hexagonal_prism_centred_grasp_without_simulation_by_hand():
 
 
 def test_sampled_offsets_map_to_the_prism_frame():
-    from drake_grasp.pipeline.core import object_model, sampled_pose_in_object_frame
+    from drake_grasp.objects import load_object
+    from drake_grasp.pipeline.run import sampled_pose_in_object_frame
 
     pose = InitialPose(0, np.array([0.004, 0.0, 0.007, 0.1]), 80.0)
-    _, _, R_cube, yaw_cube = object_model("cube")
+    cube, prism = load_object("cube"), load_object("hexagonal_prism")
+    R_cube, yaw_cube = cube.rest_rotation, cube.grasp_yaw
     np.testing.assert_allclose(sampled_pose_in_object_frame(pose, R_cube, yaw_cube).pose, pose.pose)
     # Prism: roll 90 deg (O's y up), grasp yaw 90 deg (closing along world x): the offset along
     # the face is world y = O's -z, the height is world z = O's y.
-    _, _, R_prism, yaw_prism = object_model("hexagonal_prism")
+    R_prism, yaw_prism = prism.rest_rotation, prism.grasp_yaw
     mapped = sampled_pose_in_object_frame(pose, R_prism, yaw_prism).pose
     np.testing.assert_allclose(mapped, [0.0, 0.007, -0.004, 0.1], atol=1e-15)

@@ -10,10 +10,10 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
 from drake_grasp.errors import GraspInputError
+from drake_grasp.hands import load_hand
 from drake_grasp.sim.scene import (
     FINGER_FORCE,
     FINGER_FORCE_INPUT,
-    FINGER_LENGTH,
     FINGER_POSITION,
     GripperCommand,
     SceneConfig,
@@ -21,7 +21,6 @@ from drake_grasp.sim.scene import (
     configure_parser,
     min_jerk,
     models_directory,
-    palm_pose_for_midpoint,
 )
 
 
@@ -152,7 +151,9 @@ def test_driver_palm_segment_reaches_the_plant(driven):
 def test_driver_finger_modes_reach_the_plant(driven):
     scene, root = driven
     scene.driver.hold(root)
-    scene.driver.set_fingers(root, FINGER_FORCE, (31.5, 250.0))  # clipped at max_force
+    with pytest.raises(GraspInputError, match="limit 200 N"):  # refused, never clipped
+        scene.driver.set_fingers(root, FINGER_FORCE, (31.5, 250.0))
+    scene.driver.set_fingers(root, FINGER_FORCE, (31.5, 200.0))
     _, actuation = plant_inputs(scene, root)
     np.testing.assert_allclose(actuation, [0, 0, 0, 0, -31.5, -200.0])
     np.testing.assert_allclose(scene.driver.commanded_forces(root), [31.5, 200.0])
@@ -187,15 +188,20 @@ def test_driver_without_controllers_refuses_their_modes():
 
 
 def test_palm_pose_agrees_with_the_systems_geometry():
-    from drake_grasp.sim.systems import ParallelJawGeometry, gripper_command_from_targets
+    from drake_grasp.sim.residual_controller import (
+        ParallelJawGeometry,
+        gripper_command_from_targets,
+    )
 
     X_WO = RigidTransform(RollPitchYaw(0.0, 0.0, 0.3), [0.1, -0.05, 0.0255])
     targets = np.array([[0.004, 0.025, 0.003], [0.004, -0.025, 0.003]])
     pose, opening = gripper_command_from_targets(
-        X_WO, targets, ParallelJawGeometry(p_PF=(0.0, 0.0, -FINGER_LENGTH))
+        X_WO, targets, ParallelJawGeometry(p_PF=load_hand().p_PF)
     )
     midpoint = X_WO @ targets.mean(axis=0)
-    np.testing.assert_allclose(palm_pose_for_midpoint(midpoint, pose[3]), pose, atol=1e-12)
+    np.testing.assert_allclose(
+        load_hand().palm_pose_for_midpoint(midpoint, pose[3]), pose, atol=1e-12
+    )
     assert pose[3] == pytest.approx(0.3)
     assert opening == pytest.approx(0.05)
 

@@ -17,10 +17,8 @@ from hypothesis import strategies as st
 from drake_grasp.errors import GraspInputError
 from drake_grasp.mechanics.contact import Contact, ContactModel
 from drake_grasp.mechanics.grasp import Grasp
+from drake_grasp.objects import load_object
 from drake_grasp.sim.trial import (
-    OBJECT_FRICTION,
-    OBJECT_MASS,
-    OBJECT_TORSIONAL_FRICTION,
     Disturbance,
     GraspTrial,
     run_grasp_trial,
@@ -30,7 +28,9 @@ from drake_grasp.sim.trial import (
 pytestmark = pytest.mark.slow
 
 G = 9.81
-CUBE_WEIGHT = OBJECT_MASS["cube"] * G
+CUBE = load_object("cube")
+OBJECT_FRICTION, OBJECT_TORSIONAL_FRICTION = CUBE.friction, CUBE.torsional_friction
+CUBE_WEIGHT = CUBE.mass * G
 #: Hand bound for the centred grasp: 2 mu f_n = m g.
 F_BOUND = CUBE_WEIGHT / (2 * OBJECT_FRICTION)
 
@@ -110,7 +110,7 @@ def test_contacts_carry_the_pad_points(above, below, f_star):
     their normal forces summing to the finger's; the per-point model (one point contact per
     sphere) needs the hand bound m g / (2 mu) per finger on a centred grasp, like the
     soft-finger one."""
-    from drake_grasp.pipeline.core import PipelineConfig, optimize_point_forces
+    from drake_grasp.force.point_models import optimize_point_forces
 
     for reading, side in zip(above.contacts, (1.0, -1.0)):
         points = reading.points
@@ -122,17 +122,18 @@ def test_contacts_carry_the_pad_points(above, below, f_star):
         spread = points.positions[:, [0, 2]]
         assert np.ptp(spread[:, 0]) > 0.01 and np.ptp(spread[:, 1]) > 0.01  # a 2-D patch
     wrench = np.array([0.0, 0.0, -CUBE_WEIGHT, 0.0, 0.0, 0.0])
-    config = PipelineConfig(out=None)
-    totals, _, _ = optimize_point_forces([c.points for c in above.contacts], wrench, config)
+    totals, _, _ = optimize_point_forces(
+        [c.points for c in above.contacts], wrench, OBJECT_FRICTION
+    )
     np.testing.assert_allclose(totals, F_BOUND, rtol=5e-3)
     # while holding: the same four points per pad carry the squeeze, and the pad model (their
     # measured shares fixed) also needs the bound on this centred grasp
-    from drake_grasp.pipeline.core import optimize_pad_forces
+    from drake_grasp.force.point_models import optimize_pad_forces
 
     assert [len(c.points) for c in above.hold_contacts] == [4, 4]
     held = np.array([c.points.normal_forces.sum() for c in above.hold_contacts])
     np.testing.assert_allclose(held, 1.08 * f_star, rtol=0.05)
-    pad = optimize_pad_forces([c.points for c in above.hold_contacts], wrench, config)
+    pad = optimize_pad_forces([c.points for c in above.hold_contacts], wrench, OBJECT_FRICTION)
     np.testing.assert_allclose(pad, F_BOUND, rtol=0.01)
     assert below.hold_contacts == []  # dropped: no hold readings
 
@@ -240,7 +241,7 @@ def test_hexagonal_prism_regrasp_ends_on_its_vertical_faces_with_the_minimal_for
     np.testing.assert_allclose(final, [[-0.0292893, 0, 0], [0.0292893, 0, 0]], atol=1e-5)
     normals = np.array([c.normal for c in result.contacts])
     np.testing.assert_allclose(normals, [[-1, 0, 0], [1, 0, 0]], atol=1e-6)
-    bound = OBJECT_MASS["hexagonal_prism"] * G / (2 * OBJECT_FRICTION)
+    bound = load_object("hexagonal_prism").mass * G / (2 * OBJECT_FRICTION)
     np.testing.assert_allclose(result.commanded_forces, 1.08 * bound, rtol=0.01)
 
 
@@ -305,11 +306,11 @@ def test_off_centre_grasp_needs_more_torsion_than_the_pads_have():
     # The per-point model on the pads' measured points (columns 8 mm either side of the pad
     # centre, so the COM, 15 mm off, is outside them) asks for more than the command that
     # dropped: it would not have been fooled.
-    from drake_grasp.pipeline.core import PipelineConfig, optimize_point_forces
+    from drake_grasp.force.point_models import optimize_point_forces
 
     wrench = np.array([0.0, 0.0, -CUBE_WEIGHT, 0.0, 0.0, 0.0])
     totals, _, _ = optimize_point_forces(
-        [c.points for c in result.contacts], wrench, PipelineConfig(out=None)
+        [c.points for c in result.contacts], wrench, OBJECT_FRICTION
     )
     assert np.all(totals > 1.08 * F_BOUND)
 
@@ -346,14 +347,17 @@ def test_contact_targets_map_to_the_systems_gripper_pose(x1, z1, x2, z2, object_
     gripper_command_from_targets (no simulation)."""
     from pydrake.math import RigidTransform, RollPitchYaw
 
-    from drake_grasp.sim.scene import palm_pose_for_midpoint
-    from drake_grasp.sim.systems import ParallelJawGeometry, gripper_command_from_targets
+    from drake_grasp.hands import load_hand
+    from drake_grasp.sim.residual_controller import (
+        ParallelJawGeometry,
+        gripper_command_from_targets,
+    )
     from drake_grasp.sim.trial import _initial_pad_pose
 
     targets = [[x1, 0.025, z1], [x2, -0.025, z2]]
     X_WO = RigidTransform(RollPitchYaw(0, 0, object_yaw), [0.1, 0.0, 0.0255])
-    p_WF, yaw = _initial_pad_pose(GraspTrial(contact_targets=targets), X_WO)
+    p_WF, yaw = _initial_pad_pose(GraspTrial(contact_targets=targets), X_WO, 0.0)
     pose, _ = gripper_command_from_targets(
         X_WO, targets, ParallelJawGeometry(p_PF=(0, 0, -0.1), reference_yaw=yaw)
     )
-    np.testing.assert_allclose(palm_pose_for_midpoint(p_WF, yaw), pose, atol=1e-9)
+    np.testing.assert_allclose(load_hand().palm_pose_for_midpoint(p_WF, yaw), pose, atol=1e-9)

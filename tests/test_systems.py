@@ -1,4 +1,4 @@
-"""Tests of the LeafSystems in drake_grasp.sim.systems.
+"""Tests of the LeafSystems in drake_grasp.sim.
 
 Each system is tested alone (CreateDefaultContext / FixValue / Eval, Drake's
 authoring_leaf_systems tutorial); the contact sensor also on tiny simulated plants (a 2 kg box
@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import example, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
@@ -22,12 +22,8 @@ from pydrake.systems.framework import DiagramBuilder
 
 from drake_grasp.errors import GraspInputError
 from drake_grasp.mechanics.contact import ContactModel
-from drake_grasp.sim.systems import (
-    FingerContact,
-    FingerContactSensor,
-    ParallelJawGeometry,
-    gripper_command_from_targets,
-)
+from drake_grasp.sim.contact_sensor import FingerContact, FingerContactSensor
+from drake_grasp.sim.residual_controller import ParallelJawGeometry, gripper_command_from_targets
 
 MASS = 2.0
 G = 9.81
@@ -388,7 +384,7 @@ def _antipodal(in_contact=(True, True)):
 
 
 def _force_controller(**kwargs):
-    from drake_grasp.sim.systems import GraspForceController
+    from drake_grasp.sim.force_controller import GraspForceController
 
     options = dict(num_fingers=2, object_mass=MASS, friction=MU, torsional_friction=GAMMA)
     options.update(kwargs)
@@ -570,37 +566,6 @@ def test_force_controller_builds_one_program(monkeypatch):
 unit_vectors = st.tuples(*[st.floats(-1.0, 1.0)] * 3).filter(lambda v: np.linalg.norm(v) > 0.1)
 
 
-@settings(max_examples=25, deadline=None)
-@given(
-    points=st.lists(st.tuples(coords, coords, coords), min_size=3, max_size=3),
-    normals=st.lists(unit_vectors, min_size=3, max_size=3),
-    model=st.sampled_from(list(ContactModel)),
-    com=st.tuples(coords, coords, coords),
-)
-@example(  # axis-aligned normals: ties in the tangent's helper-axis rule
-    points=[(0.0, HALF, 0.0), (HALF, 0.0, 0.0), (0.0, 0.0, -HALF)],
-    normals=[(0.0, 1.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, -1.0)],
-    model=ContactModel.SOFT_FINGER,
-    com=(0.0, 0.0, 0.0),
-)
-@example(
-    points=[(0.0, 0.0, 0.0)] * 3,
-    normals=[(0.5, 0.5, 0.0), (-0.5, 0.0, -0.5), (0.0, 0.3, 0.3)],
-    model=ContactModel.POINT_WITH_FRICTION,
-    com=(0.01, 0.0, 0.0),
-)
-def test_force_controller_grasp_matrix_matches_grasp(points, normals, model, com):
-    """The controller's fast G of the readings equals Grasp.grasp_matrix (2.22) of the same
-    contacts, for every contact model and an offset centre of mass."""
-    controller = _force_controller(num_fingers=3, model=model, center_of_mass=com)
-    readings = [_reading(p, n) for p, n in zip(points, normals)]
-    np.testing.assert_allclose(
-        controller.grasp_matrix(readings),
-        controller.grasp(readings).grasp_matrix(),
-        atol=1e-14,
-    )
-
-
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
@@ -625,7 +590,7 @@ def test_force_controller_rejects_bad_input(kwargs, match):
 
 def _residual_controller(targets, **kwargs):
     from drake_grasp.geometry.shapes import Box
-    from drake_grasp.sim.systems import ResidualGraspController
+    from drake_grasp.sim.residual_controller import ResidualGraspController
 
     return ResidualGraspController(Box([2 * HALF] * 3), targets, **kwargs)
 

@@ -1,1 +1,28 @@
-"""hands"""
+"""Hands as data: what the scene, the sampler and the pipeline need of a gripper.
+
+:func:`load_hand` returns a hand description by name. A description says which model to load,
+which joints move the palm and the fingers, which bodies are the fingers (their collision
+geometry is what touches the object), how the fingers are commanded and their force and stroke
+limits; the limits are read from the model file, so the SDF is their one source.
+Implemented: ``"parallel_jaw"`` (:class:`~drake_grasp.hands.parallel_jaw.ParallelJawHand`).
+"""
+
+from __future__ import annotations
+
+from drake_grasp.errors import GraspInputError
+from drake_grasp.hands.parallel_jaw import ParallelJawHand
+
+#: Hand name -> constructor.
+HANDS = {"parallel_jaw": ParallelJawHand.from_model}
+
+
+def load_hand(name_or_hand="parallel_jaw"):
+    """The hand description named ``name_or_hand`` (a description is returned as it is)."""
+    if isinstance(name_or_hand, ParallelJawHand):
+        return name_or_hand
+    if not isinstance(name_or_hand, str) or name_or_hand not in HANDS:
+        raise GraspInputError(f"unknown hand {name_or_hand!r}; expected one of {sorted(HANDS)}")
+    return HANDS[name_or_hand]()
+
+
+__all__ = ["HANDS", "ParallelJawHand", "load_hand"]

@@ -43,12 +43,7 @@ import pandas as pd
 
 from drake_grasp._validation import as_finite_array
 from drake_grasp.errors import GraspInputError
-
-#: The thesis cube (chapter 5): edge 0.05 m, 2.0 kg, mu = 0.33, gamma = 0.2.
-CUBE_EDGE = 0.05
-CUBE_MASS = 2.0
-FRICTION = 0.33
-TORSIONAL_FRICTION = 0.2
+from drake_grasp.geometry.rays import ray_exit
 
 POSITION_COLUMNS = ("px", "py", "pz")
 NORMAL_COLUMNS = ("nx", "ny", "nz")
@@ -95,7 +90,7 @@ class InitialGrasp:
         source: where it came from ("file", "simulation", "kinematic").
         points: per finger, the individual measured contact points behind the summary
             contact (objects with ``positions`` (k, 3), ``normals`` (k, 3) and
-            ``normal_forces`` (k,) in O, :class:`drake_grasp.sim.systems.ContactPoints` for a
+            ``normal_forces`` (k,) in O, :class:`drake_grasp.sim.contact_sensor.ContactPoints` for a
             simulated closing); None when unknown (files, kinematic closing).
         hold_points: the same, read at the end of the hold of the trial (the points that
             carried the lifted object; the pads may settle onto more points than at the
@@ -123,7 +118,7 @@ class InitialGrasp:
 def sample_initial_poses(
     num_grasps: int,
     seed: int = 0,
-    half_extent: float = CUBE_EDGE / 2,
+    half_extent: float | None = None,
     max_offset_fraction: float = 0.4,
     max_yaw_deg: float = 12.0,
     squeeze_range: tuple[float, float] = (75.0, 160.0),
@@ -138,8 +133,11 @@ def sample_initial_poses(
     about z the position controller must remove), and a squeeze force per finger within
     ``squeeze_range`` (Table 5.1: 76-159 N before optimisation). The grasp at index k is the
     same for a given ``seed`` whatever ``num_grasps`` is (one generator per grasp, seeded by
-    ``(seed, k)``), so growing a batch keeps the grasps already run.
+    ``(seed, k)``), so growing a batch keeps the grasps already run. ``half_extent`` is the
+    object's half width along the closing axis [m] (None: the thesis cube's half edge).
     """
+    if half_extent is None:
+        half_extent = _cube_half_extents()[1]
     if isinstance(num_grasps, bool) or not isinstance(num_grasps, int | np.integer):
         raise GraspInputError(f"num_grasps must be an integer >= 0, got {num_grasps!r}")
     if num_grasps < 0:
@@ -173,17 +171,24 @@ def _kinematic_grasp(pose: InitialPose, grasp_id, positions, normals) -> Initial
     )
 
 
-def kinematic_closing(
-    pose: InitialPose, half_extents=(CUBE_EDGE / 2,) * 3, grasp_id=None
-) -> InitialGrasp:
+def _cube_half_extents() -> np.ndarray:
+    """The thesis cube's half edges, from its object description."""
+    from drake_grasp.objects import load_object
+
+    return load_object("cube").shape.half
+
+
+def kinematic_closing(pose: InitialPose, half_extents=None, grasp_id=None) -> InitialGrasp:
     """The contacts a rigid parallel jaw closing at ``pose`` makes on an axis-aligned box.
 
     The fingertips move towards each other along the closing axis a = R_z(yaw) e_y through the
     fingertip midpoint c; each meets the box where the line c + t a leaves it (slab method),
     with the normal of the face it meets. This is the geometry-only model of the closing, used
     when no simulation is run (and by tests as an independent check of the simulated contacts);
-    its normal force is the commanded squeeze.
+    its normal force is the commanded squeeze. ``half_extents`` default: the thesis cube's.
     """
+    if half_extents is None:
+        half_extents = _cube_half_extents()
     h = as_finite_array(half_extents, "half_extents", (3,))
     c = np.asarray(pose.pose[:3], dtype=float)
     yaw = float(pose.pose[3])
@@ -220,7 +225,7 @@ def closing_contacts(
     object's yaw at rest, expressed in O as a = R_OW a_W (``R_WO``: the object's rest
     orientation, identity by default), the convention of
     :class:`drake_grasp.sim.trial.GraspTrial`'s ``initial_gripper_pose``; ``base_yaw`` is
-    the object's default grasp yaw (``drake_grasp.sim.trial.DEFAULT_GRASP_YAW``), added to
+    the object's default grasp yaw (:attr:`drake_grasp.objects.GraspObject.grasp_yaw`), added to
     yaw_O."""
     c = np.asarray(pose.pose[:3], dtype=float)
     R = np.eye(3) if R_WO is None else as_finite_array(R_WO, "R_WO", (3, 3))
@@ -231,16 +236,7 @@ def closing_contacts(
     scale = float(shape.characteristic_length)
     positions, normals = [], []
     for direction in (a, -a):
-        inside, outside = 0.0, 4.0 * scale
-        for _ in range(200):
-            middle = 0.5 * (inside + outside)
-            if float(shape.signed_distance(c + middle * direction)) < 0.0:
-                inside = middle
-            else:
-                outside = middle
-            if outside - inside < 1e-12 * scale:
-                break
-        point = c + 0.5 * (inside + outside) * direction
+        point = c + ray_exit(shape, c, direction) * direction
         positions.append(point)
         normals.append(np.asarray(shape.normal(point + 1e-6 * scale * direction), dtype=float))
     return _kinematic_grasp(pose, grasp_id, positions, normals)
@@ -248,7 +244,7 @@ def closing_contacts(
 
 def initial_grasp_from_trial(result, grasp_id, pose=None) -> InitialGrasp:
     """The measured contacts of a simulated closing: ``result.contacts`` (one
-    ``drake_grasp.sim.systems.FingerContact`` per finger, read from Drake's contact results after
+    ``drake_grasp.sim.contact_sensor.FingerContact`` per finger, read from Drake's contact results after
     the closing) with the normal forces measured at the end of the trial
     (``result.normal_forces``; the contacts' own forces if missing). Raises RuntimeError when
     a finger is not in contact. Each finger's individual contact points (``contact.points``,

@@ -2,7 +2,7 @@
 Figs. 5.2-5.4).
 
 Everything here reads a results table (one row per grasp, the columns of
-:data:`drake_grasp.pipeline.core.RESULT_COLUMNS`) and writes Markdown and PNG files; the only
+:data:`drake_grasp.pipeline.config.RESULT_COLUMNS`) and writes Markdown and PNG files; the only
 computation is :func:`force_against_edges`, the Table 4.1 sweep (optimal normal force against
 the number s of pyramid edges, plus the exact cone), which calls the force optimiser.
 
@@ -14,63 +14,10 @@ Matplotlib runs with the Agg backend (no display needed).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
-
-from drake_grasp.errors import InfeasibleGraspError
-from drake_grasp.mechanics.grasp import Grasp
-
-DEFAULT_EDGES = (4, 8, 16, 32, 64)
-GRAVITY = 9.81
-
-
-def gravity_wrench(mass: float, gravity: float = GRAVITY, R_WO=None) -> np.ndarray:
-    """w_ext = [R_OW (0, 0, -m g); 0], the weight of the object at its centre of mass, in O.
-
-    ``R_WO`` is the object's orientation in the world (identity: O upright)."""
-    force_W = np.array([0.0, 0.0, -float(mass) * float(gravity)])
-    R_WO = np.eye(3) if R_WO is None else np.asarray(R_WO, dtype=float)
-    return np.concatenate([R_WO.T @ force_W, np.zeros(3)])
-
-
-def force_against_edges(
-    grasp: Grasp,
-    external_wrench,
-    edges: Sequence[int] = DEFAULT_EDGES,
-    objective: str = "seed",
-    solver: str = "clarabel",
-) -> pd.DataFrame:
-    """The Table 4.1 analogue: optimal normal force per contact for inscribed pyramids with
-    s = ``edges`` and for the exact cone (last row, ``cone = "exact"``).
-
-    Each row solves (4.21)/(4.25) (pyramid, ``cone="pyramid"``) or the second-order cone
-    program (exact, ``cone="lorentz"``) with the thesis objective (4.14/4.15) by default.
-    Because the pyramids are inscribed and doubling s keeps the old edges, the rows are
-    non-increasing along s = 4, 8, 16, ... and bounded below by the exact row. An
-    infeasible row holds NaN. Columns: ``cone``, ``edges`` (0 for exact), ``finger_<i>`` (N),
-    ``mean`` (N).
-    """
-    from drake_grasp.force.optimizer import optimize_grasp_forces
-
-    rows = []
-    for cone, s in [("pyramid", int(s)) for s in edges] + [("lorentz", 0)]:
-        try:
-            kwargs = {"edges": s} if cone == "pyramid" else {}
-            solution = optimize_grasp_forces(
-                grasp, external_wrench, cone=cone, objective=objective, solver=solver, **kwargs
-            )
-            forces = np.asarray(solution.normal_forces, dtype=float)
-        except InfeasibleGraspError:
-            forces = np.full(grasp.num_contacts, np.nan)
-        row = {"cone": str(s) if cone == "pyramid" else "exact", "edges": s}
-        row.update({f"finger_{i}": float(f) for i, f in enumerate(forces)})
-        row["mean"] = float(np.mean(forces))
-        rows.append(row)
-    return pd.DataFrame(rows)
-
 
 # ----------------------------------------------------------------------------- Markdown
 
@@ -478,37 +425,6 @@ def write_report(
 
 
 # ----------------------------------------------------------------------------- convergence
-
-
-def convergence_histories(
-    shape,
-    initial_positions: Sequence,
-    parametrizations: Sequence[str] = ("spherical", "pole_free"),
-    controller: str = "switching",
-    **options,
-) -> pd.DataFrame:
-    """Residual histories of the position controller for each start and parametrisation:
-    the thesis' sphere-coordinate Algorithms 1-2 (``"spherical"``) against the pole-free
-    tangent-basis descent (``"pole_free"``). Columns: ``grasp``, ``parametrization``,
-    ``iteration``, ``force_residual``, ``moment_residual`` (3.1, 3.3) and ``converged``."""
-    from drake_grasp.position.controllers import optimize_contact_positions
-
-    frames = []
-    for index, positions in enumerate(initial_positions):
-        for parametrization in parametrizations:
-            solution = optimize_contact_positions(
-                shape,
-                positions,
-                controller=controller,
-                parametrization=parametrization,
-                **options,
-            )
-            history = solution.history[["iteration", "force_residual", "moment_residual"]].copy()
-            history.insert(0, "parametrization", parametrization)
-            history.insert(0, "grasp", index)
-            history["converged"] = bool(solution.converged)
-            frames.append(history)
-    return pd.concat(frames, ignore_index=True)
 
 
 def plot_convergence(histories: pd.DataFrame, path=None):

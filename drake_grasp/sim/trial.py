@@ -35,33 +35,18 @@ from drake_grasp._validation import (
     as_finite_array,
     as_nonnegative_float,
     as_positive_float,
-    choose,
 )
 from drake_grasp.errors import GraspInputError
+from drake_grasp.geometry.rays import ray_exit
 from drake_grasp.sim.scene import (
     FINGER_FORCE,
     FINGER_FORCE_INPUT,
-    FINGER_LENGTH,
     FINGER_POSITION,
-    FINGER_TRAVEL,
-    OBJECT_URLS,
     Scene,
     SceneConfig,
     build_scene,
     object_pose_transform,
-    palm_pose_for_midpoint,
-    palm_rotation,
 )
-
-#: Object half-width across its default closing direction (pad offset at first contact) [m].
-OBJECT_HALF_WIDTH = {"cube": 0.025, "hexagonal_prism": 0.0292893}
-#: Palm yaw (about W's z, relative to the object's rest pose) of the default centred grasp: the
-#: cube closes along O's y; the standing prism across its two vertical faces (O's x axis).
-DEFAULT_GRASP_YAW = {"cube": 0.0, "hexagonal_prism": np.pi / 2}
-#: Mass [kg] of each model (models/README_*.md).
-OBJECT_MASS = {"cube": 2.0, "hexagonal_prism": 1.0}
-OBJECT_FRICTION = 0.33
-OBJECT_TORSIONAL_FRICTION = 0.2
 
 
 @dataclass
@@ -84,10 +69,17 @@ class GraspTrial:
     (n x 3 in O, n = 2) is an alternative: the gripper is put so that its pads close on the two
     targets (midpoint, yaw of T1 - T2 in the horizontal plane; see ParallelJawGeometry).
     ``squeeze_force`` [N per finger] is the command while closing and, unless the force
-    controller is on, for the rest of the trial.
+    controller is on, for the rest of the trial; above the hand's force limit it is refused
+    (GraspInputError), never clipped. ``object`` and ``hand`` name the descriptions
+    (:func:`drake_grasp.load_object`, :func:`drake_grasp.hands.load_hand`); ``friction`` and
+    ``mass`` override the object's (None: its own) in the simulated physics and in the force
+    controller alike.
     """
 
     object: str = "cube"
+    hand: str = "parallel_jaw"
+    friction: float | None = None
+    mass: float | None = None
     initial_gripper_pose: list[float] | None = None
     contact_targets: list[list[float]] | None = None
     squeeze_force: float = 40.0
@@ -114,7 +106,10 @@ class GraspTrial:
 
     def validated(self) -> "GraspTrial":
         """Return self after checking every field (GraspInputError names the bad value)."""
-        choose(self.object, "object", OBJECT_URLS)
+        from drake_grasp.hands import load_hand
+
+        self.grasp_object()
+        load_hand(self.hand).check_squeeze(self.squeeze_force)
         if self.initial_gripper_pose is not None and self.contact_targets is not None:
             raise GraspInputError("give initial_gripper_pose or contact_targets, not both")
         if self.initial_gripper_pose is not None:
@@ -149,6 +144,12 @@ class GraspTrial:
             as_nonnegative_float(self.disturbance.settle, "disturbance.settle")
         return self
 
+    def grasp_object(self):
+        """The object description with this trial's overrides."""
+        from drake_grasp.objects import load_object
+
+        return load_object(self.object, mass=self.mass, friction=self.friction)
+
 
 @dataclass
 class RegraspResult:
@@ -164,10 +165,10 @@ class RegraspResult:
 class TrialResult:
     """Outcome of :func:`run_grasp_trial` (see the module docstring for the definitions).
 
-    ``contacts`` is the sensor's ``list[drake_grasp.sim.systems.FingerContact]`` read at the end
+    ``contacts`` is the sensor's ``list[drake_grasp.sim.contact_sensor.FingerContact]`` read at the end
     of the closing (after the regrasp when the residual controller runs), one per finger;
     each carries the finger's individual contact points in ``.points``
-    (:class:`drake_grasp.sim.systems.ContactPoints`, in the object frame O). Empty if the trial
+    (:class:`drake_grasp.sim.contact_sensor.ContactPoints`, in the object frame O). Empty if the trial
     failed before the closing ended.
     """
 
@@ -236,6 +237,7 @@ class _TrialRunner:
         self.phase = "init"
         self.sim_wall = 0.0
         self.sim_cpu = 0.0
+        scene.apply_parameters(self.root)
         self.z0 = float(
             plant.EvalBodyPoseInWorld(self.plant_context, scene.object_body).translation()[2]
         )
@@ -276,6 +278,7 @@ class _TrialRunner:
                 f"at t={ctx.get_time():.3f} s"
             )
         q = self.palm_q()
+        left, right = (q[i] for i in self.scene.finger_positions)
         forces = self.normal_forces()
         cmd = self.commanded()
         p_MO, _ = self.p_MO_and_R()
@@ -293,8 +296,8 @@ class _TrialRunner:
                 "palm_y": q[1],
                 "palm_z": q[2],
                 "palm_yaw": q[3],
-                "left_opening": q[4],
-                "right_opening": q[5],
+                "left_opening": left,
+                "right_opening": right,
                 "left_normal_force": forces[0],
                 "right_normal_force": forces[1],
                 "left_command": cmd[0],
@@ -345,7 +348,7 @@ class _TrialRunner:
         self.scene.driver.set_palm_segment(self.root, self.palm_reference(), end, t, t + duration)
 
 
-def _initial_pad_pose(trial: GraspTrial, X_WO) -> tuple[np.ndarray, float]:
+def _initial_pad_pose(trial: GraspTrial, X_WO, grasp_yaw: float) -> tuple[np.ndarray, float]:
     """(p_WF, yaw) of the pad midpoint F for the trial's initial grasp."""
     if trial.contact_targets is not None:
         targets = np.asarray(trial.contact_targets, dtype=float)
@@ -359,7 +362,7 @@ def _initial_pad_pose(trial: GraspTrial, X_WO) -> tuple[np.ndarray, float]:
         else np.asarray(trial.initial_gripper_pose, float)
     )
     yaw_O = float(X_WO.rotation().ToRollPitchYaw().yaw_angle())
-    return X_WO @ pose[:3], yaw_O + DEFAULT_GRASP_YAW[trial.object] + pose[3]
+    return X_WO @ pose[:3], yaw_O + grasp_yaw + pose[3]
 
 
 def run_grasp_trial(trial: GraspTrial) -> TrialResult:
@@ -369,8 +372,15 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
     """
     trial = trial.validated()
     wall_start = time.perf_counter()
+    grasp_object = trial.grasp_object()
+    from drake_grasp.hands import load_hand
+
+    hand = load_hand(trial.hand)
     scene_config = SceneConfig(
         object=trial.object,
+        hand=trial.hand,
+        mass=trial.mass,
+        friction=trial.friction,
         time_step=trial.time_step,
         log_period=trial.log_period,
         meshcat=trial.meshcat or trial.replay_path is not None,
@@ -378,30 +388,32 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
     )
     force_factory = None
     if trial.use_force_controller:
-        from drake_grasp.sim.systems import GraspForceController
+        from drake_grasp.sim.force_controller import GraspForceController
 
         def force_factory():
             return GraspForceController(
-                num_fingers=2,
-                object_mass=OBJECT_MASS[trial.object],
-                friction=OBJECT_FRICTION,
-                torsional_friction=OBJECT_TORSIONAL_FRICTION,
+                num_fingers=hand.num_fingers,
+                object_mass=grasp_object.mass,
+                friction=grasp_object.friction,
+                torsional_friction=grasp_object.torsional_friction,
                 margin=trial.safety_margin,
+                max_force=hand.max_force,
                 initial_force=trial.squeeze_force,
+                center_of_mass=grasp_object.center_of_mass,
             )
 
     X_WO = object_pose_transform(scene_config.rest_pose())
-    p_WF, yaw = _initial_pad_pose(trial, X_WO)
+    p_WF, yaw = _initial_pad_pose(trial, X_WO, grasp_object.grasp_yaw)
     residual_factory = None
     if trial.use_residual_controller:
-        from drake_grasp.sim.systems import ParallelJawGeometry, ResidualGraspController
+        from drake_grasp.sim.residual_controller import ParallelJawGeometry, ResidualGraspController
 
-        geometry = ParallelJawGeometry(p_PF=(0.0, 0.0, -FINGER_LENGTH), reference_yaw=yaw)
-        expected = _expected_contacts(trial, X_WO, p_WF, yaw)
+        geometry = ParallelJawGeometry(p_PF=hand.p_PF, reference_yaw=yaw)
+        expected = _expected_contacts(trial, grasp_object, X_WO, p_WF, yaw)
 
         def residual_factory():
             return ResidualGraspController(
-                object_shape(trial.object), expected, period=0.01, geometry=geometry
+                grasp_object.shape, expected, period=0.01, geometry=geometry
             )
 
     scene = build_scene(
@@ -411,12 +423,16 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
     )
     runner = _TrialRunner(trial, scene)
     driver, root = scene.driver, runner.root
-    grasp_q = palm_pose_for_midpoint(p_WF, yaw)
+    grasp_q = hand.palm_pose_for_midpoint(p_WF, yaw)
     above_q = grasp_q + np.array([0.0, 0.0, trial.approach_height, 0.0])
-    open_q = min(OBJECT_HALF_WIDTH[trial.object] + trial.opening_clearance, FINGER_TRAVEL)
+    half_width = _closing_half_width(grasp_object, X_WO, p_WF, yaw)
+    open_q = min(half_width + trial.opening_clearance, hand.finger_travel)
 
     plant, pctx = scene.plant, runner.plant_context
-    plant.SetPositions(pctx, scene.gripper, np.concatenate([above_q, [open_q, open_q]]))
+    q0 = plant.GetPositions(pctx, scene.gripper)
+    q0[:4] = above_q
+    q0[scene.finger_positions] = open_q
+    plant.SetPositions(pctx, scene.gripper, q0)
     driver.hold(root, above_q, open_q)
     if scene.visualizer is not None:
         scene.visualizer.StartRecording()
@@ -430,7 +446,7 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
         runner.record()
         runner.move_palm(grasp_q, trial.approach_duration)
         runner.advance("approach", trial.approach_duration)
-        driver.set_fingers(root, FINGER_FORCE, (trial.squeeze_force, trial.squeeze_force))
+        driver.set_fingers(root, FINGER_FORCE, (trial.squeeze_force,) * len(scene.finger_bodies))
         runner.advance("close", trial.close_duration)
         contacts = list(runner.finger_contacts())
         if trial.use_residual_controller:
@@ -503,23 +519,32 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
     )
 
 
-def object_shape(name: str):
-    """The shape model (drake_grasp.geometry.shapes, frame O) matching models/<name>.sdf."""
-    from drake_grasp.geometry.shapes import Box, ConvexPolyhedron
-
-    if name == "cube":
-        return Box((0.05, 0.05, 0.05))
-    return ConvexPolyhedron.hexagonal_prism()
+def _closing_axis_W(yaw: float) -> np.ndarray:
+    """The palm's closing axis P_y in W for a palm yawed by ``yaw``."""
+    return np.array([-math.sin(yaw), math.cos(yaw), 0.0])
 
 
-def _expected_contacts(trial: GraspTrial, X_WO, p_WF, yaw: float) -> np.ndarray:
-    """Where the pads will first touch (2 x 3, in O): p_WF -+ half-width along the closing
-    axis P_y, finger 1 (left, +P_y) first; a kinematic guess replaced by the measured contacts
-    when the regrasp starts."""
+def _closing_half_width(grasp_object, X_WO, p_WF, yaw: float) -> float:
+    """How far each pad is from the pad midpoint when it first touches: the larger of the two
+    distances at which the closing line through p_WF leaves the object's shape (the midpoint
+    clipped into the object)."""
+    X_OW = X_WO.inverse()
+    c = X_OW @ np.asarray(p_WF, dtype=float)
+    a = X_OW.rotation() @ _closing_axis_W(yaw)
+    shape = grasp_object.shape
+    if float(shape.signed_distance(c)) >= 0.0:
+        c = np.asarray(grasp_object.center_of_mass, dtype=float)
+    return max(ray_exit(shape, c, a), ray_exit(shape, c, -a))
+
+
+def _expected_contacts(trial: GraspTrial, grasp_object, X_WO, p_WF, yaw: float) -> np.ndarray:
+    """Where the pads will first touch (2 x 3, in O): p_WF -+ the closing half-width along
+    the closing axis P_y, finger 1 (left, +P_y) first; a kinematic guess replaced by the
+    measured contacts when the regrasp starts."""
     if trial.contact_targets is not None:
         return np.asarray(trial.contact_targets, dtype=float)
-    y_W = palm_rotation(yaw) @ np.array([0.0, 1.0, 0.0])
-    half = OBJECT_HALF_WIDTH[trial.object]
+    y_W = _closing_axis_W(yaw)
+    half = _closing_half_width(grasp_object, X_WO, p_WF, yaw)
     X_OW = X_WO.inverse()
     return np.array([X_OW @ (p_WF + half * y_W), X_OW @ (p_WF - half * y_W)])
 
@@ -542,13 +567,12 @@ def _regrasp(runner: _TrialRunner, contacts: list) -> RegraspResult:
         )
     ctx.get_mutable_discrete_state(0).SetFromVector(targets)
     q = runner.palm_q()
-    opening = 0.5 * float(controller.GetOutputPort("finger_opening").Eval(ctx)[0])
     clearance = trial.opening_clearance
-    driver.set_fingers(root, FINGER_POSITION, (q[4] + clearance, q[5] + clearance))
+    openings = [q[i] + clearance for i in scene.finger_positions]
+    driver.set_fingers(root, FINGER_POSITION, openings)
     runner.advance("regrasp_open", 0.15)
-    driver.set_fingers(root, FINGER_POSITION, (clearance, clearance), follow_opening=True)
+    driver.set_fingers(root, FINGER_POSITION, (clearance,) * len(openings), follow_opening=True)
     driver.set_palm_residual(root)
-    del opening
     start = runner.root.get_time()
     converged_port = controller.GetOutputPort("converged")
     converged = runner.advance(
@@ -559,7 +583,7 @@ def _regrasp(runner: _TrialRunner, contacts: list) -> RegraspResult:
     runner.advance("regrasp_settle", 0.2)
     reference = runner.palm_reference()
     driver.set_palm_segment(root, reference, reference, 0.0, 1.0)
-    driver.set_fingers(root, FINGER_FORCE, (trial.squeeze_force, trial.squeeze_force))
+    driver.set_fingers(root, FINGER_FORCE, (trial.squeeze_force,) * len(scene.finger_bodies))
     runner.advance("regrasp_close", trial.close_duration)
     return RegraspResult(
         converged=bool(converged),

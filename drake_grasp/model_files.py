@@ -1,0 +1,236 @@
+"""Where model files are and what they say: package URLs and the facts read from SDF files.
+
+Two packages resolve:
+
+* ``package://drake_grasp/...``: this project's ``models/`` folder (installed as
+  ``drake_grasp.models``, found with ``importlib.resources`` so a wheel works too);
+* ``package://drake_models/...``: Drake's model package. Drake downloads it on first use when
+  online; offline (or to pin a local copy) set the environment variable ``DRAKE_MODELS_PATH``
+  to a folder holding it (``package.xml`` at its top).
+
+:func:`read_sdf` reads the facts the rest of drake_grasp takes from a model file, once: a
+link's mass and inertia (``<inertial>``), the friction of its collision geometries
+(``drake:mu_dynamic`` / ``drake:mu_static``, or SDFormat's ``<surface><friction><ode><mu>``),
+joint limits and effort limits, link poses. It reads the XML itself (no pydrake), so it is
+cheap and cannot crash the way a malformed model can crash Drake's parser.
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+import os
+import re
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from drake_grasp.errors import GraspInputError
+
+PACKAGE_NAME = "drake_grasp"
+DRAKE_MODELS = "drake_models"
+DRAKE_MODELS_ENV = "DRAKE_MODELS_PATH"
+
+
+def models_directory() -> Path:
+    """The folder holding drake_grasp's ``package.xml`` and models (checkout or wheel)."""
+    return Path(str(importlib.resources.files("drake_grasp.models")))
+
+
+def drake_models_directory() -> Path | None:
+    """The local ``drake_models`` folder named by ``DRAKE_MODELS_PATH``, or None if unset.
+
+    Raises GraspInputError when the variable names a folder without ``package.xml``."""
+    value = os.environ.get(DRAKE_MODELS_ENV)
+    if not value:
+        return None
+    path = Path(value).expanduser()
+    if not (path / "package.xml").is_file():
+        raise GraspInputError(
+            f"{DRAKE_MODELS_ENV}={value!r} is not a drake_models folder (no package.xml there)"
+        )
+    return path.resolve()
+
+
+def resolve_url(url: str) -> Path:
+    """The local file of a ``package://`` URL, a ``file://`` URL or a path.
+
+    Raises GraspInputError naming the URL when its package is unknown or the file missing."""
+    text = str(url)
+    if text.startswith("package://"):
+        package, _, relative = text[len("package://") :].partition("/")
+        if package == PACKAGE_NAME:
+            root = models_directory()
+        elif package == DRAKE_MODELS:
+            root = drake_models_directory()
+            if root is None:
+                raise GraspInputError(
+                    f"{text!r}: package {DRAKE_MODELS!r} is not available offline; set "
+                    f"{DRAKE_MODELS_ENV} to a local copy (or pass --models-path)"
+                )
+        else:
+            raise GraspInputError(f"{text!r}: unknown package {package!r}")
+        path = root / relative
+    elif text.startswith("file://"):
+        path = Path(text[len("file://") :])
+    else:
+        path = Path(text).expanduser()
+    if not path.is_file():
+        raise GraspInputError(f"model file not found: {text!r} ({path})")
+    return path
+
+
+@dataclass(frozen=True)
+class LinkFacts:
+    """What an SDF link says: mass [kg], inertia about its centre of mass (3, 3) [kg m^2]
+    and centre of mass in the link frame [m], the pose of the link frame in the model
+    [x, y, z, roll, pitch, yaw], and the friction of each collision geometry (by name)."""
+
+    mass: float | None
+    inertia: np.ndarray | None
+    center_of_mass: np.ndarray
+    pose: np.ndarray
+    friction: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class JointFacts:
+    """An SDF joint's type, parent, child, axis limits [lower, upper] and effort limit."""
+
+    type: str
+    parent: str
+    child: str
+    lower: float
+    upper: float
+    effort: float
+
+
+@dataclass(frozen=True)
+class ModelFacts:
+    """The facts of one SDF model file."""
+
+    path: Path
+    model_name: str
+    links: dict[str, LinkFacts]
+    joints: dict[str, JointFacts]
+
+    def link(self, name: str) -> LinkFacts:
+        if name not in self.links:
+            raise GraspInputError(f"{self.path}: no link {name!r}; links {sorted(self.links)}")
+        return self.links[name]
+
+    def joint(self, name: str) -> JointFacts:
+        if name not in self.joints:
+            raise GraspInputError(f"{self.path}: no joint {name!r}; joints {sorted(self.joints)}")
+        return self.joints[name]
+
+
+def _numbers(text: str | None, count: int, where: str) -> np.ndarray:
+    values = np.array([float(v) for v in (text or "").split()], dtype=float)
+    if values.size != count or not np.all(np.isfinite(values)):
+        raise GraspInputError(f"{where}: expected {count} finite numbers, got {text!r}")
+    return values
+
+
+def _float(element, tag: str, default: float = float("nan")) -> float:
+    found = element.find(tag) if element is not None else None
+    if found is None or found.text is None:
+        return default
+    return float(found.text)
+
+
+def _friction(collision) -> float | None:
+    """mu of one collision: drake:mu_dynamic (what SAP uses), else drake:mu_static, else
+    SDFormat's surface/friction/ode/mu."""
+    properties = collision.find("drake_proximity_properties")
+    for tag in ("drake_mu_dynamic", "drake_mu_static"):
+        value = _float(properties, tag)
+        if np.isfinite(value):
+            return value
+    value = _float(collision, "surface/friction/ode/mu")
+    return value if np.isfinite(value) else None
+
+
+def _link_facts(link, where: str) -> LinkFacts:
+    inertial = link.find("inertial")
+    mass = inertia = None
+    com = np.zeros(3)
+    if inertial is not None:
+        mass = _float(inertial, "mass")
+        mass = mass if np.isfinite(mass) else None
+        block = inertial.find("inertia")
+        if block is not None:
+            i = {k: _float(block, k, 0.0) for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")}
+            inertia = np.array(
+                [
+                    [i["ixx"], i["ixy"], i["ixz"]],
+                    [i["ixy"], i["iyy"], i["iyz"]],
+                    [i["ixz"], i["iyz"], i["izz"]],
+                ]
+            )
+        if inertial.find("pose") is not None:
+            com = _numbers(inertial.find("pose").text, 6, f"{where} inertial pose")[:3]
+    pose = np.zeros(6)
+    if link.find("pose") is not None:
+        pose = _numbers(link.find("pose").text, 6, f"{where} pose")
+    friction = {}
+    for collision in link.findall("collision"):
+        mu = _friction(collision)
+        if mu is not None:
+            friction[collision.get("name", "")] = mu
+    return LinkFacts(mass, inertia, com, pose, friction)
+
+
+@lru_cache(maxsize=64)
+def _read_sdf_cached(path: str, mtime: float) -> ModelFacts:
+    del mtime  # part of the cache key only: an edited file is read again
+    text = Path(path).read_text()
+    # ElementTree needs declared namespaces; Drake's SDF extensions use an undeclared
+    # "drake:" prefix, so read "drake:x" as the plain tag "drake_x".
+    text = re.sub(r"<(/?)drake:", r"<\1drake_", text)
+    text = re.sub(r"(\s)drake:(\w+=)", r"\1drake_\2", text)
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise GraspInputError(f"{path}: not a valid SDF file: {exc}") from exc
+    model = root.find("model") if root.tag == "sdf" else None
+    if model is None:
+        raise GraspInputError(f"{path}: no <sdf><model> element")
+    links = {
+        link.get("name", ""): _link_facts(link, f"{path} link {link.get('name')!r}")
+        for link in model.findall("link")
+    }
+    joints = {}
+    for joint in model.findall("joint"):
+        limit = joint.find("axis/limit")
+        joints[joint.get("name", "")] = JointFacts(
+            type=joint.get("type", ""),
+            parent=(joint.findtext("parent") or "").strip(),
+            child=(joint.findtext("child") or "").strip(),
+            lower=_float(limit, "lower", -np.inf),
+            upper=_float(limit, "upper", np.inf),
+            effort=_float(limit, "effort", np.inf),
+        )
+    return ModelFacts(Path(path), model.get("name", ""), links, joints)
+
+
+def read_sdf(url_or_path) -> ModelFacts:
+    """The :class:`ModelFacts` of an SDF file (package URL or path; cached per file)."""
+    path = resolve_url(str(url_or_path))
+    return _read_sdf_cached(str(path), path.stat().st_mtime)
+
+
+def link_friction(facts: ModelFacts, link: str) -> float:
+    """The one friction coefficient of a link's collision geometries; GraspInputError if
+    they have none or disagree (drake_grasp models one coefficient per object)."""
+    values = facts.link(link).friction
+    if not values:
+        raise GraspInputError(f"{facts.path}: link {link!r} declares no friction coefficient")
+    distinct = sorted(set(values.values()))
+    if distinct[-1] - distinct[0] > 1e-12:
+        raise GraspInputError(
+            f"{facts.path}: link {link!r} has different friction on its geometries {values}"
+        )
+    return distinct[0]

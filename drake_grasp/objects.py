@@ -1,0 +1,198 @@
+"""The object description: THE one place an object's shape, mass, friction, model and rest pose
+come from.
+
+:func:`load_object` returns a :class:`GraspObject`; everything downstream takes its facts from
+it: the position controllers its ``shape``, the force optimiser its ``friction``,
+``torsional_friction`` and weight (:meth:`GraspObject.weight_wrench`), the simulation its
+``model_url`` (with the mass and the contact friction of object AND fingers set to the
+description's values, see :mod:`drake_grasp.sim.scene`), the reports its name and numbers.
+
+Mass and friction are read from the model file once (SDF ``<mass>``, ``drake:mu_dynamic`` /
+``drake:mu_static``); the keyword overrides of :func:`load_object` replace them everywhere.
+The torsional friction gamma (soft-finger model, thesis 2.4, a length [m]) is not a property
+of Drake's contact model; it is the registered object's value (the thesis' 0.2 m for both
+shipped objects) unless overridden.
+
+Sources: the registered names ``"cube"`` (the thesis cube, edge 0.05 m, 2.0 kg, mu 0.33) and
+``"hexagonal_prism"`` (Fig. 6.1, 1.0 kg, mu 0.33).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from drake_grasp._validation import as_finite_array, as_nonnegative_float, as_positive_float
+from drake_grasp.errors import GraspInputError
+from drake_grasp.geometry.transforms import rotation_from_rpy
+from drake_grasp.mechanics.wrenches import GRAVITY, gravity_wrench
+
+
+@dataclass(frozen=True)
+class _Registered:
+    """A shipped object: its model, the shape matching the model's collision geometry, the
+    pose in which it rests on the table top, gamma and the default closing yaw."""
+
+    model_url: str
+    body_name: str
+    shape: Callable
+    rest_pose: tuple[float, float, float, float, float, float]
+    torsional_friction: float
+    grasp_yaw: float
+
+
+def _cube_shape():
+    from drake_grasp.geometry.shapes import Box
+
+    return Box(0.05)
+
+
+def _prism_shape():
+    from drake_grasp.geometry.shapes import ConvexPolyhedron
+
+    return ConvexPolyhedron.hexagonal_prism()
+
+
+#: The registered objects (models/README_*.md gives each model's geometry and why). Rest poses
+#: put the object on the table top z = 0: the cube's 1 mm corner spheres stand 0.5 mm proud of
+#: its faces; the prism stands on an end cap (O's y axis vertical, roll 90 degrees). The default
+#: closing yaw closes the cube along O's y and the standing prism across its vertical faces.
+REGISTERED = {
+    "cube": _Registered(
+        "package://drake_grasp/cube.sdf", "cube", _cube_shape, (0, 0, 0.0255, 0, 0, 0), 0.2, 0.0
+    ),
+    "hexagonal_prism": _Registered(
+        "package://drake_grasp/hexagonal_prism.sdf",
+        "hexagonal_prism",
+        _prism_shape,
+        (0, 0, 0.0505, math.pi / 2, 0, 0),
+        0.2,
+        math.pi / 2,
+    ),
+}
+
+
+@dataclass(frozen=True, eq=False)
+class GraspObject:
+    """One object to grasp, with every fact the pipeline needs.
+
+    Attributes:
+        name: the object's name (the model's body name for registered objects).
+        shape: the :class:`~drake_grasp.geometry.shapes.Shape` the position controllers use,
+            in O.
+        mass: m [kg].
+        center_of_mass: p_O,com (3,) in O [m] (the origin for the shipped models).
+        friction: mu of the object-finger contact; the simulation sets it on the object's and
+            the fingers' geometries so that Drake's combination 2 mu1 mu2 / (mu1 + mu2) gives
+            exactly this value.
+        torsional_friction: gamma [m] of the soft-finger model (2.4).
+        model_url: the model the simulation loads (``package://`` URL).
+        body_name: the body in that model that is the object.
+        rest_pose: X_WO at rest on the table, [x, y, z, roll, pitch, yaw] [m, rad].
+        grasp_yaw: the palm yaw [rad], about W's z relative to the rest pose, of the default
+            (centred) parallel-jaw grasp.
+    """
+
+    name: str
+    shape: object
+    mass: float
+    center_of_mass: np.ndarray
+    friction: float
+    torsional_friction: float
+    model_url: str
+    body_name: str
+    rest_pose: tuple[float, ...]
+    grasp_yaw: float = 0.0
+
+    def __post_init__(self):
+        object.__setattr__(self, "mass", as_positive_float(self.mass, "mass"))
+        object.__setattr__(self, "friction", as_positive_float(self.friction, "friction"))
+        object.__setattr__(
+            self,
+            "torsional_friction",
+            as_nonnegative_float(self.torsional_friction, "torsional_friction"),
+        )
+        com = as_finite_array(self.center_of_mass, "center_of_mass", (3,))
+        object.__setattr__(self, "center_of_mass", com)
+        pose = as_finite_array(self.rest_pose, "rest_pose", (6,))
+        object.__setattr__(self, "rest_pose", tuple(float(v) for v in pose))
+
+    @property
+    def rest_rotation(self) -> np.ndarray:
+        """R_WO at rest (numpy, Drake's roll-pitch-yaw convention)."""
+        return rotation_from_rpy(*self.rest_pose[3:])
+
+    def weight_wrench(self, gravity: float = GRAVITY) -> np.ndarray:
+        """The weight at the centre of mass, in O at rest: [R_OW (0, 0, -m g); 0]."""
+        return gravity_wrench(self.mass, self.rest_rotation, gravity)
+
+    def two_finger_bound(self, gravity: float = GRAVITY) -> float:
+        """m g / (2 mu): the squeeze per finger a centred horizontal two-finger grasp needs
+        (both contacts on their friction cones' boundary, thesis 4.2)."""
+        return self.mass * gravity / (2.0 * self.friction)
+
+    def with_overrides(self, *, mass=None, friction=None, torsional_friction=None) -> GraspObject:
+        """A copy with the given facts replaced (None keeps the object's own)."""
+        changes = {
+            key: value
+            for key, value in (
+                ("mass", mass),
+                ("friction", friction),
+                ("torsional_friction", torsional_friction),
+            )
+            if value is not None
+        }
+        return replace(self, **changes) if changes else self
+
+
+def load_object(
+    source,
+    *,
+    mass: float | None = None,
+    friction: float | None = None,
+    torsional_friction: float | None = None,
+    scale: float = 1.0,
+) -> GraspObject:
+    """The :class:`GraspObject` named by ``source``, with optional overrides.
+
+    ``source``: a registered name (:data:`REGISTERED`) or a GraspObject (returned with the
+    overrides applied). Mass and friction come from the model file; ``mass``, ``friction`` and
+    ``torsional_friction`` override them for everything downstream. ``scale`` is for meshes
+    given in other units than metres (1.0 for the registered models).
+    """
+    if isinstance(source, GraspObject):
+        base = source
+    else:
+        if not isinstance(source, str) or source not in REGISTERED:
+            raise GraspInputError(
+                f"unknown object {source!r}; registered objects are {sorted(REGISTERED)}"
+            )
+        if as_positive_float(scale, "scale") != 1.0:
+            raise GraspInputError(f"scale applies to mesh files, not to {source!r}")
+        base = _load_registered(source)
+    return base.with_overrides(mass=mass, friction=friction, torsional_friction=torsional_friction)
+
+
+def _load_registered(name: str) -> GraspObject:
+    from drake_grasp.model_files import link_friction, read_sdf
+
+    entry = REGISTERED[name]
+    facts = read_sdf(entry.model_url)
+    link = facts.link(entry.body_name)
+    if link.mass is None:
+        raise GraspInputError(f"{entry.model_url}: link {entry.body_name!r} has no <mass>")
+    return GraspObject(
+        name=name,
+        shape=entry.shape(),
+        mass=link.mass,
+        center_of_mass=link.center_of_mass,
+        friction=link_friction(facts, entry.body_name),
+        torsional_friction=entry.torsional_friction,
+        model_url=entry.model_url,
+        body_name=entry.body_name,
+        rest_pose=entry.rest_pose,
+        grasp_yaw=entry.grasp_yaw,
+    )

@@ -1,0 +1,130 @@
+"""The configuration of a pipeline run and its unit of work."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from drake_grasp._validation import choose
+from drake_grasp.errors import GraspInputError
+from drake_grasp.force.edge_sweep import DEFAULT_EDGES
+from drake_grasp.hands import load_hand
+from drake_grasp.initial.standin import InitialGrasp, InitialPose
+from drake_grasp.objects import load_object
+
+#: The columns every results table starts with, in order (README "Result columns"; more follow).
+RESULT_COLUMNS = (
+    "grasp_id",
+    "status",
+    "force_residual_initial",
+    "force_residual_optimized",
+    "moment_residual_initial",
+    "moment_residual_optimized",
+    "normal_force_initial",
+    "normal_force_force_only",
+    "normal_force_combined",
+    "applied_force_combined",
+    "held_initial",
+    "held_force_only",
+    "held_combined",
+    "slip_combined",
+    "q_msv_initial",
+    "q_msv_optimized",
+    "q_vew_initial",
+    "q_vew_optimized",
+    "q_gii_initial",
+    "q_gii_optimized",
+    "epsilon_initial",
+    "epsilon_optimized",
+    "centroid_distance_initial",
+    "centroid_distance_optimized",
+    "position_iterations",
+    "time_position_opt_s",
+    "time_force_opt_s",
+    "time_total_s",
+)
+
+
+@dataclass
+class PipelineConfig:
+    """Settings of a pipeline run (the ``drake-grasp run`` flags plus the thesis constants).
+
+    ``object`` and ``hand`` name the object and hand descriptions (:func:`drake_grasp.load_object`,
+    :func:`drake_grasp.hands.load_hand`); ``mass``, ``friction`` and ``torsional_friction``
+    override the object's (None: its own; the shipped cube's are the thesis' 2.0 kg, mu = 0.33,
+    gamma = 0.2) for the optimiser and the simulation alike (:meth:`grasp_object`);
+    ``cone``/``edges`` select the force optimiser's friction model for the force columns (exact
+    cones by default; ``edge_sweep`` adds the Table 4.1 columns ``normal_force_pyramid_s<k>``
+    and ``normal_force_exact`` for the initial contacts). ``force_only_model`` picks the
+    optimum that sets the force-only trial's squeeze: ``"pad"`` (the default,
+    :func:`optimize_pad_forces`), ``"points"`` (:func:`optimize_point_forces`, a lower
+    bound) or ``"soft_finger"`` (the thesis' one contact per finger; also used whenever no
+    per-point contacts are known, e.g. contacts files). ``trial_options`` are extra
+    :class:`~drake_grasp.sim.trial.GraspTrial` fields for every trial; ``regrasp_options``
+    those of the regrasp, which only needs the contacts after the closing (no lift, no hold by
+    default).
+    """
+
+    grasps: int = 20
+    seed: int = 0
+    object: str = "cube"
+    out: str | None = "drake_grasp_results"
+    workers: int | None = None
+    resume: bool = False
+    meshcat: bool = False
+    contacts_file: str | None = None
+    poses_file: str | None = None
+    simulate: bool = True
+    hand: str = "parallel_jaw"
+    friction: float | None = None
+    torsional_friction: float | None = None
+    mass: float | None = None
+    safety_margin: float = 0.08
+    cone: str = "lorentz"
+    edges: int = 32
+    objective: str = "seed"
+    edge_sweep: tuple[int, ...] = DEFAULT_EDGES
+    position_controller: str = "switching"
+    force_only_model: str = "pad"
+    centre_on_com: bool = True
+    position_options: dict = field(default_factory=dict)
+    trial_options: dict = field(default_factory=dict)
+    regrasp_options: dict = field(
+        default_factory=lambda: {"lift_height": 0.0, "lift_duration": 0.01, "hold_duration": 0.0}
+    )
+
+    def __post_init__(self):
+        self.grasp_object()
+        load_hand(self.hand)
+        choose(self.cone, "cone", ("lorentz", "pyramid"))
+        choose(self.force_only_model, "force_only_model", ("points", "pad", "soft_finger"))
+        if self.contacts_file and self.poses_file:
+            raise GraspInputError("give either contacts_file or poses_file, not both")
+
+    def grasp_object(self):
+        """The object description with this run's overrides: the one source of the mass,
+        friction and shape every stage uses."""
+        return load_object(
+            self.object,
+            mass=self.mass,
+            friction=self.friction,
+            torsional_friction=self.torsional_friction,
+        )
+
+    def trial_fields(self) -> dict:
+        """The GraspTrial fields every trial of this run shares (object, hand, overrides)."""
+        return {
+            "object": self.object,
+            "hand": self.hand,
+            "mass": self.mass,
+            "friction": self.friction,
+            **self.trial_options,
+        }
+
+
+@dataclass
+class GraspJob:
+    """One unit of work: an initial pose (simulated or kinematic closing) or given contacts."""
+
+    grasp_id: int | str
+    pose: InitialPose | None = None
+    contacts: InitialGrasp | None = None

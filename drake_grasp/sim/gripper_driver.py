@@ -1,0 +1,148 @@
+"""GripperDriver: sets what the gripper does, phase by phase, on a built scene (not a System).
+
+The per-step paths are Drake's C++ primitives so a trial runs at the plant's speed:
+
+* palm: a ``TrajectorySource`` (``palm_trajectory``: q_d and v_d of a minimum-jerk segment
+  between two palm poses, cubic Hermite through 41 exact samples) or, in residual mode, the
+  residual controller's ``gripper_pose`` through a ``MatrixGain`` (v_d = 0), selected by the
+  ``PortSwitch`` ``palm_switch`` feeding the plant's ``desired_state``;
+* fingers: :class:`~drake_grasp.sim.gripper_command.GripperCommand` (position), the
+  ``ConstantVectorSource`` ``squeeze`` (constant squeeze f: u = -f) or the force controller's
+  ``finger_force`` through a ``MatrixGain`` (u = -f), selected by ``finger_switch`` feeding
+  the plant's ``actuation``.
+
+The driver reaches every system by its name in the diagram (the names above), the one way the
+scene's parts are found. Every method takes the ROOT (diagram) context: the switches'
+selectors and the squeeze live there (so Drake's caches are invalidated correctly); the palm
+segment lives in the TrajectorySource.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from drake_grasp.errors import GraspInputError
+
+#: Finger modes of :meth:`GripperDriver.set_fingers`.
+FINGER_POSITION, FINGER_FORCE, FINGER_FORCE_INPUT = 0, 1, 2
+#: Knots per palm segment of the cubic Hermite interpolation of the minimum-jerk blend.
+_SEGMENT_KNOTS = 41
+
+
+def min_jerk(s: float) -> tuple[float, float]:
+    """Minimum-jerk blend sigma(s) = 10 s^3 - 15 s^4 + 6 s^5 and d sigma/ds, s clipped to [0, 1]."""
+    s = min(max(s, 0.0), 1.0)
+    return 10 * s**3 - 15 * s**4 + 6 * s**5, 30 * s**2 - 60 * s**3 + 30 * s**4
+
+
+class GripperDriver:
+    """Palm segments and finger modes of one scene (see the module docstring).
+
+    Args:
+        diagram: the scene's Diagram.
+        hand: its hand description (finger count, force limit).
+        finger_actuators: per finger, its row in the gripper instance's actuation.
+        num_actuators, num_positions: the gripper instance's sizes.
+    """
+
+    def __init__(self, diagram, hand, finger_actuators, num_actuators: int, num_positions: int):
+        self._diagram = diagram
+        self._hand = hand
+        self._rows = [int(r) for r in finger_actuators]
+        self._nu, self._nq = int(num_actuators), int(num_positions)
+        self._segment = (np.zeros(4), np.zeros(4), 0.0, 1.0)
+
+    def _system(self, name: str):
+        return self._diagram.GetSubsystemByName(name)
+
+    def has(self, name: str) -> bool:
+        return self._diagram.HasSubsystemNamed(name)
+
+    def _ctx(self, root, name: str):
+        return self._system(name).GetMyMutableContextFromRoot(root)
+
+    def _select(self, root, switch: str, port: str) -> None:
+        system = self._system(switch)
+        system.get_port_selector_input_port().FixValue(
+            self._ctx(root, switch), system.GetInputPort(port).get_index()
+        )
+
+    def hold(self, root, palm=(0.0, 0.0, 0.0, 0.0), opening=None) -> None:
+        """Hold the palm at ``palm`` and every pad at offset ``opening`` (default the full
+        travel): call this (or the setters below) on a fresh context before simulating, since
+        the switches' selectors are unset until then."""
+        opening = self._hand.finger_travel if opening is None else opening
+        self.set_palm_segment(root, palm, palm, 0.0, 1.0)
+        self.set_fingers(root, FINGER_POSITION, (opening,) * self._hand.num_fingers)
+
+    def set_palm_segment(self, root, start, end, t0: float, t1: float) -> None:
+        """Palm follows sigma((t - t0) / (t1 - t0)) from ``start`` to ``end`` ([x, y, z, yaw]),
+        sigma the minimum-jerk blend, then holds ``end``."""
+        from pydrake.trajectories import PiecewisePolynomial
+
+        start, end = np.asarray(start, float), np.asarray(end, float)
+        t1 = max(float(t1), float(t0) + 1e-6)
+        times = np.linspace(t0, t1, _SEGMENT_KNOTS)
+        blend = np.array([min_jerk((t - t0) / (t1 - t0)) for t in times])
+        q = np.zeros((self._nq, len(times)))
+        v = np.zeros((self._nq, len(times)))
+        q[:4] = start[:, None] + (end - start)[:, None] * blend[:, 0]
+        v[:4] = (end - start)[:, None] * blend[:, 1] / (t1 - t0)
+        trajectory = PiecewisePolynomial.CubicHermite(times, q, v)
+        self._system("palm_trajectory").UpdateTrajectory(trajectory)
+        self._segment = (start, end, float(t0), t1)
+        self._select(root, "palm_switch", "scripted")
+
+    def set_palm_residual(self, root) -> None:
+        """Palm follows the residual controller's ``gripper_pose``."""
+        if not self.has("residual_grasp_controller"):
+            raise GraspInputError("the scene has no residual controller")
+        self._select(root, "palm_switch", "residual")
+
+    def palm_residual_active(self, root) -> bool:
+        if not self.has("residual_grasp_controller"):
+            return False
+        switch = self._system("palm_switch")
+        selector = switch.get_port_selector_input_port().Eval(self._ctx(root, "palm_switch"))
+        return int(selector) == int(switch.GetInputPort("residual").get_index())
+
+    def palm_reference(self, root) -> np.ndarray:
+        """The palm's current desired joint positions [x, y, z, yaw]."""
+        if self.palm_residual_active(root):
+            residual = self._system("residual_grasp_controller")
+            port = residual.GetOutputPort("gripper_pose")
+            return np.array(port.Eval(residual.GetMyContextFromRoot(root)))
+        start, end, t0, t1 = self._segment
+        sigma, _ = min_jerk((root.get_time() - t0) / (t1 - t0))
+        return start + sigma * (end - start)
+
+    def set_fingers(self, root, mode: int, values=(), follow_opening: bool = False):
+        """FINGER_POSITION: pad offsets ``values`` [m] (plus half the residual controller's
+        opening with ``follow_opening``); FINGER_FORCE: squeeze ``values`` [N] per finger
+        (GraspInputError above the hand's force limit: never clipped silently);
+        FINGER_FORCE_INPUT: the force controller's ``finger_force``."""
+        if mode == FINGER_POSITION:
+            command = self._system("gripper_command")
+            command.set_targets(self._ctx(root, "gripper_command"), values, follow_opening)
+            self._select(root, "finger_switch", "position")
+        elif mode == FINGER_FORCE:
+            if len(values) != len(self._rows):
+                raise GraspInputError(f"expected {len(self._rows)} squeeze forces, got {values}")
+            u = np.zeros(self._nu)
+            for row, force in zip(self._rows, values):
+                u[row] = -self._hand.check_squeeze(force)
+            source = self._system("squeeze")
+            source.get_mutable_source_value(self._ctx(root, "squeeze")).SetFromVector(u)
+            self._select(root, "finger_switch", "force")
+        elif mode == FINGER_FORCE_INPUT:
+            if not self.has("grasp_force_controller"):
+                raise GraspInputError("the scene has no force controller")
+            self._select(root, "finger_switch", "controller")
+        else:
+            raise GraspInputError(f"unknown finger mode {mode!r}")
+
+    def commanded_forces(self, root) -> np.ndarray:
+        """The squeeze per finger [N] the plant receives now (-u of the finger actuators)."""
+        switch = self._system("finger_switch")
+        u = switch.get_output_port(0).Eval(switch.GetMyContextFromRoot(root))
+        return -np.array([u[row] for row in self._rows], dtype=float)
