@@ -244,8 +244,8 @@ def closing_contacts(
 
 def initial_grasp_from_trial(result, grasp_id, pose=None) -> InitialGrasp:
     """The measured contacts of a simulated closing: ``result.contacts`` (one
-    ``drake_grasp.sim.contact_sensor.FingerContact`` per finger, read from Drake's contact results after
-    the closing) with the normal forces measured at the end of the trial
+    ``drake_grasp.sim.contact_sensor.FingerContact`` per finger, read from Drake's contact
+    results after the closing) with the normal forces measured at the end of the trial
     (``result.normal_forces``; the contacts' own forces if missing). Raises RuntimeError when
     a finger is not in contact. Each finger's individual contact points (``contact.points``,
     read at the same instant as the summary contacts) go into ``InitialGrasp.points``."""

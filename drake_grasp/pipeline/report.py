@@ -384,12 +384,15 @@ def write_figures(
         ratios = np.column_stack(
             [pd.to_numeric(ok[c], errors="coerce").to_numpy() / exact for _, c in sweep]
         )
-        for line in ratios:
+        finite = np.isfinite(ratios) & (ratios > 0)
+        for line in ratios[finite.any(axis=1)]:
             ax.plot(s_values, line, color="0.7", linewidth=0.8)
-        median = np.nanmedian(np.where(np.isfinite(ratios), ratios, np.nan), axis=0)
-        ax.plot(s_values, median, marker="o", color="#1f77b4", label="median over grasps")
+        if finite.any(axis=0).all():  # a median for every s (no grasp may be feasible)
+            median = np.nanmedian(np.where(finite, ratios, np.nan), axis=0)
+            ax.plot(s_values, median, marker="o", color="#1f77b4", label="median over grasps")
         ax.axhline(1.0, color="k", linestyle="--", label="exact cone")
-        ax.set_yscale("log")
+        if finite.any():
+            ax.set_yscale("log")
         ax.set_ylabel("f_n(pyramid) / f_n(exact)")
         ax.set_title(f"Pyramid vs exact cone, n = {int(np.isfinite(exact).sum())} grasps")
     elif table41 is not None and len(table41):
@@ -400,7 +403,10 @@ def write_figures(
             ax.axhline(float(exact.iloc[0]), color="k", linestyle="--", label="exact cone")
         ax.set_ylabel("optimal normal force per finger [N]")
         ax.set_title("Normal force against s (Table 4.1)")
-    ax.set_xscale("log", base=2)
+    if ax.lines and any(np.isfinite(line.get_xdata()).any() for line in ax.lines):
+        ax.set_xscale("log", base=2)
+    else:
+        ax.text(0.5, 0.5, "no feasible grasp", ha="center", va="center", transform=ax.transAxes)
     ax.set_xlabel("pyramid edges s")
     ax.grid(alpha=0.3)
     if ax.get_legend_handles_labels()[0]:

@@ -15,7 +15,7 @@ The Diagram (every system named; :class:`~drake_grasp.sim.gripper_driver.Gripper
 callers reach them by name, :meth:`Scene.system`)::
 
     palm_trajectory (TrajectorySource) ─┐
-    residual_grasp_controller ─gripper_pose─▶ gripper_pose_gain ─┤ palm_switch ─▶ plant desired_state
+    residual_grasp_controller ─gripper_pose─▶ gripper_pose_gain ─┤ palm_switch ─▶ desired_state
     gripper_command (finger position loop) ─┐
     squeeze (ConstantVectorSource) ─────────┤ finger_switch ─▶ plant actuation (finger forces)
     grasp_force_controller ─finger_force─▶ finger_force_gain ─┘

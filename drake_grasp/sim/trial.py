@@ -165,11 +165,11 @@ class RegraspResult:
 class TrialResult:
     """Outcome of :func:`run_grasp_trial` (see the module docstring for the definitions).
 
-    ``contacts`` is the sensor's ``list[drake_grasp.sim.contact_sensor.FingerContact]`` read at the end
-    of the closing (after the regrasp when the residual controller runs), one per finger;
+    ``contacts`` is the sensor's ``list[drake_grasp.sim.contact_sensor.FingerContact]`` read at
+    the end of the closing (after the regrasp when the residual controller runs), one per finger;
     each carries the finger's individual contact points in ``.points``
-    (:class:`drake_grasp.sim.contact_sensor.ContactPoints`, in the object frame O). Empty if the trial
-    failed before the closing ended.
+    (:class:`drake_grasp.sim.contact_sensor.ContactPoints`, in the object frame O). Empty if the
+    trial failed before the closing ended.
     """
 
     held: bool
