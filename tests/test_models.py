@@ -19,7 +19,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from drake_grasp.geometry.shapes import ConvexPolyhedron
 from drake_grasp.hands import load_hand
-from drake_grasp.objects import REGISTERED
+from drake_grasp.objects import REGISTERED, load_object
 from drake_grasp.sim.scene import (
     TABLE_URL,
     SceneConfig,
@@ -91,7 +91,8 @@ def test_cube_box_and_feet_geometry():
     inspector = scene_graph.model_inspector()
     ids = plant.GetCollisionGeometriesForBody(plant.GetBodyByName("cube"))
     boxes = [inspector.GetShape(i) for i in ids if type(inspector.GetShape(i)).__name__ == "Box"]
-    assert len(boxes) == 1 and np.allclose(boxes[0].size(), 0.05)
+    # The registry's shape (what the controllers use) is the SDF's collision box.
+    assert len(boxes) == 1 and np.allclose(boxes[0].size(), load_object("cube").shape.size)
     feet = [i for i in ids if type(inspector.GetShape(i)).__name__ == "Sphere"]
     # Eight corner feet whose lowest points stand 0.5 mm below the box's faces.
     corners = np.array([inspector.GetPoseInFrame(i).translation() for i in feet])
@@ -103,7 +104,8 @@ def test_cube_box_and_feet_geometry():
 def test_hexagonal_prism_matches_the_shape_model():
     _, plant, scene_graph, _ = load(OBJECT_URLS["hexagonal_prism"])
     body = plant.GetBodyByName("hexagonal_prism")
-    shape = ConvexPolyhedron.hexagonal_prism()
+    shape = load_object("hexagonal_prism").shape  # the registry's shape is the SDF's hull
+    assert isinstance(shape, ConvexPolyhedron)
     obj = models_directory() / "hexagonal_prism.obj"
     vertices = np.array(
         [

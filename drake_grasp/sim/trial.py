@@ -1,5 +1,5 @@
 """Simulated grasp trials: approach and close, optional regrasp, optional force control, lift,
-hold, optional disturbance (issue 4, section 4).
+hold, optional disturbance (docs/simulation.md).
 
 A trial builds the scene of :mod:`drake_grasp.sim.scene` and advances a Simulator phase by phase in
 chunks of ``log_period``; after every chunk it records the logs and checks the physics (NaN
