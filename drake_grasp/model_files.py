@@ -83,16 +83,35 @@ def resolve_url(url: str) -> Path:
 
 
 @dataclass(frozen=True)
+class GeometryFacts:
+    """One collision or visual geometry of a link: its name, pose in the link frame
+    [x, y, z, roll, pitch, yaw], kind (``box``, ``cylinder``, ``sphere``, ``mesh``), sizes
+    (``size`` (3,), ``radius``, ``length``) and, for a mesh, its URI and scale (3,)."""
+
+    name: str
+    pose: np.ndarray
+    kind: str
+    size: np.ndarray | None = None
+    radius: float | None = None
+    length: float | None = None
+    uri: str | None = None
+    scale: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
 class LinkFacts:
     """What an SDF link says: mass [kg], inertia about its centre of mass (3, 3) [kg m^2]
     and centre of mass in the link frame [m], the pose of the link frame in the model
-    [x, y, z, roll, pitch, yaw], and the friction of each collision geometry (by name)."""
+    [x, y, z, roll, pitch, yaw], the friction of each collision geometry (by name) and its
+    collision and visual geometries."""
 
     mass: float | None
     inertia: np.ndarray | None
     center_of_mass: np.ndarray
     pose: np.ndarray
     friction: dict[str, float] = field(default_factory=dict)
+    collisions: tuple[GeometryFacts, ...] = ()
+    visuals: tuple[GeometryFacts, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -180,7 +199,44 @@ def _link_facts(link, where: str) -> LinkFacts:
         mu = _friction(collision)
         if mu is not None:
             friction[collision.get("name", "")] = mu
-    return LinkFacts(mass, inertia, com, pose, friction)
+    collisions = tuple(
+        g for g in (_geometry(c, where) for c in link.findall("collision")) if g is not None
+    )
+    visuals = tuple(
+        g for g in (_geometry(v, where) for v in link.findall("visual")) if g is not None
+    )
+    return LinkFacts(mass, inertia, com, pose, friction, collisions, visuals)
+
+
+def _geometry(element, where: str) -> GeometryFacts | None:
+    """The geometry of a <collision> or <visual> (None for kinds we do not read)."""
+    name = element.get("name", "")
+    pose = np.zeros(6)
+    if element.find("pose") is not None:
+        pose = _numbers(element.find("pose").text, 6, f"{where} {name!r} pose")
+    geometry = element.find("geometry")
+    if geometry is None:
+        return None
+    if geometry.find("box") is not None:
+        size = _numbers(geometry.findtext("box/size"), 3, f"{where} {name!r} box size")
+        return GeometryFacts(name, pose, "box", size=size)
+    if geometry.find("cylinder") is not None:
+        return GeometryFacts(
+            name,
+            pose,
+            "cylinder",
+            radius=_float(geometry, "cylinder/radius"),
+            length=_float(geometry, "cylinder/length"),
+        )
+    if geometry.find("sphere") is not None:
+        return GeometryFacts(name, pose, "sphere", radius=_float(geometry, "sphere/radius"))
+    if geometry.find("mesh") is not None:
+        scale = np.ones(3)
+        if geometry.find("mesh/scale") is not None:
+            scale = _numbers(geometry.findtext("mesh/scale"), 3, f"{where} {name!r} scale")
+        uri = (geometry.findtext("mesh/uri") or "").strip()
+        return GeometryFacts(name, pose, "mesh", uri=uri, scale=scale)
+    return None
 
 
 @lru_cache(maxsize=64)
@@ -220,6 +276,54 @@ def read_sdf(url_or_path) -> ModelFacts:
     """The :class:`ModelFacts` of an SDF file (package URL or path; cached per file)."""
     path = resolve_url(str(url_or_path))
     return _read_sdf_cached(str(path), path.stat().st_mtime)
+
+
+def resolve_relative(uri: str, model_path: Path) -> Path:
+    """A geometry URI of a model file as a local path (package URLs, or relative to the
+    model file's folder)."""
+    if uri.startswith(("package://", "file://")):
+        return resolve_url(uri)
+    path = (model_path.parent / uri).resolve()
+    if not path.is_file():
+        raise GraspInputError(f"{model_path}: mesh {uri!r} not found ({path})")
+    return path
+
+
+def pose_matrix(pose6) -> np.ndarray:
+    """The 4x4 transform of [x, y, z, roll, pitch, yaw] (Drake's roll-pitch-yaw)."""
+    from drake_grasp.geometry.transforms import rotation_from_rpy
+
+    pose = np.asarray(pose6, dtype=float)
+    matrix = np.eye(4)
+    matrix[:3, :3] = rotation_from_rpy(*pose[3:])
+    matrix[:3, 3] = pose[:3]
+    return matrix
+
+
+def geometry_points(geometry: GeometryFacts, model_path: Path | None = None) -> np.ndarray:
+    """Points bounding a geometry in its link frame: a box's corners, a cylinder's rims
+    (64 points each), a sphere's six extreme points, a mesh's vertices (read with trimesh)."""
+    if geometry.kind == "box":
+        half = 0.5 * geometry.size
+        local = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+        local = local * half
+    elif geometry.kind == "cylinder":
+        angles = np.linspace(0.0, 2 * np.pi, 64, endpoint=False)
+        ring = np.column_stack([np.cos(angles), np.sin(angles)]) * geometry.radius
+        local = np.vstack(
+            [np.column_stack([ring, np.full(64, s * 0.5 * geometry.length)]) for s in (-1, 1)]
+        )
+    elif geometry.kind == "sphere":
+        local = np.vstack([np.eye(3), -np.eye(3)]) * geometry.radius
+    else:
+        import trimesh
+
+        if model_path is None:
+            raise GraspInputError(f"mesh geometry {geometry.name!r} needs its model's path")
+        mesh = trimesh.load(str(resolve_relative(geometry.uri, model_path)), force="mesh")
+        local = np.asarray(mesh.vertices, dtype=float) * geometry.scale
+    X = pose_matrix(geometry.pose)
+    return local @ X[:3, :3].T + X[:3, 3]
 
 
 def link_friction(facts: ModelFacts, link: str) -> float:

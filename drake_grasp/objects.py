@@ -13,8 +13,24 @@ The torsional friction gamma (soft-finger model, thesis 2.4, a length [m]) is no
 of Drake's contact model; it is the registered object's value (the thesis' 0.2 m for both
 shipped objects) unless overridden.
 
-Sources: the registered names ``"cube"`` (the thesis cube, edge 0.05 m, 2.0 kg, mu 0.33) and
-``"hexagonal_prism"`` (Fig. 6.1, 1.0 kg, mu 0.33).
+Sources:
+
+* the registered names ``"cube"`` (the thesis cube, edge 0.05 m, 2.0 kg, mu 0.33) and
+  ``"hexagonal_prism"`` (Fig. 6.1, 1.0 kg, mu 0.33);
+* an SDF file or a ``package://`` URL of one (e.g. Drake's YCB objects,
+  ``package://drake_models/ycb/006_mustard_bottle.sdf``): mass, centre of mass and friction
+  from the file (mu :data:`DEFAULT_FRICTION` when it declares none, ``friction_source`` says
+  so), the shape from its visual mesh (the real surface; the collision proxy otherwise), the
+  simulation loads the file itself (its own collision geometry);
+* a mesh file (OBJ, STL, PLY, glTF/GLB): needs ``mass`` (or ``density``); O is the mesh frame
+  shifted to its centre of mass; inertia from the mesh when it is watertight, else from its
+  convex hull (``mass_properties_from``); the simulation gets a generated SDF whose collision
+  geometry is the mesh's convex hull (point contact).
+
+Rest pose of a file's object (the registered ones carry their own): standing on the table top
+with its longest bounding-box axis vertical and its shortest one along the closing axis of
+the default grasp (the parallel jaw's stroke is 8 cm; most objects fit only across their
+thinnest side).
 """
 
 from __future__ import annotations
@@ -22,6 +38,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import numpy as np
 
@@ -106,6 +123,9 @@ class GraspObject:
     body_name: str
     rest_pose: tuple[float, ...]
     grasp_yaw: float = 0.0
+    friction_source: str = "model"
+    mass_properties_from: str = "model"
+    inertia: np.ndarray | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "mass", as_positive_float(self.mass, "mass"))
@@ -155,25 +175,58 @@ def load_object(
     friction: float | None = None,
     torsional_friction: float | None = None,
     scale: float = 1.0,
+    density: float | None = None,
 ) -> GraspObject:
     """The :class:`GraspObject` named by ``source``, with optional overrides.
 
-    ``source``: a registered name (:data:`REGISTERED`) or a GraspObject (returned with the
-    overrides applied). Mass and friction come from the model file; ``mass``, ``friction`` and
-    ``torsional_friction`` override them for everything downstream. ``scale`` is for meshes
-    given in other units than metres (1.0 for the registered models).
+    ``source``: a registered name (:data:`REGISTERED`), an SDF file or ``package://`` URL, a
+    mesh file (module docstring) or a GraspObject (returned with the overrides applied). Mass
+    and friction come from the model file; ``mass``, ``friction`` and ``torsional_friction``
+    override them for everything downstream. ``scale`` multiplies a mesh file's coordinates
+    (for files not in metres); ``density`` [kg/m^3] gives a bare mesh its mass.
     """
     if isinstance(source, GraspObject):
         base = source
-    else:
-        if not isinstance(source, str) or source not in REGISTERED:
-            raise GraspInputError(
-                f"unknown object {source!r}; registered objects are {sorted(REGISTERED)}"
-            )
+    elif isinstance(source, str) and source in REGISTERED:
         if as_positive_float(scale, "scale") != 1.0:
             raise GraspInputError(f"scale applies to mesh files, not to {source!r}")
         base = _load_registered(source)
+    elif isinstance(source, (str, Path)) and _looks_like_file(str(source)):
+        from drake_grasp.object_files import load_mesh_object, load_model_object
+
+        text = str(source)
+        suffix = Path(text).suffix.lower()
+        if suffix in MESH_SUFFIXES:
+            base = load_mesh_object(text, mass=mass, density=density, scale=scale)
+        elif suffix == ".sdf":
+            if as_positive_float(scale, "scale") != 1.0:
+                raise GraspInputError(f"scale applies to mesh files, not to {text!r}")
+            base = load_model_object(text, mass=mass)
+        else:
+            raise GraspInputError(
+                f"{text!r}: unknown object file type {suffix!r}; expected .sdf or a mesh "
+                f"({', '.join(MESH_SUFFIXES)})"
+            )
+    else:
+        raise GraspInputError(
+            f"unknown object {source!r}; registered objects are {sorted(REGISTERED)}, or give "
+            "an SDF or mesh file or a package:// URL"
+        )
     return base.with_overrides(mass=mass, friction=friction, torsional_friction=torsional_friction)
+
+
+#: Mesh files load_object reads (with trimesh).
+MESH_SUFFIXES = (".obj", ".stl", ".ply", ".gltf", ".glb")
+#: mu of an object whose model declares none (plastic or cardboard on a rubber pad, about 0.5).
+DEFAULT_FRICTION = 0.5
+#: gamma [m] of a file's object (the soft-finger model's torsion |tau_n| <= gamma f_n): what the
+#: simulated 2 x 2-sphere pads can give, about mu x 11 mm at mu = 0.5, not the thesis' 0.2 m
+#: (large even for its 5 cm cube; README "Where we differ").
+DEFAULT_TORSIONAL_FRICTION = 0.005
+
+
+def _looks_like_file(text: str) -> bool:
+    return text.startswith(("package://", "file://")) or Path(text).suffix != ""
 
 
 def _load_registered(name: str) -> GraspObject:

@@ -404,12 +404,19 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
 
     X_WO = object_pose_transform(scene_config.rest_pose())
     p_WF, yaw = _initial_pad_pose(trial, X_WO, grasp_object.grasp_yaw)
+    half_width = _closing_half_width(grasp_object, X_WO, p_WF, yaw)
+    if half_width >= hand.finger_travel:
+        raise GraspInputError(
+            f"the {hand.name} cannot open for this grasp: the object is "
+            f"{2 * half_width:.4f} m wide along the closing axis, the fingers open to "
+            f"{2 * hand.finger_travel:.4f} m"
+        )
     residual_factory = None
     if trial.use_residual_controller:
         from drake_grasp.sim.residual_controller import ParallelJawGeometry, ResidualGraspController
 
         geometry = ParallelJawGeometry(p_PF=hand.p_PF, reference_yaw=yaw)
-        expected = _expected_contacts(trial, grasp_object, X_WO, p_WF, yaw)
+        expected = _expected_contacts(trial, X_WO, p_WF, yaw, half_width)
 
         def residual_factory():
             return ResidualGraspController(
@@ -425,7 +432,6 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
     driver, root = scene.driver, runner.root
     grasp_q = hand.palm_pose_for_midpoint(p_WF, yaw)
     above_q = grasp_q + np.array([0.0, 0.0, trial.approach_height, 0.0])
-    half_width = _closing_half_width(grasp_object, X_WO, p_WF, yaw)
     open_q = min(half_width + trial.opening_clearance, hand.finger_travel)
 
     plant, pctx = scene.plant, runner.plant_context
@@ -537,14 +543,13 @@ def _closing_half_width(grasp_object, X_WO, p_WF, yaw: float) -> float:
     return max(ray_exit(shape, c, a), ray_exit(shape, c, -a))
 
 
-def _expected_contacts(trial: GraspTrial, grasp_object, X_WO, p_WF, yaw: float) -> np.ndarray:
+def _expected_contacts(trial: GraspTrial, X_WO, p_WF, yaw: float, half: float) -> np.ndarray:
     """Where the pads will first touch (2 x 3, in O): p_WF -+ the closing half-width along
     the closing axis P_y, finger 1 (left, +P_y) first; a kinematic guess replaced by the
     measured contacts when the regrasp starts."""
     if trial.contact_targets is not None:
         return np.asarray(trial.contact_targets, dtype=float)
     y_W = _closing_axis_W(yaw)
-    half = _closing_half_width(grasp_object, X_WO, p_WF, yaw)
     X_OW = X_WO.inverse()
     return np.array([X_OW @ (p_WF + half * y_W), X_OW @ (p_WF - half * y_W)])
 

@@ -1,0 +1,205 @@
+"""Objects from files: SDF models (and ``package://`` URLs of them) and bare meshes.
+
+:func:`drake_grasp.load_object` calls these for a path or URL; the module docstring of
+:mod:`drake_grasp.objects` says where each fact comes from.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from drake_grasp._validation import as_positive_float
+from drake_grasp.errors import GraspInputError
+from drake_grasp.model_files import (
+    geometry_points,
+    link_friction,
+    pose_matrix,
+    read_sdf,
+    resolve_relative,
+    resolve_url,
+)
+from drake_grasp.objects import DEFAULT_FRICTION, DEFAULT_TORSIONAL_FRICTION, GraspObject
+
+#: Largest plausible object extent [m]: a mesh in millimetres read as metres is 1000x too big.
+MAX_EXTENT = 2.0
+
+
+def standing_rest_pose(points: np.ndarray) -> tuple[tuple[float, ...], float]:
+    """The rest pose X_WO [x, y, z, roll, pitch, yaw] that stands the object on the table top
+    (z = 0) with the longest axis of its bounding box (of ``points``, in O) vertical and the
+    shortest along W's y (the default closing axis: grasp yaw 0), and that yaw."""
+    from pydrake.math import RollPitchYaw, RotationMatrix
+
+    extent = np.ptp(points, axis=0)
+    order = np.argsort(extent)  # shortest, middle, longest
+    R_OW = np.zeros((3, 3))  # columns: W's x, y, z axes in O
+    R_OW[order[1], 0] = 1.0
+    R_OW[order[0], 1] = 1.0
+    R_OW[order[2], 2] = 1.0
+    if np.linalg.det(R_OW) < 0:
+        R_OW[:, 0] *= -1.0
+    R_WO = R_OW.T
+    z = -float((points @ R_WO.T)[:, 2].min())
+    rpy = RollPitchYaw(RotationMatrix(R_WO)).vector()
+    return (0.0, 0.0, z, *(float(a) for a in rpy)), 0.0
+
+
+def _check_extent(points: np.ndarray, where: str) -> None:
+    extent = float(np.ptp(points, axis=0).max())
+    if not extent <= MAX_EXTENT:
+        raise GraspInputError(
+            f"{where}: the object is {extent:.3g} m across (more than {MAX_EXTENT} m): wrong "
+            "units? (give scale=, e.g. 0.001 for a mesh in millimetres)"
+        )
+
+
+def load_model_object(url: str, *, mass: float | None = None) -> GraspObject:
+    """The object of an SDF model file (one link with an inertial; the heaviest if several)."""
+    from drake_grasp.geometry.mesh import MeshShape
+
+    path = resolve_url(url)
+    facts = read_sdf(url)
+    links = [(name, link) for name, link in facts.links.items() if link.mass is not None]
+    if not links:
+        raise GraspInputError(f"{url!r}: no link with an <inertial><mass>")
+    name, link = max(links, key=lambda item: item[1].mass)
+    if link.mass is None and mass is None:
+        raise GraspInputError(f"{url!r}: link {name!r} has no mass; give mass=")
+    collisions = [g for g in link.collisions if not (g.kind == "sphere" and g.radius < 1e-5)]
+    if not collisions:
+        raise GraspInputError(f"{url!r}: link {name!r} has no collision geometry")
+    points = np.vstack([geometry_points(g, path) for g in collisions])
+    _check_extent(points, repr(url))
+    meshes = [g for g in link.visuals if g.kind == "mesh"]
+    if meshes:  # the real surface
+        visual = meshes[0]
+        shape = MeshShape.from_file(
+            resolve_relative(visual.uri, path),
+            scale=float(visual.scale[0]),
+            transform=pose_matrix(visual.pose),
+        )
+    elif len(collisions) == 1 and collisions[0].kind == "box":
+        from drake_grasp.geometry.shapes import ConvexPolyhedron
+
+        shape = ConvexPolyhedron(geometry_points(collisions[0]))
+    else:
+        raise GraspInputError(f"{url!r}: no visual mesh and no single collision box for the shape")
+    try:
+        friction, source = link_friction(facts, name), "model"
+    except GraspInputError:
+        friction, source = DEFAULT_FRICTION, "default"
+    rest_pose, grasp_yaw = standing_rest_pose(points)
+    return GraspObject(
+        name=facts.model_name or name,
+        shape=shape,
+        mass=link.mass,
+        center_of_mass=link.center_of_mass,
+        friction=friction,
+        torsional_friction=DEFAULT_TORSIONAL_FRICTION,
+        model_url=str(url),
+        body_name=name,
+        rest_pose=rest_pose,
+        grasp_yaw=grasp_yaw,
+        friction_source=source,
+        inertia=link.inertia,
+    )
+
+
+def load_mesh_object(
+    path: str, *, mass: float | None = None, density: float | None = None, scale: float = 1.0
+) -> GraspObject:
+    """The object of a bare mesh file (module docstring of :mod:`drake_grasp.objects`)."""
+    from drake_grasp.geometry.mesh import MeshShape
+
+    file = Path(path)
+    raw = MeshShape.from_file(file, scale=scale)
+    _check_extent(raw.vertices, repr(str(path)))
+    if mass is None and density is None:
+        raise GraspInputError(f"{str(path)!r}: a bare mesh needs mass= (kg) or density= (kg/m^3)")
+    if mass is None:
+        mass = as_positive_float(density, "density") * raw.volume
+    mass = as_positive_float(mass, "mass")
+    # O: the mesh frame shifted to the centre of mass.
+    shift = np.eye(4)
+    shift[:3, 3] = -raw.center_of_mass
+    shape = MeshShape.from_file(file, scale=scale, transform=shift)
+    rest_pose, grasp_yaw = standing_rest_pose(shape.vertices)
+    inertia = shape.inertia(mass)
+    url = _write_mesh_model(file.stem, shape, mass, inertia, DEFAULT_FRICTION)
+    return GraspObject(
+        name=file.stem,
+        shape=shape,
+        mass=mass,
+        center_of_mass=np.zeros(3),
+        friction=DEFAULT_FRICTION,
+        torsional_friction=DEFAULT_TORSIONAL_FRICTION,
+        model_url=url,
+        body_name=_body_name(file.stem),
+        rest_pose=rest_pose,
+        grasp_yaw=grasp_yaw,
+        friction_source="default",
+        mass_properties_from=shape.mass_properties_from,
+        inertia=inertia,
+    )
+
+
+def _body_name(stem: str) -> str:
+    return "".join(c if c.isalnum() else "_" for c in stem) or "mesh"
+
+
+def _write_mesh_model(stem: str, shape, mass: float, inertia: np.ndarray, friction: float) -> str:
+    """An SDF for a bare mesh: its convex hull (OBJ) as point-contact collision and visual,
+    the mesh's mass and inertia, written once per content into a cache folder."""
+    import trimesh
+
+    hull = trimesh.Trimesh(shape.vertices, shape.faces, process=False).convex_hull
+    body = _body_name(stem)
+    ixx, iyy, izz = np.diag(inertia)
+    ixy, ixz, iyz = inertia[0, 1], inertia[0, 2], inertia[1, 2]
+    key = hashlib.sha1(
+        np.ascontiguousarray(hull.vertices).tobytes() + f"{mass!r}{friction!r}".encode()
+    ).hexdigest()[:16]
+    folder = (
+        Path(
+            os.environ.get("DRAKE_GRASP_CACHE", Path(tempfile.gettempdir()) / "drake_grasp_models")
+        )
+        / f"{body}_{key}"
+    )
+    sdf = folder / f"{body}.sdf"
+    if not sdf.is_file():
+        folder.mkdir(parents=True, exist_ok=True)
+        hull.export(str(folder / "hull.obj"))
+        proximity = (
+            "<drake:proximity_properties><drake:point_contact_stiffness>200000"
+            "</drake:point_contact_stiffness><drake:hunt_crossley_dissipation>20"
+            "</drake:hunt_crossley_dissipation><drake:relaxation_time>0.002"
+            f"</drake:relaxation_time><drake:mu_static>{friction}</drake:mu_static>"
+            f"<drake:mu_dynamic>{friction}</drake:mu_dynamic></drake:proximity_properties>"
+        )
+        text = f"""<?xml version="1.0"?>
+<!-- Generated by drake_grasp.load_object from {stem}: convex hull collision. -->
+<sdf version="1.9">
+  <model name="{body}">
+    <link name="{body}">
+      <inertial>
+        <mass>{mass!r}</mass>
+        <inertia><ixx>{ixx!r}</ixx><iyy>{iyy!r}</iyy><izz>{izz!r}</izz><ixy>{ixy!r}</ixy><ixz>{ixz!r}</ixz><iyz>{iyz!r}</iyz></inertia>
+      </inertial>
+      <visual name="visual"><geometry><mesh><uri>hull.obj</uri></mesh></geometry></visual>
+      <collision name="hull">
+        <geometry><mesh><uri>hull.obj</uri><drake:declare_convex/></mesh></geometry>
+        {proximity}
+      </collision>
+    </link>
+  </model>
+</sdf>
+"""
+        partial = sdf.with_suffix(".tmp")
+        partial.write_text(text)
+        partial.replace(sdf)
+    return "file://" + str(sdf.resolve())
