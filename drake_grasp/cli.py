@@ -61,7 +61,19 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--grasps", type=_positive_int, default=20, help="number of grasps (20)")
     run.add_argument("--seed", type=_nonnegative_int, default=0, help="sampler seed (0)")
-    run.add_argument("--object", default="cube", help="object name (cube, hexagonal_prism)")
+    run.add_argument(
+        "--object",
+        default="cube",
+        help="a registered name (cube, hexagonal_prism), an SDF or mesh file, or a package:// URL",
+    )
+    run.add_argument(
+        "--scale", type=_positive_float, default=1.0, help="mesh units to metres (e.g. 0.001)"
+    )
+    run.add_argument(
+        "--models-path",
+        default=None,
+        help="a local copy of Drake's drake_models package (sets DRAKE_MODELS_PATH)",
+    )
     run.add_argument("--hand", default="parallel_jaw", help="hand name (parallel_jaw)")
     run.add_argument(
         "--friction", type=_positive_float, default=None, help="mu (default: the object's)"
@@ -152,7 +164,12 @@ def _run(args) -> int:
 
 
 def _run_config(args, PipelineConfig):
+    if args.models_path:
+        import os
+
+        os.environ["DRAKE_MODELS_PATH"] = str(args.models_path)
     return PipelineConfig(
+        scale=args.scale,
         grasps=args.grasps,
         seed=args.seed,
         object=args.object,

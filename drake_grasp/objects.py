@@ -38,6 +38,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -187,32 +188,44 @@ def load_object(
     """
     if isinstance(source, GraspObject):
         base = source
-    elif isinstance(source, str) and source in REGISTERED:
-        if as_positive_float(scale, "scale") != 1.0:
-            raise GraspInputError(f"scale applies to mesh files, not to {source!r}")
-        base = _load_registered(source)
-    elif isinstance(source, (str, Path)) and _looks_like_file(str(source)):
-        from drake_grasp.object_files import load_mesh_object, load_model_object
-
-        text = str(source)
-        suffix = Path(text).suffix.lower()
-        if suffix in MESH_SUFFIXES:
-            base = load_mesh_object(text, mass=mass, density=density, scale=scale)
-        elif suffix == ".sdf":
-            if as_positive_float(scale, "scale") != 1.0:
-                raise GraspInputError(f"scale applies to mesh files, not to {text!r}")
-            base = load_model_object(text, mass=mass)
-        else:
-            raise GraspInputError(
-                f"{text!r}: unknown object file type {suffix!r}; expected .sdf or a mesh "
-                f"({', '.join(MESH_SUFFIXES)})"
-            )
+    elif isinstance(source, str | Path):
+        scale = as_positive_float(scale, "scale")
+        if density is not None:
+            density = as_positive_float(density, "density")
+        # A bare mesh needs its mass (or density) to build its model; others take it after.
+        needs_mass = Path(str(source)).suffix.lower() in MESH_SUFFIXES
+        base = _load_source(str(source), scale, mass if needs_mass else None, density)
     else:
+        raise GraspInputError(f"unknown object {source!r}: give a name, a file or a URL")
+    return base.with_overrides(mass=mass, friction=friction, torsional_friction=torsional_friction)
+
+
+@lru_cache(maxsize=32)
+def _load_source(text: str, scale: float, mass: float | None, density: float | None):
+    """The description of a registered name or file, built once per process (a mesh's
+    spatial index and a generated model are not rebuilt for every trial)."""
+    if text in REGISTERED:
+        if scale != 1.0:
+            raise GraspInputError(f"scale applies to mesh files, not to {text!r}")
+        return _load_registered(text)
+    if not _looks_like_file(text):
         raise GraspInputError(
-            f"unknown object {source!r}; registered objects are {sorted(REGISTERED)}, or give "
+            f"unknown object {text!r}; registered objects are {sorted(REGISTERED)}, or give "
             "an SDF or mesh file or a package:// URL"
         )
-    return base.with_overrides(mass=mass, friction=friction, torsional_friction=torsional_friction)
+    from drake_grasp.object_files import load_mesh_object, load_model_object
+
+    suffix = Path(text).suffix.lower()
+    if suffix in MESH_SUFFIXES:
+        return load_mesh_object(text, mass=mass, density=density, scale=scale)
+    if suffix == ".sdf":
+        if scale != 1.0:
+            raise GraspInputError(f"scale applies to mesh files, not to {text!r}")
+        return load_model_object(text)
+    raise GraspInputError(
+        f"{text!r}: unknown object file type {suffix!r}; expected .sdf or a mesh "
+        f"({', '.join(MESH_SUFFIXES)})"
+    )
 
 
 #: Mesh files load_object reads (with trimesh).

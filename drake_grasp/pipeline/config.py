@@ -75,6 +75,8 @@ class PipelineConfig:
     poses_file: str | None = None
     simulate: bool = True
     hand: str = "parallel_jaw"
+    #: Mesh units to metres for a mesh-file object.
+    scale: float = 1.0
     friction: float | None = None
     torsional_friction: float | None = None
     mass: float | None = None
@@ -108,6 +110,7 @@ class PipelineConfig:
             mass=self.mass,
             friction=self.friction,
             torsional_friction=self.torsional_friction,
+            scale=self.scale,
         )
 
     def trial_fields(self) -> dict:
@@ -115,6 +118,7 @@ class PipelineConfig:
         return {
             "object": self.object,
             "hand": self.hand,
+            "scale": self.scale,
             "mass": self.mass,
             "friction": self.friction,
             **self.trial_options,

@@ -129,6 +129,8 @@ class SceneConfig:
 
     object: str = "cube"
     hand: str = "parallel_jaw"
+    #: Mesh units to metres, for a mesh-file ``object``.
+    scale: float = 1.0
     mass: float | None = None
     friction: float | None = None
     object_pose: list[float] | None = None
@@ -147,7 +149,7 @@ class SceneConfig:
         """The object description with this config's overrides."""
         from drake_grasp.objects import load_object
 
-        return load_object(self.object, mass=self.mass, friction=self.friction)
+        return load_object(self.object, mass=self.mass, friction=self.friction, scale=self.scale)
 
     def rest_pose(self) -> list[float]:
         """``object_pose`` or the object's rest pose."""

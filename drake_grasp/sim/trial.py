@@ -78,6 +78,8 @@ class GraspTrial:
 
     object: str = "cube"
     hand: str = "parallel_jaw"
+    #: Mesh units to metres, for a mesh-file ``object``.
+    scale: float = 1.0
     friction: float | None = None
     mass: float | None = None
     initial_gripper_pose: list[float] | None = None
@@ -148,7 +150,7 @@ class GraspTrial:
         """The object description with this trial's overrides."""
         from drake_grasp.objects import load_object
 
-        return load_object(self.object, mass=self.mass, friction=self.friction)
+        return load_object(self.object, mass=self.mass, friction=self.friction, scale=self.scale)
 
 
 @dataclass
@@ -379,6 +381,7 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
     scene_config = SceneConfig(
         object=trial.object,
         hand=trial.hand,
+        scale=trial.scale,
         mass=trial.mass,
         friction=trial.friction,
         time_step=trial.time_step,
