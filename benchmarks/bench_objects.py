@@ -1,0 +1,93 @@
+"""Drake's YCB objects end to end: the pipeline on each, a few stand-in grasps per object.
+
+For every SDF in ``$DRAKE_MODELS_PATH/ycb`` (default ``../shared/drake_models``): load it with
+``load_object("package://drake_models/ycb/<name>.sdf")`` (mass from the SDF, default mu 0.5,
+shape = the visual mesh, simulation = the SDF's own collision geometry), run the pipeline on
+``--grasps`` stand-in grasps (simulated) and report per object: grasps ok, held initially and
+after optimisation (combined), combined optimum against m g / (2 mu), the combined squeeze
+against the initial one, and CPU per grasp.
+
+Usage: ``python benchmarks/bench_objects.py [--grasps 3] [--workers 2]``; writes the section
+``## objects`` of benchmarks/RESULTS.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+SECTION = "## objects"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--grasps", type=int, default=3)
+    parser.add_argument("--workers", type=int, default=2)
+    args = parser.parse_args()
+    models = Path(
+        os.environ.setdefault("DRAKE_MODELS_PATH", str(HERE.parents[1] / "shared" / "drake_models"))
+    )
+    from bench_layout import write_section
+
+    from drake_grasp import PipelineConfig, load_object, run_pipeline
+
+    rows = []
+    started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+    for sdf in sorted((models / "ycb").glob("*.sdf")):
+        url = f"package://drake_models/ycb/{sdf.name}"
+        obj = load_object(url)
+        with tempfile.TemporaryDirectory() as out:
+            config = PipelineConfig(
+                grasps=args.grasps, object=url, out=out, workers=args.workers, seed=0
+            )
+            frame = run_pipeline(config)
+        ok = frame[frame["status"] == "ok"]
+        bound = obj.two_finger_bound()
+        rows.append(
+            {
+                "object": sdf.stem,
+                "mass": obj.mass,
+                "ok": f"{len(ok)}/{len(frame)}",
+                "held_initial": int(ok["held_initial"].fillna(False).astype(bool).sum()),
+                "held_combined": int(ok["held_combined"].fillna(False).astype(bool).sum()),
+                "combined_over_bound": float((ok["normal_force_combined"] / bound).mean())
+                if len(ok)
+                else float("nan"),
+                "squeeze_ratio": float((ok["squeeze_combined"] / ok["squeeze_initial"]).max())
+                if len(ok)
+                else float("nan"),
+                "cpu_s": float(frame["cpu_time_s"].mean()),
+                "failures": "; ".join(sorted(set(frame.loc[frame["status"] != "ok", "status"]))),
+            }
+        )
+        print(rows[-1], flush=True)
+    lines = [
+        SECTION,
+        "",
+        f"`benchmarks/bench_objects.py --grasps {args.grasps} --workers {args.workers}` "
+        f"({started}): Drake's YCB objects (`package://drake_models/ycb/*.sdf`, the offline copy), "
+        "stand-in grasps (seed 0), parallel jaw, mu = 0.5 (the YCB SDFs declare none), the "
+        "SDF's own collision geometry in the simulation, position control on the visual mesh. "
+        "`f*/bound`: the combined optimum over m g / (2 mu); `squeeze after/before`: the "
+        "largest combined squeeze over the initial one.",
+        "",
+        "| object | mass [kg] | ok | held initial | held combined | f*/bound | squeeze after/before "
+        "(max) | CPU s/grasp | failures |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['object']} | {r['mass']:.3f} | {r['ok']} | {r['held_initial']} | "
+            f"{r['held_combined']} | {r['combined_over_bound']:.3f} | {r['squeeze_ratio']:.3f} | "
+            f"{r['cpu_s']:.1f} | {r['failures'] or '-'} |"
+        )
+    write_section(HERE / "RESULTS.md", SECTION, "\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
