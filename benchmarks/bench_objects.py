@@ -75,8 +75,8 @@ def main() -> None:
         "`f*/bound`: the combined optimum over m g / (2 mu); `squeeze after/before`: the "
         "largest combined squeeze over the initial one.",
         "",
-        "| object | mass [kg] | ok | held initial | held combined | f*/bound | squeeze after/before "
-        "(max) | CPU s/grasp | failures |",
+        "| object | mass [kg] | ok | held initial | held combined | f*/bound "
+        "| squeeze after/before (max) | CPU s/grasp | failures |",
         "|---|---:|---:|---:|---:|---:|---:|---:|---|",
     ]
     for r in rows:
