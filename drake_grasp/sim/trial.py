@@ -482,6 +482,7 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
         if scene.visualizer is not None and trial.replay_path is not None:
             scene.visualizer.StopRecording()
             scene.visualizer.PublishRecording()
+            frame_camera(scene.meshcat, grasp_object, X_WO, trial.lift_height)
             Path(trial.replay_path).parent.mkdir(parents=True, exist_ok=True)
             Path(trial.replay_path).write_text(scene.meshcat.StaticHtml())
 
@@ -526,6 +527,23 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
         simulated_time_s=sim_time,
         cpu_real_time_rate=sim_time / runner.sim_cpu if runner.sim_cpu > 0 else float("nan"),
     )
+
+
+def frame_camera(meshcat, grasp_object, X_WO, lift_height: float) -> None:
+    """Aim Meshcat's camera at the grasp: at the object's rest position raised by half the
+    lift, from 45 degrees in azimuth and 35 in elevation, at 4 times the object's
+    characteristic length (the replay then shows the object and the fingers, not the room)."""
+    target = np.asarray(X_WO.translation(), dtype=float) + [0.0, 0.0, 0.5 * lift_height]
+    distance = 4.0 * float(grasp_object.shape.characteristic_length) + 0.5 * lift_height
+    elevation, azimuth = math.radians(35.0), math.radians(-45.0)
+    direction = np.array(
+        [
+            math.cos(elevation) * math.cos(azimuth),
+            math.cos(elevation) * math.sin(azimuth),
+            math.sin(elevation),
+        ]
+    )
+    meshcat.SetCameraPose(target + distance * direction, target)
 
 
 def _closing_axis_W(yaw: float) -> np.ndarray:
