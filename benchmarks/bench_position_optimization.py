@@ -6,7 +6,10 @@ Grasp sets (seeded):
   random offsets, 30 % on adjacent faces;
 * hexagonal prism (thesis Fig. 6.1): two contacts on two different random faces;
 * sphere (r = 0.04 m): three random contacts;
-* ellipsoid (0.03, 0.05, 0.08) m: two, and three, random contacts.
+* ellipsoid (0.03, 0.05, 0.08) m: two, and three, random contacts;
+* same-face starts (issue 12 item 4): the cube with both contacts on one random face, and the
+  prism with two random contacts on its six side faces (same-face starts included, about one
+  in six).
 
 For each set and method: the share reaching eps_f <= 1e-12 and eps_tau / L^2 <= 1e-12,
 iterations (median, p99) and time per grasp. Methods: the pole-free switching and null-space
@@ -17,15 +20,26 @@ spherical version (same batch driver), and a baseline in the same process: a pla
 polyhedra) of eps_f + eps_tau / L^2 over each contact's tangent-plane coordinates, positions
 retracted by projection, on a subset.
 
-Usage: ``python benchmarks/bench_position_optimization.py [--n 10000] [--write]``;
-``--write`` replaces the ``## position_optimization`` section of benchmarks/RESULTS.md.
+With ``--old-ref REF`` (e.g. ``main`` before the escape was merged) the one-grasp API of the
+controllers module at git revision REF (``git show REF:drake_grasp/position/controllers.py``,
+loaded under another module name against the current shapes) is timed in the same process on
+the same grasps, interleaved grasp by grasp with the current one: success, iterations and
+the median time of both, and their ratio.
+
+Usage: ``python benchmarks/bench_position_optimization.py [--n 10000] [--old-ref main]
+[--write]``; ``--write`` replaces the ``## position_optimization`` section of
+benchmarks/RESULTS.md.
 """
 
 from __future__ import annotations
 
 import argparse
 import datetime
+import importlib.util
 import platform
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -68,6 +82,31 @@ def distinct_face_grasps(shape, n: int, rng: np.random.Generator) -> np.ndarray:
         grasps[filled : filled + len(keep)] = keep
         filled += len(keep)
     return grasps
+
+
+def cube_one_face_grasps(n: int, rng: np.random.Generator, size: float = 0.05) -> np.ndarray:
+    """Both contacts uniform on the same random face of the cube."""
+    h = size / 2
+    grasps = rng.uniform(-h, h, size=(n, 2, 3))
+    axis = rng.integers(0, 3, n)
+    sign = rng.choice([-1.0, 1.0], n)
+    rows = np.arange(n)
+    grasps[rows, 0, axis] = sign * h
+    grasps[rows, 1, axis] = sign * h
+    return grasps
+
+
+def side_face_grasps(prism, n: int, rng: np.random.Generator) -> np.ndarray:
+    """Two contacts uniform on the prism's six side faces (normals in the x-z plane), each
+    face independently: same-face starts included."""
+    sides = np.flatnonzero(np.abs(prism.face_normals[:, 1]) < 0.5)
+    grasps = np.empty((0, 2, 3))
+    while len(grasps) < n:
+        points = prism.sample_surface(4 * n, rng)
+        points = points[np.isin(prism.face_index(points), sides)]
+        keep = points[: 2 * (len(points) // 2)].reshape(-1, 2, 3)
+        grasps = np.concatenate([grasps, keep])
+    return grasps[:n]
 
 
 def random_grasps(shape, n: int, contacts: int, rng: np.random.Generator) -> np.ndarray:
@@ -154,6 +193,43 @@ def _summary(oks, iterations, times) -> dict:
     }
 
 
+def load_old_controllers(ref: str):
+    """The controllers module at git revision ``ref``, imported as ``old_controllers``."""
+    root = Path(__file__).resolve().parents[1]
+    source = subprocess.run(
+        ["git", "show", f"{ref}:drake_grasp/position/controllers.py"],
+        cwd=root,
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout
+    path = Path(tempfile.mkdtemp()) / "old_controllers.py"
+    path.write_text(source)
+    spec = importlib.util.spec_from_file_location("old_controllers", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["old_controllers"] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def run_against_old(shape, grasps, old_module) -> tuple[dict, dict]:
+    """One-grasp API, pole-free switching: the current and the old module on the same grasps,
+    interleaved (order alternating per grasp), so both see the same machine load."""
+    results = {"new": ([], [], []), "old": ([], [], [])}
+    functions = {"new": optimize_contact_positions, "old": old_module.optimize_contact_positions}
+    for k, start_positions in enumerate(grasps):
+        order = ("new", "old") if k % 2 == 0 else ("old", "new")
+        for which in order:
+            start = time.process_time()
+            sol = functions[which](shape, start_positions, max_iterations=MAX_ITERATIONS)
+            elapsed = time.process_time() - start
+            oks, its, times = results[which]
+            oks.append(sol.force_residual <= TOL and sol.scaled_moment_residual <= TOL)
+            its.append(sol.iterations)
+            times.append(elapsed)
+    return _summary(*results["new"]), _summary(*results["old"])
+
+
 def run_scipy(shape, grasps):
     times, oks, evals = [], [], []
     for start_positions in grasps:
@@ -171,6 +247,7 @@ def main() -> int:
     parser.add_argument("--single", type=int, default=200, help="grasps for one-grasp API")
     parser.add_argument("--baseline", type=int, default=100, help="grasps for scipy")
     parser.add_argument("--write", action="store_true", help="update benchmarks/RESULTS.md")
+    parser.add_argument("--old-ref", default=None, help="git revision to time against")
     args, _ = parser.parse_known_args()
     rng = np.random.default_rng(20261213)
     n_other = max(args.n // 10, 10)
@@ -188,7 +265,19 @@ def main() -> int:
             ellipsoid,
             random_grasps(ellipsoid, n_other // 4, 3, rng),
         ),
+        (
+            f"cube, 2 on one face (n = {n_other})",
+            cube,
+            cube_one_face_grasps(n_other, rng),
+        ),
+        (
+            f"hexagonal prism, 2 on side faces (n = {n_other})",
+            prism,
+            side_face_grasps(prism, n_other, rng),
+        ),
     ]
+    old_module = None if args.old_ref is None else load_old_controllers(args.old_ref)
+    old_rows = []
     rows = []
     summary = {}
     for name, shape, grasps in sets:
@@ -214,6 +303,17 @@ def main() -> int:
             ),
         }
         summary[name] = results
+        if old_module is not None:
+            new, old = run_against_old(shape, grasps[:k_single], old_module)
+            old_rows.append(
+                f"| {name} (first {k_single}) | {100 * new['share']:.2f} % | "
+                f"{new['median_it']:.0f} / {new['p99_it']:.0f} | "
+                f"{new['per_grasp_median_us'] / 1000:.3f} | {100 * old['share']:.2f} % | "
+                f"{old['median_it']:.0f} / {old['p99_it']:.0f} | "
+                f"{old['per_grasp_median_us'] / 1000:.3f} | "
+                f"{new['per_grasp_median_us'] / old['per_grasp_median_us']:.2f} |"
+            )
+            print(old_rows[-1], flush=True)
         base = results["pole-free switching (batch)"]["us_per_grasp"]
         for method, r in results.items():
             median = r["per_grasp_median_us"]
@@ -244,6 +344,18 @@ def main() -> int:
         *_targets(summary, sets[0][0]),
         "",
     ]
+    if old_rows:
+        lines += [
+            f"Escapes (issue 12 item 4) against the controllers of `{args.old_ref}` (one-grasp "
+            "API, pole-free switching, the same grasps interleaved in this process; median = "
+            "per-grasp median CPU time; ratio = new median / old median):",
+            "",
+            "| set | success | median / p99 it. | median ms | old: success | old: median / "
+            "p99 it. | old: median ms | ratio |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|",
+            *old_rows,
+            "",
+        ]
     text = "\n".join(lines)
     print(text)
     if args.write:

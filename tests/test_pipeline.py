@@ -196,7 +196,9 @@ def test_failing_grasp_becomes_a_row_and_the_batch_goes_on():
         np.array([10.0, 10.0]),
     )
     good = InitialPose("good", np.zeros(4), 90.0)
-    rows = run_jobs([GraspJob("bad", contacts=bad), GraspJob("good", pose=good)], _no_sim(), 1)
+    # Without escapes (max_escapes=0) the position controller cannot leave the face.
+    config = _no_sim(position_options={"max_escapes": 0})
+    rows = run_jobs([GraspJob("bad", contacts=bad), GraspJob("good", pose=good)], config, 1)
     assert rows[0]["grasp_id"] == "bad"
     # Force only infeasible is a result; the position controller cannot reach UFE from one
     # face, so the combined grasp is infeasible too: that is the failure.

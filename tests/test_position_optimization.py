@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from drake_grasp.errors import GraspInputError
-from drake_grasp.geometry.shapes import Box, ConvexPolyhedron, Ellipsoid, Sphere
+from drake_grasp.geometry.shapes import Box, ConvexPolyhedron, Ellipsoid, Shape, Sphere
 from drake_grasp.mechanics.residuals import (
     force_residual,
     force_residual_jacobian,
@@ -467,3 +467,104 @@ def test_parameter_choice_on_cube_opposite_faces_is_right_handed():
     assert choose_v(e_phi, e_theta) == "phi"
     # v = phi makes (e_theta, e_phi, n) left-handed: (3.26) changes sign (module docstring)
     assert np.allclose(np.cross(e_theta[0], e_phi[0]), -n[0])
+
+
+# ------------------------------------------------------------------------------------------
+# escapes from stationary points that are not UFE (issue 12 item 4)
+def test_same_face_start_escapes_to_the_opposite_face_by_hand():
+    cube = Box(CUBE)
+    start = np.array([[0.01, 0.005, H], [-0.008, -0.003, H]])
+    # eps_f = 0.5 |2 e_z|^2 = 2 and no tangential direction lowers it: without escapes it stalls
+    stuck = optimize_contact_positions(cube, start, max_escapes=0)
+    assert stuck.stalled and not stuck.converged and stuck.force_residual == 2.0
+    assert stuck.escapes == [] and not stuck.history["escape"].any()
+    sol = optimize_contact_positions(cube, start)
+    _assert_ufe(cube, sol)
+    # "opposite": contact 0 restarts where the ray from contact 1 along -n_1 = -e_z leaves the
+    # cube, (-0.008, -0.003, -H): the two contacts face each other, f = 0 and tau = 0 at once
+    assert sol.escapes == [(1, 0, "opposite")]
+    assert np.allclose(sol.positions, [[-0.008, -0.003, -H], [-0.008, -0.003, H]], atol=1e-15)
+    assert sol.iterations == 1
+    row = sol.history.iloc[1]
+    assert row["escape"] and row["escape_contact"] == 0 and row["escape_kind"] == "opposite"
+    assert not row["accepted"]  # no controller step was acceptable: the escape replaced it
+    assert row["force_residual"] == 0.0
+
+
+def test_same_face_escape_in_the_step_api_and_options():
+    cube = Box(CUBE)
+    start = np.array([[0.01, 0.005, H], [-0.008, -0.003, H]])
+    ctrl = ContactPositionController(cube)
+    step = ctrl.step(start, ctrl.initial_step_size())
+    assert step.escape and step.escape_kind == "opposite" and step.escape_contact == 0
+    assert step.converged and step.next_step_size == ctrl.initial_step_size()
+    off = ContactPositionController(cube, escape=False).step(start, 0.25)
+    assert not off.escape and not off.accepted and off.force_residual == 2.0
+    # the thesis' spherical version is reproduced as printed: no escape unless asked for
+    assert not ContactPositionController(cube, parametrization="spherical").escape
+    with pytest.raises(GraspInputError, match="max_escapes"):
+        optimize_contact_positions(cube, start, max_escapes=-1)
+    with pytest.raises(GraspInputError, match="escape"):
+        ContactPositionController(cube, escape="yes")
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_random_same_face_starts_reach_ufe_on_cube_and_prism_side_faces(seed):
+    rng = np.random.default_rng(seed)
+    cube = Box(CUBE)
+    axis, sign = int(rng.integers(3)), float(rng.choice([-1.0, 1.0]))
+    start = rng.uniform(-H, H, size=(2, 3))
+    start[:, axis] = sign * H
+    sol = optimize_contact_positions(cube, start)
+    _assert_ufe(cube, sol)
+    assert len(sol.escapes) >= 1
+    prism = ConvexPolyhedron.hexagonal_prism()
+    sides = np.flatnonzero(np.abs(prism.face_normals[:, 1]) < 0.5)
+    face = prism.faces[int(rng.choice(sides))]
+    weights = rng.dirichlet(np.ones(len(face.vertices)), size=2)
+    start = weights @ face.vertices
+    assert (prism.face_index(start) == prism.faces.index(face)).all()
+    sol = optimize_contact_positions(prism, start)
+    _assert_ufe(prism, sol)
+    assert sol.history["escape"].sum() == len(sol.escapes) >= 1
+
+
+def test_batch_driver_escapes_like_the_single_driver():
+    cube = Box(CUBE)
+    rng = np.random.default_rng(3)
+    starts = rng.uniform(-H, H, size=(20, 2, 3))
+    starts[:, :, 2] = H  # every grasp on the +z face
+    starts[10:, 1, 2] = -H  # half of them on opposite faces (no escape needed)
+    batch = optimize_contact_positions_batch(cube, starts)
+    assert batch.converged.all() and not batch.stalled.any()
+    assert (batch.escapes[:10] >= 1).all() and (batch.escapes[10:] == 0).all()
+    for k in (0, 15):
+        single = optimize_contact_positions(cube, starts[k])
+        assert np.allclose(single.positions, batch.positions[k], atol=1e-12)
+        assert len(single.escapes) == batch.escapes[k]
+    none = optimize_contact_positions_batch(cube, starts, max_escapes=0)
+    assert none.stalled[:10].all() and none.converged[10:].all()
+
+
+def test_ray_exit_closed_forms_against_sphere_tracing():
+    # hand values: through the cube along -e_z, and the prism from its +x face along -x
+    cube = Box(CUBE)
+    assert np.allclose(cube.ray_exit([0.01, 0.02, H], [0, 0, -1]), [0.01, 0.02, -H])
+    exit_diag = cube.ray_exit([0.0, 0.0, 0.0], [1.0, 1.0, 0.0])
+    assert np.allclose(exit_diag, [H, H, 0.0])
+    prism = ConvexPolyhedron.hexagonal_prism()
+    _, s = _hexagon_contacts()
+    assert np.allclose(prism.ray_exit([s, 0.01, 0.0], [-1, 0, 0]), [-s, 0.01, 0.0])
+    # the generic Shape.ray_exit (sphere tracing with signed_distance) is an independent
+    # formulation of the closed forms
+    rng = np.random.default_rng(0)
+    ellipsoid = Ellipsoid([0.03, 0.05, 0.08])
+    for shape in (cube, prism, ellipsoid):
+        origins = shape.sample_surface(20, rng)
+        directions = -np.asarray(shape.normal(origins)) + 0.3 * rng.normal(size=(20, 3))
+        inward = np.einsum("ij,ij->i", directions, shape.normal(origins)) < 0
+        exact = shape.ray_exit(origins[inward], directions[inward])
+        traced = Shape.ray_exit(shape, origins[inward], directions[inward])
+        assert np.allclose(exact, traced, atol=1e-8)
+        assert np.allclose(shape.signed_distance(exact), 0.0, atol=1e-12)

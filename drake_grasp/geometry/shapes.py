@@ -162,6 +162,30 @@ class Shape(abc.ABC):
     def sample_surface(self, n: int, rng=None) -> np.ndarray:
         """``n`` points (n, 3) drawn uniformly (by area) on the surface."""
 
+    def ray_exit(self, origins, directions) -> np.ndarray:
+        """Where rays ``origins + t directions`` (t > 0) first leave the solid (the far side
+        of the object seen from a surface point along its inward normal; the position
+        controllers' escape uses it to restart a finger "on the face opposite").
+
+        ``origins`` on the surface or inside; ``directions`` need not be unit. Generic
+        version: sphere tracing inside the solid with the signed distance (each step moves
+        ``-signed_distance`` along the ray, which cannot cross the surface), started a
+        ``1e-6 L`` step in. Shapes override it with closed forms. A ray that leaves at once
+        (an origin on the surface, direction outward) returns its origin."""
+        o, single = _as_points(origins, "origins")
+        d, _ = _as_points(directions, "directions")
+        d = d / np.maximum(row_norm(d), 1e-300)[:, None]
+        length = self.characteristic_length
+        t = np.full(o.shape[0], 1e-6 * length)
+        for _ in range(200):
+            s = np.asarray(self.signed_distance(o + t[:, None] * d), dtype=float)
+            inside = s < -1e-12 * length
+            if not inside.any():
+                break
+            t = np.where(inside, t - s, t)
+        x = self.project(o + t[:, None] * d)
+        return x[0] if single else x
+
     def surface_frame(
         self, points, face_hint=None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -448,6 +472,20 @@ class ConvexPolyhedron(Shape):
         p, single = _as_points(points)
         q = self._project(p)
         return q[0] if single else q
+
+    def ray_exit(self, origins, directions) -> np.ndarray:
+        """Closed form for the convex solid ``N x <= b``: the ray leaves through the first
+        plane it crosses outward, ``t = min_{j: n_j . d > 0} (b_j - n_j . o) / (n_j . d)``
+        (clamped at 0: an origin on a face the ray leaves through stays where it is)."""
+        o, single = _as_points(origins, "origins")
+        d, _ = _as_points(directions, "directions")
+        d = d / np.maximum(row_norm(d), 1e-300)[:, None]
+        rate = d @ self.face_normals.T  # (n, F)
+        gap = self.face_offsets - o @ self.face_normals.T
+        t = np.where(rate > 1e-12, gap / np.where(rate > 1e-12, rate, 1.0), np.inf).min(axis=1)
+        t = np.maximum(np.where(np.isfinite(t), t, 0.0), 0.0)
+        x = self._project(o + t[:, None] * d)
+        return x[0] if single else x
 
     def signed_distance(self, points) -> np.ndarray:
         """|p - project(p)| outside, max_j (n_j . p - b_j) <= 0 inside (the nearest plane)."""
@@ -858,6 +896,19 @@ class Ellipsoid(Shape):
         p, single = _as_points(points)
         q = self._project(p)
         return q[0] if single else q
+
+    def ray_exit(self, origins, directions) -> np.ndarray:
+        """Closed form: the larger root t of ``sum_k ((o_k + t d_k) / a_k)^2 = 1`` (clamped at
+        0), projected onto the surface to remove round-off."""
+        o, single = _as_points(origins, "origins")
+        d, _ = _as_points(directions, "directions")
+        d = d / np.maximum(row_norm(d), 1e-300)[:, None]
+        a = ((d / self.radii) ** 2).sum(axis=1)
+        b = ((o * d) / self._a2).sum(axis=1)
+        c = ((o / self.radii) ** 2).sum(axis=1) - 1.0
+        t = np.maximum((-b + np.sqrt(np.maximum(b * b - a * c, 0.0))) / a, 0.0)
+        x = self._project(o + t[:, None] * d)
+        return x[0] if single else x
 
     def signed_distance(self, points) -> np.ndarray:
         p, single = _as_points(points)

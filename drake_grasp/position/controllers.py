@@ -130,6 +130,7 @@ from drake_grasp.position.state import (
 
 __all__ = [
     "CONTROLLERS",
+    "ESCAPE_KINDS",
     "PARAMETRIZATIONS",
     "BatchPositionSolution",
     "ContactPositionController",
@@ -147,6 +148,10 @@ _ARMIJO = 0.25
 _NORMAL_CHANGE = 1e-9
 _NULL_SPACE_RTOL = 1e-2
 _GN_CUTOFF = 1e-3
+#: Escape moves (module docstring, "Escapes"), in the order of their codes 0, 1, 2.
+ESCAPE_KINDS = ("opposite", "through", "restart")
+_ESCAPE_SAMPLES = 16  # surface samples per contact for the "restart" candidates
+_ESCAPE_DECREASE = 1e-6  # an escape must lower eps_f + eps_tau~ by this relative amount
 
 
 @dataclass(frozen=True, eq=False)
@@ -168,6 +173,11 @@ class ControllerStep:
         accepted: a step was taken (False: no acceptable step down to the smallest trial, a
             stationary point of the controller, or already converged).
         alternation: the edge-alternation signature was seen and resolved by moving one finger.
+        escape: no step was acceptable at a point that is not converged, and one contact was
+            moved elsewhere instead (module docstring, "Escapes"); ``positions`` are then the
+            escaped ones and ``accepted`` is False.
+        escape_contact: the index of the contact moved by the escape (-1: none).
+        escape_kind: ``"opposite"``, ``"through"`` or ``"restart"`` ("" if no escape).
     """
 
     positions: np.ndarray
@@ -181,6 +191,9 @@ class ControllerStep:
     converged: bool
     accepted: bool = True
     alternation: bool = False
+    escape: bool = False
+    escape_contact: int = -1
+    escape_kind: str = ""
 
 
 class ContactPositionController:
@@ -207,6 +220,9 @@ class ContactPositionController:
         force_step: ``"gauss_newton"`` (default: Gauss-Newton force step, and null-space
             moment step, when all contacts are on curved patches) or ``"gradient"`` (the
             thesis' gradient steps everywhere); see the module docstring.
+        escape: move one contact elsewhere when no step is acceptable at a point that is not
+            converged (module docstring, "Escapes"). Default: on for ``"pole_free"``, off for
+            ``"spherical"`` (the thesis' algorithms are reproduced as printed).
     """
 
     def __init__(
@@ -223,6 +239,7 @@ class ContactPositionController:
         sphere_radius: float | None = None,
         spherical_step: float = 0.25,
         force_step: str = "gauss_newton",
+        escape: bool | None = None,
     ):
         for attribute in ("project", "normal", "tangent_frame", "curvature"):
             if not callable(getattr(shape, attribute, None)):
@@ -254,6 +271,11 @@ class ContactPositionController:
             else as_positive_float(sphere_radius, "sphere_radius")
         )
         self.spherical_step = _positive_float(spherical_step, "spherical_step")
+        if escape is None:
+            escape = self.parametrization == "pole_free"
+        if not isinstance(escape, bool | np.bool_):
+            raise GraspInputError(f"escape must be True, False or None, got {escape!r}")
+        self.escape = bool(escape)
 
     # ----------------------------------------------------------------------------------------
     # public step API
@@ -290,6 +312,9 @@ class ContactPositionController:
             converged=bool(out["converged"][0]),
             accepted=bool(out["accepted"][0]),
             alternation=bool(out["alternation"][0]),
+            escape=bool(out["escape"][0]),
+            escape_contact=int(out["escape_contact"][0]),
+            escape_kind=_escape_kind_name(int(out["escape_kind"][0])),
         )
 
     def project(self, positions) -> np.ndarray:
@@ -314,7 +339,8 @@ class ContactPositionController:
     ) -> dict:
         """One update of B grasps at once: ``positions`` (B, n, 3) on the surface, ``step_size``
         (B,). Returns a dict of arrays: positions, normals, phase (index into the phase names),
-        eps_f, eps_tau (scaled), step, next_step, converged, accepted, alternation.
+        eps_f, eps_tau (scaled), step, next_step, converged, accepted, alternation, escape,
+        escape_contact, escape_kind (an index into ``ESCAPE_KINDS``, -1 for none).
 
         ``normals`` (B, n, 3), if given, must be ``shape.normal(positions)`` (the previous
         step's output); it saves evaluating them again."""
@@ -325,15 +351,112 @@ class ContactPositionController:
         lam = np.asarray(step_size, dtype=float).copy()
         return self._advance(state, lam)[0]
 
-    def _advance(self, state: BatchState, lam: np.ndarray) -> tuple[dict, BatchState]:
+    def _advance(
+        self, state: BatchState, lam: np.ndarray, allow_escape: np.ndarray | None = None
+    ) -> tuple[dict, BatchState]:
         """One update from an evaluated state: the output dict of :meth:`step_batch` and the
-        evaluated state after the step (the next step's input, without re-evaluating it)."""
+        evaluated state after the step (the next step's input, without re-evaluating it).
+        ``allow_escape`` (B,) bool: the grasps that may escape (the drivers' budget)."""
         if self.parametrization == "spherical":
             from drake_grasp.position.spherical import spherical_step_batch
 
             out = spherical_step_batch(self, state, lam)
-            return out, self._state(out["positions"], out["normals"])
-        return self._pole_free_step(state, lam)
+            final = self._state(out["positions"], out["normals"])
+        else:
+            out, final = self._pole_free_step(state, lam)
+        b = lam.shape[0]
+        out["escape"] = np.zeros(b, dtype=bool)
+        out["escape_contact"] = np.full(b, -1)
+        out["escape_kind"] = np.full(b, -1)
+        if self.escape:
+            if b == 1:
+                need = not out["accepted"][0] and not out["converged"][0]
+                if need and allow_escape is not None:
+                    need = bool(allow_escape[0])
+                if need:
+                    final = self._escape_rows(out, final, np.array([0]))
+            else:
+                stuck = ~out["accepted"] & ~out["converged"]
+                if allow_escape is not None:
+                    stuck &= allow_escape
+                if stuck.any():
+                    final = self._escape_rows(out, final, np.flatnonzero(stuck))
+        return out, final
+
+    # ----------------------------------------------------------------------------------------
+    # escapes from stationary points that are not UFE
+    def escape_candidates(self, state: BatchState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Candidate grasps for an escape from each of B grasps (module docstring, "Escapes").
+
+        Returns ``positions`` (B, C, n, 3), each candidate one contact moved, and per candidate
+        the moved contact (C,) and the kind code (C,) (index into ``ESCAPE_KINDS``)."""
+        p, normals = state.positions, state.normals
+        b, n, _ = p.shape
+        total_p = p.sum(axis=1, keepdims=True)
+        others_n = state.f[:, None, :] - normals  # sum of the other contacts' normals
+        others_norm = np.linalg.norm(others_n, axis=2, keepdims=True)
+        toward = np.where(others_norm > 1e-9, -others_n / np.maximum(others_norm, 1e-300), -normals)
+        # "opposite": from the others' centroid (for two contacts: the other contact) along
+        # minus the sum of their normals, to where the ray leaves the object
+        origin = (total_p - p) / (n - 1)
+        if n == 2:
+            origin = p[:, ::-1]
+        opposite = np.asarray(
+            self.shape.ray_exit(origin.reshape(-1, 3), toward.reshape(-1, 3)), dtype=float
+        ).reshape(b, n, 3)
+        # "through": the contact itself through the object along its inward normal
+        through = np.asarray(
+            self.shape.ray_exit(p.reshape(-1, 3), -normals.reshape(-1, 3)), dtype=float
+        ).reshape(b, n, 3)
+        samples = np.asarray(
+            self.shape.sample_surface(_ESCAPE_SAMPLES, np.random.default_rng(0)), dtype=float
+        )
+        moved = [opposite, through]
+        contact = [np.arange(n), np.arange(n)]
+        kind = [np.zeros(n, dtype=int), np.ones(n, dtype=int)]
+        moved.append(np.broadcast_to(samples[None, None], (b, n, _ESCAPE_SAMPLES, 3)))
+        moved[2] = moved[2].transpose(0, 2, 1, 3).reshape(b, n * _ESCAPE_SAMPLES, 3)
+        contact.append(np.repeat(np.arange(n)[None], _ESCAPE_SAMPLES, axis=0).reshape(-1))
+        kind.append(np.full(n * _ESCAPE_SAMPLES, 2))
+        new_points = np.concatenate(moved, axis=1)  # (B, C, 3)
+        contact = np.concatenate(contact)
+        kind = np.concatenate(kind)
+        count = contact.shape[0]
+        positions = np.repeat(p[:, None], count, axis=1)  # (B, C, n, 3)
+        positions[:, np.arange(count), contact] = new_points
+        return positions, contact, kind
+
+    def _escape_rows(self, out: dict, final: BatchState, rows: np.ndarray) -> BatchState:
+        """Escape the grasps ``rows`` of a step's output in place (positions, residuals,
+        converged, next step size, escape fields); returns the updated evaluated state."""
+        sub = _take(final, rows)
+        candidates, contact, kind = self.escape_candidates(sub)
+        k, count, n, _ = candidates.shape
+        trial = self.evaluate_batch(candidates.reshape(k * count, n, 3))
+        merit = (trial.eps_f + trial.eps_tau).reshape(k, count)
+        best = merit.argmin(axis=1)
+        merit0 = sub.eps_f + sub.eps_tau
+        good = merit[np.arange(k), best] < merit0 * (1.0 - _ESCAPE_DECREASE)
+        if not good.any():
+            return final
+        pick = np.arange(k)[good] * count + best[good]
+        target = rows[good]
+        positions = final.positions.copy()
+        normals = final.normals.copy()
+        positions[target] = trial.positions[pick]
+        normals[target] = trial.normals[pick]
+        final = self._state(positions, normals)
+        out["positions"] = positions
+        out["normals"] = normals
+        out["eps_f"] = final.eps_f
+        out["eps_tau"] = final.eps_tau
+        out["converged"] = self.converged_mask(final)
+        out["next_step"] = out["next_step"].copy()
+        out["next_step"][target] = self.initial_step_size()
+        out["escape"][target] = True
+        out["escape_contact"][target] = contact[best[good]]
+        out["escape_kind"][target] = kind[best[good]]
+        return final
 
     # ----------------------------------------------------------------------------------------
     # evaluation
@@ -806,7 +929,9 @@ class PositionSolution:
         iterations: controller steps taken (including those of a lift search's final run).
         converged: the residuals required by the controller are <= tol.
         history: DataFrame with columns iteration, phase, force_residual, moment_residual
-            (unscaled), scaled_moment_residual, step, accepted, alternation; row 0 is the start.
+            (unscaled), scaled_moment_residual, step, accepted, alternation, escape,
+            escape_contact, escape_kind; row 0 is the start. An escape row's residuals are
+            those after the escape.
         stalled: the iteration stopped at a stationary point above tolerance (no acceptable
             step, or no decrease for ``stall_iterations`` steps).
         lift_suggestion: for a stalled grasp with >= 3 contacts, the index (or tuple of
@@ -834,6 +959,12 @@ class PositionSolution:
     _history: pd.DataFrame | None = field(default=None, repr=False)
 
     @property
+    def escapes(self) -> list[tuple[int, int, str]]:
+        """The escapes taken: (iteration, contact index, kind) per escape, in order (the rows
+        of ``history`` with ``escape`` True)."""
+        return [(row[0], row[8], row[9]) for row in self.history_rows if row[7]]
+
+    @property
     def history(self) -> pd.DataFrame:
         """The per-iteration DataFrame (built on first access from ``history_rows``)."""
         if self._history is None:
@@ -853,6 +984,7 @@ class BatchPositionSolution:
     iterations: np.ndarray  # (B,) int
     converged: np.ndarray  # (B,) bool
     stalled: np.ndarray  # (B,) bool
+    escapes: np.ndarray | None = None  # (B,) int: escapes taken per grasp
 
 
 def optimize_contact_positions_batch(
@@ -863,11 +995,13 @@ def optimize_contact_positions_batch(
     tol: float = 1e-12,
     max_iterations: int = 500,
     stall_iterations: int = 60,
+    max_escapes: int = 5,
     **options,
 ) -> BatchPositionSolution:
     """Run the controller on B grasps at once (vectorised over grasps; same step as
     :func:`optimize_contact_positions`). ``positions`` is (B, n, 3); start points are projected
-    onto the surface first. Grasps leave the batch when converged or stalled."""
+    onto the surface first. Grasps leave the batch when converged or stalled (after up to
+    ``max_escapes`` escapes each, as in :func:`optimize_contact_positions`)."""
     controller_obj = ContactPositionController(
         shape, controller, parametrization, tol=tol, **options
     )
@@ -876,6 +1010,7 @@ def optimize_contact_positions_batch(
         points = points[None]
     _check_iterations(max_iterations, "max_iterations")
     _check_iterations(stall_iterations, "stall_iterations")
+    max_escapes = _check_escapes(max_escapes)
     current = controller_obj.project(points)
     b = current.shape[0]
     state = controller_obj.evaluate(current)
@@ -888,12 +1023,34 @@ def optimize_contact_positions_batch(
     lam = np.full(b, controller_obj.initial_step_size())
     best = eps_f + eps_tau
     since_best = np.zeros(b, dtype=int)
+    escapes = np.zeros(b, dtype=int)
     running = ~converged
     for _ in range(max_iterations):
         rows = np.flatnonzero(running)
         if rows.size == 0:
             break
-        out = controller_obj.step_batch(current[rows], lam[rows], normals[rows])
+        state_rows = controller_obj._state(current[rows], normals[rows])
+        allow = escapes[rows] < max_escapes
+        out, after = controller_obj._advance(state_rows, lam[rows].copy(), allow)
+        escaped = out["escape"]
+        merit = out["eps_f"] + out["eps_tau"]
+        improved = (merit < best[rows] * (1.0 - 1e-9)) | escaped
+        best[rows] = np.where(improved, merit, best[rows])
+        since_best[rows] = np.where(improved, 0, since_best[rows] + 1)
+        slow = (since_best[rows] >= stall_iterations) & ~out["converged"] & allow & ~escaped
+        if controller_obj.escape and slow.any():
+            # no decrease for stall_iterations steps: escape from there too
+            k = np.flatnonzero(slow)
+            out["next_step"] = out["next_step"].copy()
+            sub_out = {key: value[k].copy() for key, value in out.items()}
+            controller_obj._escape_rows(sub_out, _take(after, k), np.arange(k.size))
+            for key in out:
+                out[key][k] = sub_out[key]
+            escaped = out["escape"]
+            merit = out["eps_f"] + out["eps_tau"]
+            best[rows[k]] = np.where(escaped[k], merit[k], best[rows[k]])
+            since_best[rows[k]] = np.where(escaped[k], 0, since_best[rows[k]])
+        escapes[rows] += escaped
         current[rows] = out["positions"]
         normals[rows] = out["normals"]
         eps_f[rows] = out["eps_f"]
@@ -901,11 +1058,7 @@ def optimize_contact_positions_batch(
         lam[rows] = out["next_step"]
         iterations[rows] += 1
         converged[rows] = out["converged"]
-        merit = out["eps_f"] + out["eps_tau"]
-        improved = merit < best[rows] * (1.0 - 1e-9)
-        best[rows] = np.where(improved, merit, best[rows])
-        since_best[rows] = np.where(improved, 0, since_best[rows] + 1)
-        stuck = ~out["accepted"] & ~out["converged"]
+        stuck = ~out["accepted"] & ~out["converged"] & ~escaped
         stalled[rows] = stuck | (since_best[rows] >= stall_iterations)
         running[rows] = ~(out["converged"] | stalled[rows])
     return BatchPositionSolution(
@@ -917,6 +1070,7 @@ def optimize_contact_positions_batch(
         iterations=iterations,
         converged=converged,
         stalled=stalled & ~converged,
+        escapes=escapes,
     )
 
 
@@ -929,6 +1083,7 @@ def optimize_contact_positions(
     max_iterations: int = 500,
     lift: str | None = None,
     stall_iterations: int = 60,
+    max_escapes: int = 5,
     **options,
 ) -> PositionSolution:
     """Move the contacts ``positions`` (n, 3), n >= 2, on ``shape`` towards UFE.
@@ -951,8 +1106,11 @@ def optimize_contact_positions(
             two fewer, down to two fingers), each started from the stalled positions; the first
             size with a converging subset wins, ties broken by fewest iterations.
         stall_iterations: steps without a decrease of eps_f + eps_tau~ that count as a stall.
+        max_escapes: escapes allowed per run (module docstring, "Escapes"; 0: none). A
+            stall with the budget spent ends the run as before.
         **options: forwarded to :class:`ContactPositionController` (beta, max_backtracks,
-            max_step_size, moment_jacobian, sphere_radius, spherical_step).
+            max_step_size, moment_jacobian, sphere_radius, spherical_step, force_step,
+            escape).
 
     Returns:
         A :class:`PositionSolution`. A stalled grasp with >= 3 contacts gets a
@@ -967,13 +1125,16 @@ def optimize_contact_positions(
     _check_iterations(stall_iterations, "stall_iterations")
     ctrl = ContactPositionController(shape, controller, parametrization, tol=tol, **options)
     points = points[0]
-    run = _run_single(ctrl, points, max_iterations, stall_iterations)
+    max_escapes = _check_escapes(max_escapes)
+    run = _run_single(ctrl, points, max_iterations, stall_iterations, max_escapes)
     count = points.shape[0]
     active = tuple(range(count))
     solution = _solution(ctrl, run, active, lifted=())
     if not solution.stalled or count < 3:
         return solution
-    suggestion, subset_run, subset = _search_lift(ctrl, run, max_iterations, stall_iterations)
+    suggestion, subset_run, subset = _search_lift(
+        ctrl, run, max_iterations, stall_iterations, max_escapes
+    )
     solution.lift_suggestion = suggestion
     if lift != "auto" or subset_run is None:
         return solution
@@ -1004,7 +1165,18 @@ def optimize_contact_positions(
     )
 
 
-def _run_single(ctrl: ContactPositionController, points, max_iterations, stall_iterations):
+def _driver_escape(ctrl: ContactPositionController, out: dict, state: BatchState) -> bool:
+    """Escape one grasp whose residual has not decreased for ``stall_iterations`` steps:
+    updates ``out`` in place (as :meth:`ContactPositionController._advance` does) and says
+    whether it escaped."""
+    out["next_step"] = np.asarray(out["next_step"], dtype=float).copy()
+    ctrl._escape_rows(out, state, np.array([0]))
+    return bool(out["escape"][0])
+
+
+def _run_single(
+    ctrl: ContactPositionController, points, max_iterations, stall_iterations, max_escapes
+):
     # ``points`` (n, 3) is already validated (a finite float array): skip the public checks
     count = points.shape[0]
     current = np.asarray(ctrl.shape.project(points), dtype=float).reshape(1, count, 3)
@@ -1013,14 +1185,15 @@ def _run_single(ctrl: ContactPositionController, points, max_iterations, stall_i
     eps_tau = float(state.eps_tau[0])
     normals = state.normals[0]
     converged = bool(ctrl.converged_mask(state)[0])
-    rows = [(0, "start", eps_f, eps_tau, 0.0, True, False)]
+    rows = [(0, "start", eps_f, eps_tau, 0.0, True, False, False, -1, "")]
     lam = np.array([ctrl.initial_step_size()])
     best = eps_f + eps_tau
     since_best = 0
     stalled = False
     iterations = 0
+    escapes = 0
     while not converged and iterations < max_iterations:
-        out, state = ctrl._advance(state, lam)
+        out, state = ctrl._advance(state, lam, None if escapes < max_escapes else _NO_ESCAPE)
         iterations += 1
         current = out["positions"]
         normals = out["normals"][0]
@@ -1029,6 +1202,23 @@ def _run_single(ctrl: ContactPositionController, points, max_iterations, stall_i
         lam = out["next_step"]
         converged = bool(out["converged"][0])
         accepted = bool(out["accepted"][0])
+        escaped = bool(out["escape"][0])
+        merit = eps_f + eps_tau
+        if merit < best * (1.0 - 1e-9) or escaped:
+            best, since_best = merit, 0
+        else:
+            since_best += 1
+        if not converged and since_best >= stall_iterations and ctrl.escape:
+            # no decrease for stall_iterations steps (a slow stall): escape from here too
+            if escapes < max_escapes:
+                escaped = _driver_escape(ctrl, out, state)
+                if escaped:
+                    state = ctrl._state(out["positions"], out["normals"])
+                    current, normals = out["positions"], out["normals"][0]
+                    eps_f, eps_tau = float(out["eps_f"][0]), float(out["eps_tau"][0])
+                    lam, converged = out["next_step"], bool(out["converged"][0])
+                    best, since_best = eps_f + eps_tau, 0
+        escapes += escaped
         rows.append(
             (
                 iterations,
@@ -1038,14 +1228,12 @@ def _run_single(ctrl: ContactPositionController, points, max_iterations, stall_i
                 float(out["step"][0]),
                 accepted,
                 bool(out["alternation"][0]),
+                escaped,
+                int(out["escape_contact"][0]),
+                _escape_kind_name(int(out["escape_kind"][0])),
             )
         )
-        merit = eps_f + eps_tau
-        if merit < best * (1.0 - 1e-9):
-            best, since_best = merit, 0
-        else:
-            since_best += 1
-        if not converged and (not accepted or since_best >= stall_iterations):
+        if not converged and ((not accepted and not escaped) or since_best >= stall_iterations):
             stalled = True
             break
     return {
@@ -1073,6 +1261,9 @@ def _history_frame(rows, length: float) -> pd.DataFrame:
             "step": np.array(columns[4], dtype=float),
             "accepted": np.array(columns[5], dtype=bool),
             "alternation": np.array(columns[6], dtype=bool),
+            "escape": np.array(columns[7], dtype=bool),
+            "escape_contact": np.array(columns[8], dtype=int),
+            "escape_kind": np.array(columns[9], dtype=object),
         }
     )
 
@@ -1096,7 +1287,7 @@ def _solution(ctrl, run, active, lifted) -> PositionSolution:
     )
 
 
-def _search_lift(ctrl, run, max_iterations, stall_iterations):
+def _search_lift(ctrl, run, max_iterations, stall_iterations, max_escapes):
     """Subsets of the stalled contacts, largest first (6.1.2)."""
     from itertools import combinations
 
@@ -1105,7 +1296,11 @@ def _search_lift(ctrl, run, max_iterations, stall_iterations):
         best = None
         for subset in combinations(range(count), size):
             sub_run = _run_single(
-                ctrl, run["positions"][list(subset)], max_iterations, stall_iterations
+                ctrl,
+                run["positions"][list(subset)],
+                max_iterations,
+                stall_iterations,
+                max_escapes,
             )
             if sub_run["converged"] and (best is None or sub_run["iterations"] < best[0]):
                 best = (sub_run["iterations"], subset, sub_run)
@@ -1178,6 +1373,19 @@ def _positive_float(value, name: str) -> float:
     if type(value) is float and 0.0 < value < math.inf:
         return value
     return as_positive_float(value, name)
+
+
+_NO_ESCAPE = np.zeros(1, dtype=bool)
+
+
+def _escape_kind_name(code: int) -> str:
+    return ESCAPE_KINDS[code] if code >= 0 else ""
+
+
+def _check_escapes(value) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 0:
+        raise GraspInputError(f"max_escapes must be a non-negative integer, got {value!r}")
+    return int(value)
 
 
 def _check_iterations(value, name: str) -> int:
