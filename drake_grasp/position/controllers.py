@@ -84,8 +84,33 @@ the first trial was accepted, or at the accepted one otherwise. Acceptance:
 
 Stationary points: when no trial is acceptable down to ``lambda * 2^-max_backtracks`` the step
 is not taken (``accepted=False``) and the drivers report the grasp as stalled (also after
-``stall_iterations`` steps without a decrease of eps_f + eps_tau~). Two contacts on the same flat
-face are such a point for every controller (f is normal to the face).
+``stall_iterations`` steps without a decrease of eps_f + eps_tau~), unless an escape (below)
+lowers the residual. Two contacts on the same flat face are such a point for every controller
+(f is normal to the face).
+
+Escapes (issue 12 item 4; pole-free parametrisation, ``escape=True`` by default): at a
+stationary point that is not converged (no acceptable trial, or in the drivers also no
+decrease for ``stall_iterations`` steps) one contact is moved elsewhere instead of stopping.
+Candidates, for every contact i (all evaluated in one batch):
+
+* ``"opposite"``: restart finger i on the face opposite the others, where the ray from the
+  others' centroid (for two contacts: from the other contact) along ``-sum_{j != i} n_j``
+  leaves the object (:meth:`Shape.ray_exit`). Two contacts on one flat face become two
+  contacts facing each other through the object (f = 0 and tau = 0 at once on parallel faces);
+* ``"through"``: contact i through the object along its own inward normal ``-n_i``;
+* ``"restart"``: contact i at each of 16 fixed surface samples (seed 0), for stalls that the
+  two structured moves do not lower.
+
+The candidate with the lowest ``eps_f + eps_tau~`` is taken if it lowers that merit by at least
+the relative 1e-6; otherwise the grasp stalls as before. The step that escaped has
+``accepted=False`` and ``escape=True`` (history columns ``escape``, ``escape_contact``,
+``escape_kind``; ``PositionSolution.escapes``), the line search restarts at the initial step.
+The drivers allow at most ``max_escapes`` (default 5) escapes per run, so a run cannot cycle
+between escapes.
+Two contacts on one flat face, a stationary point of every controller (f is normal to the
+face), therefore reach UFE. The step API (:meth:`ContactPositionController.step`) escapes too:
+a simulated controller that must not jump a finger through the object passes
+``escape=False``.
 
 Edge alternation (thesis 3.5, Fig. 3.1): a trial step in which two or more contacts change face
 while eps_f does not decrease is the alternation signature (both fingers hop to the next faces
