@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from drake_grasp.errors import GraspInputError
+from drake_grasp.geometry.shapes import Box
 from drake_grasp.mechanics.contact import Contact, ContactModel
 from drake_grasp.mechanics.grasp import Grasp
 from drake_grasp.mechanics.quality import (
@@ -635,3 +636,59 @@ def test_epsilon_survives_qhull_precision_failures_on_many_edges():
     assert values[0] <= values[1] + 1e-9 <= values[2] + 2e-9
     for s, value in zip((8, 16, 32), values):
         assert epsilon_metric(turned, edges=s) == pytest.approx(value, rel=1e-7)
+
+
+# ------------------------------------------------------------------ issue 9: near the boundary
+
+# Three soft fingers on the thesis cube whose exact margin t* = 1.590e-4 is just above the
+# boundary (issue 9, item 1): +y, -y and -z faces.
+NEAR_BOUNDARY_P = [(0.00666, 0.025, 0.01814), (-0.0161, -0.025, -0.00038), (0.02325, -0.01962, -A)]
+NEAR_BOUNDARY_N = [(0, 1, 0), (0, -1, 0), (0, 0, -1)]
+
+
+def test_force_closure_just_inside_the_boundary_is_found():
+    grasp = Grasp.from_arrays(NEAR_BOUNDARY_P, NEAR_BOUNDARY_N, MU, GAMMA)
+    reference = _cvxpy_margin(grasp)  # independent SOCP: 1.5900e-4
+    assert reference == pytest.approx(1.590e-4, abs=5e-7)
+    assert is_force_closure(grasp)  # was False after 6 LPs (the stall rule saw upper only)
+    margin = force_closure_margin(grasp)
+    assert margin.upper - margin.lower <= 1e-6
+    assert margin.lower - 1e-8 <= reference <= margin.upper + 1e-8
+    # The certificate, checked with numpy alone: an internal force strictly inside every cone.
+    f = margin.forces
+    np.testing.assert_allclose(grasp.grasp_matrix() @ f, 0.0, atol=1e-12)
+    for block in grasp.component_slices:
+        fn, ft, tau = f[block.start], f[block.start + 1 : block.start + 3], f[block.start + 3]
+        assert fn - np.linalg.norm(ft) / MU >= margin.lower - 1e-12
+        assert fn - abs(tau) / GAMMA >= margin.lower - 1e-12
+    assert margin.lower > 1.5e-4
+    # A tighter gap is reached too (the inscribed polygons certify the lower bound).
+    tight = force_closure_margin(grasp, gap=1e-9)
+    assert tight.upper - tight.lower <= 1e-9
+
+
+def test_margin_brackets_the_exact_value_to_its_gap_on_random_cube_grasps():
+    # Issue 9: brackets wider than 1e-5 on 29 of 600 random grasps (1.1e-3 once), many of them
+    # degenerate LP faces (the binding contact fixes t, the others sit on polygon corners).
+    rng = np.random.default_rng(0)
+    cube = Box(2 * A)
+    widths = []
+    for _ in range(50):
+        count = int(rng.integers(2, 5))
+        points = cube.sample_surface(count, rng)
+        model = rng.choice([SOFT, POINT, FRICTIONLESS])
+        grasp = Grasp.from_arrays(
+            points, cube.normal(points), rng.uniform(0.05, 1.0), rng.uniform(0, 0.3), model=model
+        )
+        margin = force_closure_margin(grasp)
+        reference = _cvxpy_margin(grasp)
+        if not math.isfinite(reference):
+            assert margin.upper == -math.inf
+            continue
+        widths.append(margin.upper - margin.lower)
+        assert margin.upper - margin.lower <= 1e-6
+        # Clarabel's t is accurate to about 1e-8 relative (on a margin of -3.8 its own force,
+        # measured exactly, is 1.7e-7 below its t): compare within that.
+        slack = 1e-7 * (1.0 + abs(reference))
+        assert margin.lower - slack <= reference <= margin.upper + slack
+    assert len(widths) >= 25  # the rest admit no internal force at all (upper = -inf)

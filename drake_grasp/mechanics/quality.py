@@ -198,6 +198,39 @@ def _exact_margin(f: np.ndarray, layout: list[_EffectiveContact], grasp: Grasp) 
     return float(margin)
 
 
+#: HiGHS' feasibility tolerances (default 1e-7) bound how close the bracket can get (a 1e-7
+#: violation of a polygon row costs up to 1e-7 / mu in margin); tightened so that the default
+#: gap of 1e-6 is reached also for small mu.
+_HIGHS_OPTIONS = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10}
+
+
+def _polygon_rows(layout, angles, n: int, mu: float, inner: bool) -> list[np.ndarray]:
+    """Linear rows ``row . [f_eff; t] <= 0`` of one polygon per frictional contact.
+
+    Outer (``inner=False``): the tangent lines ``u_j . f_t <= mu (f_n - t)`` at the cut angles
+    (a polygon CIRCUMSCRIBED about the cone's section). Inner: the chords between consecutive
+    cut points, ``b_j . f_t <= mu cos(d_j / 2) (f_n - t)`` with b_j the bisector and d_j the
+    angle between neighbouring cuts (the polygon with its vertices ON the cone: INSCRIBED).
+    """
+    rows = []
+    for contact, theta in zip(layout, angles):
+        if contact.tangents is None:
+            continue
+        if inner:
+            gaps = np.diff(np.append(theta, theta[0] + 2.0 * np.pi))
+            directions = theta + 0.5 * gaps
+            scales = mu * np.cos(0.5 * gaps)
+        else:
+            directions, scales = theta, np.full(len(theta), mu)
+        block = np.zeros((len(directions), n + 1))
+        block[:, contact.tangents[0]] = np.cos(directions)
+        block[:, contact.tangents[1]] = np.sin(directions)
+        block[:, contact.normal] = -scales
+        block[:, -1] = scales
+        rows.append(block)
+    return rows
+
+
 def _margin_bounds(
     grasp: Grasp,
     decide_at: float | None,
@@ -205,7 +238,7 @@ def _margin_bounds(
     max_iterations: int,
     initial_cuts: int = 8,
 ) -> ForceClosureMargin:
-    """Cutting-plane bracket of t* (see :func:`force_closure_margin`)."""
+    """Cutting-plane sandwich of t* (see :func:`force_closure_margin`)."""
     G, layout, columns = _effective_columns(grasp)
     rank = int(np.linalg.matrix_rank(G))
     n = G.shape[1]
@@ -230,66 +263,105 @@ def _margin_bounds(
                 row[contact.torsion] = sign
                 row[contact.normal], row[-1] = -gamma, gamma
                 fixed_rows.append(row)
-    angles = 2.0 * np.pi * np.arange(initial_cuts) / initial_cuts
-    cuts: list[list[np.ndarray]] = [
-        [np.array([math.cos(a), math.sin(a)]) for a in angles] if c.tangents is not None else []
+    fixed = np.array(fixed_rows)
+    # Cut angles per contact, kept sorted in [0, 2 pi).
+    angles = [
+        2.0 * np.pi * np.arange(initial_cuts) / initial_cuts if c.tangents is not None else None
         for c in layout
     ]
     null_projector = np.eye(n) - np.linalg.pinv(G) @ G
     lower, upper, best = -math.inf, math.inf, None
     history: list[float] = []
     iterations = 0
-    while iterations < max_iterations:
-        rows = list(fixed_rows)
-        for contact, directions in zip(layout, cuts):
-            for u in directions:  # u . f_t - mu (f_n - t) <= 0: circumscribed polygon
-                row = np.zeros(n + 1)
-                row[contact.tangents[0]], row[contact.tangents[1]] = u
-                row[contact.normal], row[-1] = -mu, mu
-                rows.append(row)
-        a_ub = np.array(rows)
-        iterations += 1
-        result = scipy.optimize.linprog(
+
+    def solve(inner: bool):
+        a_ub = np.vstack([fixed, *_polygon_rows(layout, angles, n, mu, inner)])
+        return scipy.optimize.linprog(
             cost,
             A_ub=a_ub,
-            b_ub=np.zeros(len(rows)),
+            b_ub=np.zeros(len(a_ub)),
             A_eq=a_eq,
             b_eq=b_eq,
             bounds=[(None, None)] * n + [(None, 1.0)],
             method="highs",
+            options=_HIGHS_OPTIONS,
         )
-        if result.status == 2:  # infeasible: no internal force with sum f_n = 1 at all
-            return ForceClosureMargin(-math.inf, -math.inf, None, rank, iterations)
-        if result.status != 0:
-            raise RuntimeError(f"linprog failed deciding force closure: {result.message}")
-        upper = min(upper, float(-result.fun))
-        history.append(upper)
-        f = result.x[:n]
+
+    def certify(x: np.ndarray) -> None:
         # Project onto ker G (removes the LP's ~1e-10 equality residual), renormalise, and
         # measure the exact-cone margin of this force: a verified lower bound.
-        f = null_projector @ f
+        nonlocal lower, best
+        f = null_projector @ x[:n]
         total = sum(f[c.normal] for c in layout)
         if total > 0.0:
             f = f / total
             candidate = _exact_margin(f, layout, grasp)
             if candidate > lower:
                 lower, best = candidate, f
+
+    while iterations < max_iterations:
+        outer = solve(inner=False)
+        iterations += 1
+        if outer.status == 2:  # infeasible: no internal force with sum f_n = 1 at all
+            return ForceClosureMargin(-math.inf, -math.inf, None, rank, iterations)
+        if outer.status != 0:
+            raise RuntimeError(f"linprog failed deciding force closure: {outer.message}")
+        upper = min(upper, float(-outer.fun))
+        certify(outer.x)
+        inner = None
+        if iterations < max_iterations and any(c.tangents is not None for c in layout):
+            # The inscribed polygons: their optimum is inside every exact cone, so it
+            # certifies a lower bound even where the outer LP's optimum is a degenerate face
+            # whose vertices all sit on polygon corners outside the cone.
+            inner = solve(inner=True)
+            iterations += 1
+            if inner.status == 0:
+                certify(inner.x)
+            else:
+                inner = None
         if decide_at is not None and (lower > decide_at or upper <= decide_at):
             break
+        history.append(upper - lower)
         if upper - lower <= gap:
             break
-        if len(history) > 5 and history[-6] - upper < 1e-3 * gap:  # stalled at LP precision
+        if len(history) > 5 and history[-6] - history[-1] < 1e-3 * gap:  # stalled bracket
             break
-        t = float(result.x[-1])
         added = False
-        for contact, directions in zip(layout, cuts):
+        for index, contact in enumerate(layout):
             if contact.tangents is None:
                 continue
-            ft = result.x[list(contact.tangents)]
+            theta = angles[index]
+            new = []
+            # Outer: a tangent cut at the direction of a force outside the exact cone.
+            x = outer.x
+            ft = x[list(contact.tangents)]
             norm = float(np.linalg.norm(ft))
-            if norm > mu * (result.x[contact.normal] - t) + 0.1 * gap and norm > 0.0:
-                directions.append(ft / norm)
-                added = True
+            if norm > mu * (x[contact.normal] - x[-1] + 0.1 * gap) and norm > 0.0:
+                new.append(math.atan2(ft[1], ft[0]) % (2.0 * np.pi))
+            # Inner: split the chord the inner optimum presses against, where the chord's
+            # depth below the cone (in margin units) still exceeds a tenth of the gap.
+            if inner is not None:
+                x = inner.x
+                ft = x[list(contact.tangents)]
+                slack = x[contact.normal] - x[-1]
+                if np.linalg.norm(ft) > 0.0 and slack > 0.0:
+                    phi = math.atan2(ft[1], ft[0]) % (2.0 * np.pi)
+                    j = int(np.searchsorted(theta, phi, side="right")) - 1
+                    start = theta[j]
+                    end = theta[j + 1] if j + 1 < len(theta) else theta[0] + 2.0 * np.pi
+                    width = end - start
+                    bisector = start + 0.5 * width
+                    pressing = math.cos(phi - bisector) * float(np.linalg.norm(ft))
+                    bound = mu * math.cos(0.5 * width) * slack
+                    depth = slack * (1.0 - math.cos(0.5 * width))
+                    if pressing >= bound - 0.1 * gap * mu and depth > 0.1 * gap:
+                        new.append(bisector % (2.0 * np.pi))
+            for phi in new:
+                distance = np.abs((theta - phi + np.pi) % (2.0 * np.pi) - np.pi)
+                if distance.min() > 1e-12:
+                    theta = np.sort(np.append(theta, phi))
+                    added = True
+            angles[index] = theta
         if not added:
             break
     if best is not None:  # back to the full stacked layout f_c (2.24), dropped components 0
@@ -316,14 +388,18 @@ def force_closure_margin(
     the total normal force) and bounded (t* <= 1/n_c).
 
     The Lorentz constraint is not linear; instead of an SOCP solver (not used in this numpy/scipy
-    module) we solve linear programs with HiGHS over a CIRCUMSCRIBED polygon (8 facets, tangent to
-    the cone) and add a tangent cut at the direction of every violated f_t (Kelley's cutting
-    planes). Each LP optimum is an upper bound on t*; projecting its force onto ker G and
-    measuring its exact-cone margin gives an attained lower bound. Iteration stops when the bounds
-    are within ``gap`` (cutting planes converge to t* for the smooth cone), or after
-    ``max_iterations`` LPs, or when the upper bound stalls (HiGHS' tolerances limit the bracket
-    to about 1e-7; the returned bounds are valid either way). An inscribed pyramid alone
-    would only give a conservative answer; this bracket is exact to ``gap``.
+    module) we solve pairs of linear programs with HiGHS: over a CIRCUMSCRIBED polygon (tangent
+    lines at the cut angles, 8 to start), whose optimum is an upper bound on t*, and over the
+    INSCRIBED polygon of chords between neighbouring cut points, whose optimum lies inside
+    every exact cone. Both forces, projected onto ker G and measured against the exact cones,
+    give attained lower bounds. Each round adds a tangent cut at every violated f_t of the
+    outer optimum (Kelley's cutting planes) and splits every chord the inner optimum presses
+    against while the chord is deeper than ``gap / 10``. Iteration stops when
+    ``upper - lower <= gap``, after ``max_iterations`` LPs, or when the bracket
+    ``upper - lower`` has not shrunk in 6 rounds (the returned bounds are valid either way).
+    The inner LP matters on degenerate optima, where the outer LP's vertices all sit on polygon
+    corners outside the cone and its force alone never certifies t* (issue 9). An inscribed
+    pyramid alone would only give a conservative answer; this bracket is exact to ``gap``.
 
     Components whose cone is degenerate (tangents with mu = 0, torsion with gamma = 0) are
     dropped first (they are 0 in every admissible force), see :func:`is_force_closure`.
