@@ -337,14 +337,11 @@ def test_scs_is_status_and_residual_checked():
     )
     assert tight.solver_name == "SCS"
     np.testing.assert_allclose(tight.normal_forces, reference.normal_forces, rtol=1e-5)
-    # Loose tolerances: SCS says "solved" but the answer misses the 1e-6 check.
+    # Three iterations: SCS says "solved inaccurate" (Drake: success) but the answer misses the
+    # 1e-6 check. (On the scaled program even eps 1e-1 converges to 4e-8 of the load.)
     with pytest.raises(InaccurateSolutionError, match="violates") as info:
         optimize_grasp_forces(
-            grasp,
-            GRAVITY,
-            objective="l2",
-            solver="scs",
-            solver_options={"eps_abs": 1e-2, "eps_rel": 1e-2},
+            grasp, GRAVITY, objective="l2", solver="scs", solver_options={"max_iters": 3}
         )
     assert info.value.solution_result == SolutionResult.kSolutionFound
     assert info.value.equality_residual > 1e-6 or info.value.cone_residual > 1e-6
@@ -464,7 +461,15 @@ def test_agrees_with_independent_cvxpy_formulation(cone, case, objective):
     except InfeasibleGraspError:
         assert expected is None
         return
-    assert expected is not None
+    if expected is None:
+        # cvxpy's unscaled program gives up where the forces must be ~1e10 x the load (gamma
+        # ~1e-12 carrying a moment): the scaled program solves it; check that answer by hand.
+        f = solution.stacked_forces
+        top = max(np.abs(wrench).max(), np.abs(f).max())
+        assert np.abs(grasp.grasp_matrix() @ f + wrench).max() <= 1e-6 * top
+        assert solution.cone_residual <= 1e-6 * top
+        assert top > 1e6 * np.abs(wrench).max()
+        return
     assert solution.objective_value == pytest.approx(expected, rel=1e-5, abs=1e-5)
 
 
@@ -598,7 +603,14 @@ def test_program_is_built_once_and_coefficients_follow_the_grasp():
         )
         (equilibrium,) = prog.linear_equality_constraints()
         np.testing.assert_array_equal(equilibrium.evaluator().GetDenseA(), grasp.grasp_matrix())
-        np.testing.assert_array_equal(equilibrium.evaluator().lower_bound(), -GRAVITY)
+        # Outside the load window (issue 9) the program is rescaled: 1e4 m g = 196,200 N in
+        # units of F = 2^18 N (the power of two above it); the cube's lever arms (0.025 m)
+        # are inside the length window, so G itself is unchanged.
+        optimizer.solve(grasp, 1e4 * GRAVITY)
+        (equilibrium,) = prog.linear_equality_constraints()
+        np.testing.assert_array_equal(equilibrium.evaluator().GetDenseA(), grasp.grasp_matrix())
+        np.testing.assert_array_equal(equilibrium.evaluator().upper_bound(), -1e4 * GRAVITY / 2**18)
+        optimizer.solve(grasp, GRAVITY)
     pyramid = GraspForceOptimizer(2, cone="pyramid", edges=5)
     pyramid.solve(cube_grasp(friction=0.6), GRAVITY)
     t_matrix, w_matrix, n_matrix = pyramid.filter_matrices
@@ -612,3 +624,62 @@ def test_program_is_built_once_and_coefficients_follow_the_grasp():
         cone_equality.evaluator().GetDenseA(),
         n_matrix @ t_matrix - pyramid_matrix(0.6, 5, 2) @ w_matrix,  # N T - F W (4.25)
     )
+
+
+# ------------------------------------------------------------------ issue 9: scale
+
+
+@pytest.mark.parametrize("objective", ["seed", "l2", "normal_sum"])
+@pytest.mark.parametrize("cone", ["lorentz", "pyramid"])
+def test_feasible_and_relatively_balanced_from_1e_minus_10_to_1e4_times_the_weight(cone, objective):
+    """The centred cube under s m g for s = 1e-10 ... 1e4 (issue 9: 1e4 was "infeasible" with
+    the default objective, 1e-10 left 47 % of the load unbalanced under the old 1e-6 N floor).
+
+    By hand: x-equilibrium gives f_n1 = f_n2 and the vertical load needs mu (f_n1 + f_n2) >=
+    s m g, so f_n >= s m g / (2 mu) for any admissible force, with equality for "l2" and
+    "normal_sum" (objective values s^2 (f_n^2 + (m g / 2)^2) and 2 s f_n at s = 1)."""
+    grasp = cube_grasp()
+    optimizer = GraspForceOptimizer(2, cone=cone, objective=objective)
+    for s in [1e-10, 1e-7, 1e-3, 1.0, 1e2, 1e4]:
+        wrench = s * GRAVITY
+        solution = optimizer.solve(grasp, wrench)
+        f = solution.stacked_forces
+        load = s * WEIGHT
+        assert np.abs(grasp.grasp_matrix() @ f + wrench).max() <= 1e-6 * load
+        assert solution.equality_residual <= 1e-6 * load
+        assert solution.cone_residual <= 1e-6 * load
+        assert solution.normal_forces.min() >= s * PER_FINGER * (1 - 1e-6)
+        if objective != "seed":
+            np.testing.assert_allclose(solution.normal_forces, s * PER_FINGER, rtol=1e-6)
+        if objective == "l2":
+            expected = s * s * (PER_FINGER**2 + (WEIGHT / 2) ** 2)
+            assert solution.objective_value == pytest.approx(expected, rel=1e-6)
+        if objective == "normal_sum":
+            assert solution.objective_value == pytest.approx(2 * s * PER_FINGER, rel=1e-6)
+        one_shot = optimize_grasp_forces(grasp, wrench, cone=cone, objective=objective)
+        np.testing.assert_allclose(one_shot.normal_forces, solution.normal_forces, rtol=1e-6)
+
+
+@pytest.mark.parametrize("size", [1e-4, 1.0, 100.0])
+def test_lengths_are_scaled_too(size):
+    """The same grasp on a cube of edge 2 a for a = 1e-4, 1, 100 m (a torque load of m g a / 2
+    about x on top of the weight). By hand, with gamma = 0.2 a (torsion is a length), the
+    normal forces do not depend on a: the l2 optimum scales as the moment arm does."""
+    forces = []
+    for a in (size, 0.025):
+        contacts = [Contact([a, 0, 0], [1, 0, 0]), Contact([-a, 0, 0], [-1, 0, 0])]
+        grasp = Grasp(contacts, MU, 0.2 * a / 0.025)
+        wrench = np.array([0, 0, -WEIGHT, 0.5 * WEIGHT * a, 0, 0])
+        solution = optimize_grasp_forces(grasp, wrench, objective="normal_sum")
+        residual = grasp.grasp_matrix() @ solution.stacked_forces + wrench
+        assert np.abs(residual[:3]).max() <= 1e-6 * WEIGHT
+        assert np.abs(residual[3:]).max() <= 1e-6 * WEIGHT * a
+        forces.append(solution.normal_forces)
+    np.testing.assert_allclose(forces[0], forces[1], rtol=1e-6)
+
+
+def test_zero_wrench_gives_zero_l2_forces():
+    # No load: the force unit is 1 N, so the interior-point answer is 0 to about 1e-4 N (the
+    # f_n >= 0 bound is active, see the module docstring).
+    solution = optimize_grasp_forces(cube_grasp(), np.zeros(6), objective="l2")
+    np.testing.assert_allclose(solution.stacked_forces, 0.0, atol=1e-4)

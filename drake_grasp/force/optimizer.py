@@ -48,14 +48,22 @@ Objectives (``objective=``), always over the FORCE components f_c only (alpha ha
   exact cone).
 * ``"normal_sum"``: ``sum_i f_n,i`` (a linear program / SOCP; the total squeezing force).
 
+Scaling: outside the windows ``2^-6 N <= load <= 2^10 N`` and ``2^-7 m <= arm <= 2^3 m`` the
+program is solved in a force unit F (the power of two above the load
+``max(|force|, |torque| / L)``) and a length unit L (the power of two above the largest
+lever-arm entry of G): forces and alpha in F, torsion in F L, equilibrium rows divided by F
+and F L, gamma / L in the torsion bound, the cost divided by a positive constant (same
+optimum). Results are returned in N and N m. Powers of two keep this exact; it makes loads
+from 1e-10 to 1e4 x the cube's weight solve alike (see ``docs/force_optimization.md``).
+
 Accuracy: a solver's success flag is not trusted on its own. Every returned solution has
-been checked to satisfy ``||G f_c + w_ext||_inf <= tol`` and every cone (exact:
-:func:`~drake_grasp.mechanics.cones.cone_violation`; pyramid:
+been checked, in the scaled units, to satisfy ``||G f_c + w_ext||_inf <= tol`` and every cone
+(exact: :func:`~drake_grasp.mechanics.cones.cone_violation`; pyramid:
 :func:`~drake_grasp.mechanics.cones.pyramid_violation`, ``alpha >= -tol`` and
-``||N T x - F W x||_inf <= tol``) with ``tol = 1e-6 * max(1, ||w_ext||_inf, ||f_c||_inf)``
-(absolute 1e-6 N for forces up to 1 N, relative above). A solver that reports success on a
-solution outside these bounds (SCS with its default tolerances can) raises
-:class:`InaccurateSolutionError`; a solver that reports infeasibility raises
+``||N T x - F W x||_inf <= tol``) with ``tol = 1e-6 * max(load / F, ||y||_inf)``, y the
+solution in units of F: 1e-6 relative to the load, or to the forces when they are larger. A
+solver that reports success on a solution outside these bounds (SCS stopped after a few
+iterations does) raises :class:`InaccurateSolutionError`; a solver that reports infeasibility raises
 :class:`~drake_grasp.errors.InfeasibleGraspError`. Optimality is the solver's own (Clarabel:
 relative duality gap 1e-8): the optimal value is that accurate, but forces the objective
 barely penalises can sit ~1e-4 N inside a bound they touch at the exact optimum (tighten
@@ -133,6 +141,13 @@ SOLVERS = {
 
 #: Relative/absolute tolerance of the post-solve check (see the module docstring).
 SOLUTION_TOLERANCE = 1e-6
+
+#: Loads [N] and lever arms [m] solved in N and m, unscaled (the program is then exactly the
+#: one before issue 9, as fast): the unscaled program met the relative 1e-6 check from 2e-4 N
+#: to 2e4 N with every objective (benchmarks/bench_force_scaling.py); outside these windows
+#: forces and lengths are rescaled by powers of two.
+_LOADS = (2.0**-6, 2.0**10)
+_LENGTHS = (2.0**-7, 2.0**3)
 
 _SOLUTION_FOUND = SolutionResult.kSolutionFound
 _FLOAT64 = np.dtype(np.float64)  # the canonical float64 dtype (fast identity check)
@@ -362,6 +377,15 @@ class GraspForceOptimizer:
         self._mu: float | None = None
         self._wrench_key: bytes | None = None  # see _set_wrench
         self._gamma: float | None = None
+        # Scaling (see _scale): columns of G that carry a force (their torque rows hold the
+        # lever arms), and the torsion components (scaled by force x length).
+        self._force_mask = np.zeros((3, self.num_components))  # 1 on the force columns
+        for i, m in zip(starts, self.models):
+            self._force_mask[:, i : i + min(3, m.num_components)] = 1.0
+        self._torsion_index = soft_starts + 3
+        self._scale_key: tuple[float, float] | None = None  # (force scale, length scale)
+        self._scaled_for: bytes | None = None  # the wrench the scaled right-hand side is for
+        self._length = 1.0
         self._build()
 
     # ------------------------------------------------------------------ construction
@@ -430,10 +454,15 @@ class GraspForceOptimizer:
             ).evaluator()
 
         # Cost over the force components only (alpha weight 0, 4.15).
+        self._cost = None
         if self.objective == "seed":
-            prog.AddQuadraticCost(np.eye(l_total), np.ones(l_total), f, is_convex=True)
+            self._cost = prog.AddQuadraticCost(
+                np.eye(l_total), np.ones(l_total), f, is_convex=True
+            ).evaluator()
         elif self.objective == "l2":
-            prog.AddQuadraticCost(np.eye(l_total), np.zeros(l_total), f, is_convex=True)
+            self._cost = prog.AddQuadraticCost(
+                np.eye(l_total), np.zeros(l_total), f, is_convex=True
+            ).evaluator()
         else:
             prog.AddLinearCost(np.ones(self.num_contacts), 0.0, f[self._normal_index])
 
@@ -460,7 +489,8 @@ class GraspForceOptimizer:
 
     @property
     def prog(self) -> MathematicalProgram:
-        """The underlying MathematicalProgram (for inspection; do not add to it)."""
+        """The underlying MathematicalProgram (for inspection; do not add to it). Its
+        coefficients are in the scaled units of the last solve (see the module docstring)."""
         return self._prog
 
     @property
@@ -549,23 +579,91 @@ class GraspForceOptimizer:
                 )
             self._mu = mu
         if gamma != self._gamma:
-            if self._torsion is not None:
-                n_rows = 2 * len(self._soft_contacts)
-                self._torsion.UpdateCoefficients(
-                    self._torsion_matrix(gamma), np.zeros(n_rows), np.full(n_rows, np.inf)
-                )
+            self._update_torsion(gamma, self._length)
             self._gamma = gamma
+
+    def _update_torsion(self, gamma: float, length: float) -> None:
+        # In scaled units tau_n = F L y_tau and f_n = F y_n: |y_tau| <= (gamma / L) y_n.
+        if self._torsion is not None:
+            n_rows = 2 * len(self._soft_contacts)
+            self._torsion.UpdateCoefficients(
+                self._torsion_matrix(gamma / length), np.zeros(n_rows), np.full(n_rows, np.inf)
+            )
+
+    def _scale(self, force: float, length: float) -> None:
+        """Rescale the program to forces in units of ``force`` [N] and lengths in ``length`` [m].
+
+        Both are powers of two (exact in floating point). The decision variables become
+        ``y = D^-1 x``, ``D`` = ``force`` on every force component and alpha, ``force *
+        length`` on every torsion component; the equilibrium rows are divided by ``force``
+        (force rows) and ``force * length`` (torque rows); the torsion bound uses
+        ``gamma / length``; the cost is the original one divided by a positive constant, so
+        that its largest coefficient is about 1 (the optimum is unchanged).
+        """
+        self._scale_key = (force, length)
+        if length != self._length:
+            self._length = length
+            if self._gamma is not None:
+                self._update_torsion(self._gamma, length)
+        n = self.num_components
+        unit = np.ones(self._num_x)
+        unit[self._torsion_index] = length
+        self._x_scale = force * unit  # x = x_scale * y
+        self._row_scale = np.array([force] * 3 + [force * length] * 3)
+        self._row_scale_list = self._row_scale.tolist()
+        # G scaled: torque rows / L, torsion columns * L (exact: L is a power of two).
+        self._g_factor = np.ones((6, n))
+        self._g_factor[3:] /= length
+        self._g_factor[:, self._torsion_index] *= length
+        self._minus_scaled_wrench = self._minus_wrench / self._row_scale
+        self._scaled_wrench_list = (-self._minus_scaled_wrench).tolist()
+        e = unit[:n]
+        if self.objective == "seed":
+            # J(D y) = 0.5 F^2 y'E^2 y + F 1'E y; divided by F max(F, 1).
+            self._cost_factor = force * max(force, 1.0)
+            self._cost.UpdateCoefficients(
+                np.diag(force * force / self._cost_factor * e * e), force / self._cost_factor * e
+            )
+        elif self.objective == "l2":
+            self._cost_factor = force * force  # J(D y) = 0.5 F^2 y'E^2 y
+            self._cost.UpdateCoefficients(np.diag(e * e), np.zeros(n))
+        else:
+            self._cost_factor = force  # sum f_n = F sum y_n
 
     def _solve(self, g_matrix, mu: float, gamma: float) -> ForceSolution:
         """Solve for the wrench last given to :meth:`_set_wrench`."""
         if mu != self._mu or gamma != self._gamma:
             self._update_friction(mu, gamma)
         wrench = self._wrench
-        self._equilibrium.UpdateCoefficients(g_matrix, self._minus_wrench)
+        # Length scale: the largest lever-arm entry of G (torque rows of the force columns);
+        # force scale: the wrench with its torque over that length. Both rounded up to powers
+        # of two, so a batch of similar grasps keeps one scaling (no coefficient updates).
+        # Inside the windows (where Clarabel's own equilibration is enough, measured) the
+        # units stay N and m, and the program is the unscaled one.
+        arm = float(np.abs(g_matrix[3:] * self._force_mask).max())
+        length = 1.0 if arm == 0.0 or _LENGTHS[0] <= arm <= _LENGTHS[1] else _power_of_two(arm)
+        wl = self._wrench_list
+        load = max(abs(wl[0]), abs(wl[1]), abs(wl[2]), max(map(abs, wl[3:])) / length)
+        force = 1.0 if load == 0.0 or _LOADS[0] <= load <= _LOADS[1] else _power_of_two(load)
+        if self._scale_key != (force, length) or self._scaled_for != self._wrench_key:
+            self._scale(force, length)
+            self._scaled_for = self._wrench_key
+        scaled_g = g_matrix * self._g_factor if length != 1.0 else g_matrix
+        self._equilibrium.UpdateCoefficients(scaled_g, self._minus_scaled_wrench)
         result = self._result
         start = _perf_counter()
         self._solver.Solve(self._prog, None, self._options, result)
         solve_time = _perf_counter() - start
+        if not result.is_success() and result.get_solution_result() not in _INFEASIBLE_RESULTS:
+            # An interior-point run that stalls (Clarabel: InsufficientProgress; seen once in
+            # 24,000 random cube solves with the scaled program) is retried once with the force
+            # unit doubled: a different path to the same optimum.
+            force *= 2.0
+            self._scale(force, length)
+            self._equilibrium.UpdateCoefficients(scaled_g, self._minus_scaled_wrench)
+            start = _perf_counter()
+            self._solver.Solve(self._prog, None, self._options, result)
+            solve_time += _perf_counter() - start
         if not result.is_success():
             status = result.get_solution_result()
             if status in _INFEASIBLE_RESULTS:
@@ -582,22 +680,28 @@ class GraspForceOptimizer:
                 external_wrench=wrench.copy(),
                 solution_result=status,
             )
-        x = result.get_x_val()  # a fresh float64 copy, ordered [f_c; alpha_c]
+        y = result.get_x_val()  # scaled, ordered [f_c; alpha_c]
         n = self.num_components
+        # The check, in scaled units (forces / F, torques / (F L)): relative to the load.
+        y_list = y[:n].tolist()
+        rows = list(map(_add, scaled_g.dot(y[:n]).tolist(), self._scaled_wrench_list))
+        scaled_residual = max(map(abs, rows))
+        scaled_cone = self._cone_residual(y, mu, gamma / length, y_list)
+        top = max(map(abs, y_list))
+        reference = load / force if load > 0.0 else 1.0  # the load in the force unit
+        tol = SOLUTION_TOLERANCE * (top if top > reference else reference)
+        # Back to N and N m (powers of two: the residuals scale exactly).
+        x = y * self._x_scale
         f = x[:n]
-        # Python floats from here on (numpy's per-call overhead dominates at this size).
-        wrench_list = self._wrench_list
-        f_list = f.tolist()
-        equality_residual = max(map(abs, map(_add, g_matrix.dot(f).tolist(), wrench_list)))
-        cone_residual = self._cone_residual(x, mu, gamma, f_list)
-        scale = max(map(abs, wrench_list + f_list))  # max(||w_ext||_inf, ||f_c||_inf)
-        tol = SOLUTION_TOLERANCE * (scale if scale > 1.0 else 1.0)
-        if not (equality_residual <= tol and cone_residual <= tol):
+        equality_residual = max(map(_abs_mul, rows, self._row_scale_list))
+        cone_residual = scaled_cone * force if length == 1.0 else self._cone_residual(x, mu, gamma)
+        if not (scaled_residual <= tol and scaled_cone <= tol):
             raise InaccurateSolutionError(
                 f"{self.solver_name} reported success for the external wrench "
                 f"{wrench.tolist()} but its solution violates the constraints "
                 f"(equilibrium residual {equality_residual:.3g}, cone residual "
-                f"{cone_residual:.3g}, tolerance {tol:.3g}); tighten the solver's tolerances "
+                f"{cone_residual:.3g}; relative {max(scaled_residual, scaled_cone):.3g}, "
+                f"tolerance {tol:.3g}); tighten the solver's tolerances "
                 "(solver_options) or use another solver",
                 external_wrench=wrench.copy(),
                 solution_result=SolutionResult.kSolutionFound,
@@ -608,7 +712,7 @@ class GraspForceOptimizer:
         return ForceSolution(
             [f[s] for s in self._slices],  # views of x, a fresh array per solve
             f[self._normal_index],
-            result.get_optimal_cost(),
+            result.get_optimal_cost() * self._cost_factor,
             _SOLUTION_FOUND,
             self.solver_name,
             solve_time,
@@ -670,6 +774,16 @@ class GraspForceOptimizer:
             gap = self._n_matrix @ f - self._f_matrix @ alpha
             worst = max(worst, float(np.abs(gap).max()))
         return worst
+
+
+def _abs_mul(a: float, b: float) -> float:
+    return abs(a) * b
+
+
+def _power_of_two(value: float) -> float:
+    """The power of two 2^e with value <= 2^e < 2 value (value > 0, finite)."""
+    mantissa, exponent = math.frexp(value)
+    return math.ldexp(1.0, exponent - 1) if mantissa == 0.5 else math.ldexp(1.0, exponent)
 
 
 def _as_coefficient(value, name: str) -> float:
