@@ -76,6 +76,7 @@ one per thread.
 from __future__ import annotations
 
 import math
+import operator
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -379,9 +380,15 @@ class GraspForceOptimizer:
         self._gamma: float | None = None
         # Scaling (see _scale): columns of G that carry a force (their torque rows hold the
         # lever arms), and the torsion components (scaled by force x length).
-        self._force_mask = np.zeros((3, self.num_components))  # 1 on the force columns
-        for i, m in zip(starts, self.models):
-            self._force_mask[:, i : i + min(3, m.num_components)] = 1.0
+        force_columns = [
+            int(j)
+            for i, m in zip(starts, self.models)
+            for j in range(i, i + min(3, m.num_components))
+        ]
+        # The torque-row entries of the force columns (3 or more), from G[3:].ravel().tolist().
+        self._lever_arms = operator.itemgetter(
+            *[r * self.num_components + c for r in range(3) for c in force_columns]
+        )
         self._torsion_index = soft_starts + 3
         self._scale_key: tuple[float, float] | None = None  # (force scale, length scale)
         self._scaled_for: bytes | None = None  # the wrench the scaled right-hand side is for
@@ -565,6 +572,9 @@ class GraspForceOptimizer:
         self._minus_wrench = -wrench
         self._wrench_list = wrench.tolist()
         self._wrench_key = wrench.tobytes()
+        wl = self._wrench_list
+        self._force_load = max(abs(wl[0]), abs(wl[1]), abs(wl[2]))
+        self._torque_load = max(abs(wl[3]), abs(wl[4]), abs(wl[5]))
 
     def _update_friction(self, mu: float, gamma: float) -> None:
         if mu != self._mu:
@@ -640,10 +650,12 @@ class GraspForceOptimizer:
         # of two, so a batch of similar grasps keeps one scaling (no coefficient updates).
         # Inside the windows (where Clarabel's own equilibration is enough, measured) the
         # units stay N and m, and the program is the unscaled one.
-        arm = float(np.abs(g_matrix[3:] * self._force_mask).max())
+        arms = self._lever_arms(g_matrix[3:].ravel().tolist())
+        arm = max(max(arms), -min(arms))
         length = 1.0 if arm == 0.0 or _LENGTHS[0] <= arm <= _LENGTHS[1] else _power_of_two(arm)
-        wl = self._wrench_list
-        load = max(abs(wl[0]), abs(wl[1]), abs(wl[2]), max(map(abs, wl[3:])) / length)
+        load = self._force_load
+        if self._torque_load > load * length:
+            load = self._torque_load / length
         force = 1.0 if load == 0.0 or _LOADS[0] <= load <= _LOADS[1] else _power_of_two(load)
         if self._scale_key != (force, length) or self._scaled_for != self._wrench_key:
             self._scale(force, length)
@@ -654,7 +666,8 @@ class GraspForceOptimizer:
         start = _perf_counter()
         self._solver.Solve(self._prog, None, self._options, result)
         solve_time = _perf_counter() - start
-        if not result.is_success() and result.get_solution_result() not in _INFEASIBLE_RESULTS:
+        success = result.is_success()
+        if not success and result.get_solution_result() not in _INFEASIBLE_RESULTS:
             # An interior-point run that stalls (Clarabel: InsufficientProgress; seen once in
             # 24,000 random cube solves with the scaled program) is retried once with the force
             # unit doubled: a different path to the same optimum.
@@ -664,7 +677,8 @@ class GraspForceOptimizer:
             start = _perf_counter()
             self._solver.Solve(self._prog, None, self._options, result)
             solve_time += _perf_counter() - start
-        if not result.is_success():
+            success = result.is_success()
+        if not success:
             status = result.get_solution_result()
             if status in _INFEASIBLE_RESULTS:
                 raise InfeasibleGraspError(
@@ -683,18 +697,24 @@ class GraspForceOptimizer:
         y = result.get_x_val()  # scaled, ordered [f_c; alpha_c]
         n = self.num_components
         # The check, in scaled units (forces / F, torques / (F L)): relative to the load.
-        y_list = y[:n].tolist()
-        rows = list(map(_add, scaled_g.dot(y[:n]).tolist(), self._scaled_wrench_list))
+        y_f = y[:n]
+        y_list = y_f.tolist()
+        rows = list(map(_add, scaled_g.dot(y_f).tolist(), self._scaled_wrench_list))
         scaled_residual = max(map(abs, rows))
         scaled_cone = self._cone_residual(y, mu, gamma / length, y_list)
         top = max(map(abs, y_list))
         reference = load / force if load > 0.0 else 1.0  # the load in the force unit
         tol = SOLUTION_TOLERANCE * (top if top > reference else reference)
-        # Back to N and N m (powers of two: the residuals scale exactly).
-        x = y * self._x_scale
-        f = x[:n]
-        equality_residual = max(map(_abs_mul, rows, self._row_scale_list))
-        cone_residual = scaled_cone * force if length == 1.0 else self._cone_residual(x, mu, gamma)
+        if force == 1.0 and length == 1.0:  # unscaled: y is x
+            x, f = y, y_f
+            equality_residual, cone_residual = scaled_residual, scaled_cone
+        else:  # back to N and N m (powers of two: the residuals scale exactly)
+            x = y * self._x_scale
+            f = x[:n]
+            equality_residual = max(map(_abs_mul, rows, self._row_scale_list))
+            cone_residual = (
+                scaled_cone * force if length == 1.0 else self._cone_residual(x, mu, gamma)
+            )
         if not (scaled_residual <= tol and scaled_cone <= tol):
             raise InaccurateSolutionError(
                 f"{self.solver_name} reported success for the external wrench "
