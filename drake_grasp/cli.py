@@ -4,8 +4,9 @@ Subcommands::
 
     drake-grasp demo                  optimal forces on the thesis cube + the Table 4.1 analogue
     drake-grasp run [--grasps N] [--seed S] [--object NAME] [--hand NAME] [--friction MU]
-                    [--mass KG] [--out DIR]
-                    [--workers K] [--resume] [--meshcat] [--contacts FILE | --poses FILE]
+                    [--mass KG] [--out DIR] [--workers K] [--backend process|ray]
+                    [--address ADDR] [--resume [--force] | --overwrite] [--meshcat]
+                    [--contacts FILE | --poses FILE]
     drake-grasp trial [--object ...] [--squeeze N] [--pose x y z yaw] [--out DIR] [--meshcat]
 
 Imports of numpy, pandas and pydrake happen inside the subcommands so that ``--help`` is
@@ -77,10 +78,37 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--out", default="drake_grasp_results", help="output directory")
     run.add_argument(
-        "--workers", type=_positive_int, default=None, help="worker processes (default: cores)"
+        "--workers",
+        type=_positive_int,
+        default=None,
+        help="worker processes or Ray actors (default: cores; on a cluster: its CPUs)",
     )
     run.add_argument(
-        "--resume", action="store_true", help="skip grasp_ids already in --out/results.parquet"
+        "--backend",
+        choices=["process", "ray"],
+        default="process",
+        help="process: worker processes on this machine; ray: Ray actors (local, or the "
+        "cluster given by --address; pip install 'drake-grasp[ray]')",
+    )
+    run.add_argument(
+        "--address",
+        default=None,
+        help="join this Ray cluster (e.g. auto, HOST:6379, ray://HOST:10001); needs --backend ray",
+    )
+    existing = run.add_mutually_exclusive_group()
+    existing.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the results in --out: run the grasps without a row and those whose "
+        "worker died or that were interrupted; keep the others",
+    )
+    existing.add_argument(
+        "--overwrite", action="store_true", help="remove the results in --out first"
+    )
+    run.add_argument(
+        "--force",
+        action="store_true",
+        help="--resume even if the stored run had another seed, source, object or hand",
     )
     run.add_argument(
         "--meshcat",
@@ -138,17 +166,40 @@ def _demo(args) -> int:
 def _run(args) -> int:
     from drake_grasp.errors import GraspInputError
     from drake_grasp.pipeline.config import PipelineConfig
+    from drake_grasp.pipeline.executors import BatchInterrupted
     from drake_grasp.pipeline.run import run_pipeline
 
+    if args.force and not args.resume:
+        print("drake-grasp run: error: --force only applies to --resume", file=sys.stderr)
+        return 2
     try:
         config = _run_config(args, PipelineConfig)
-        results = run_pipeline(config, progress=True)
+        results = run_pipeline(
+            config,
+            progress=True,
+            backend=args.backend,
+            address=args.address,
+            overwrite=args.overwrite,
+            force=args.force,
+        )
     except GraspInputError as exc:
         print(f"drake-grasp run: error: {exc}", file=sys.stderr)
         return 2
+    except BatchInterrupted as exc:
+        print(f"drake-grasp run: {exc.message}", file=sys.stderr)
+        print(f"resume with: {_resume_command(args.argv)}", file=sys.stderr)
+        return 130
     ok = int((results["status"] == "ok").sum()) if len(results) else 0
     print(f"{ok}/{len(results)} grasps ok; results in {args.out}/ (summary.md, figures/)")
     return 0
+
+
+def _resume_command(argv: Sequence[str]) -> str:
+    """The command line that continues an interrupted run: the same flags plus --resume."""
+    import shlex
+
+    words = [w for w in argv if w not in ("--overwrite", "--resume")]
+    return shlex.join(["drake-grasp", *words, "--resume"])
 
 
 def _run_config(args, PipelineConfig):
@@ -213,7 +264,9 @@ def _trial(args) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
+    args.argv = argv
     if args.command is None:
         parser.print_help()
         return 1

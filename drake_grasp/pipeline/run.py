@@ -1,21 +1,26 @@
-"""A batch: the grasps of a run, processed in worker processes, written as a results table.
+"""A batch: the grasps of a run, processed by an executor, kept in a journal, written as a
+results table.
 
 :func:`run_pipeline` builds the jobs (:func:`build_jobs`: a contacts file, a poses file or the
-stand-in sampler), processes them (:func:`run_jobs`: worker processes from a ``spawn``
-context, each with its own optimisers and diagrams, returning plain numbers) and writes
-``results.parquet``, ``results.csv``, ``summary.md``, ``figures/`` and ``replay.html``.
+stand-in sampler), processes them (:func:`run_jobs`: worker processes or Ray actors,
+:mod:`drake_grasp.pipeline.executors`), appends every row to the folder's journal the moment it
+arrives (:mod:`drake_grasp.pipeline.journal`) and rebuilds ``results.parquet``,
+``results.csv``, ``summary.md``, ``figures/`` and ``replay.html`` from the journal.
 """
 
 from __future__ import annotations
 
 import math
 import os
+from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from drake_grasp._validation import choose
+from drake_grasp.errors import GraspInputError
 from drake_grasp.force.edge_sweep import force_against_edges
 from drake_grasp.geometry.rays import ray_exit
 from drake_grasp.initial.standin import (
@@ -26,14 +31,26 @@ from drake_grasp.initial.standin import (
 )
 from drake_grasp.mechanics.grasp import Grasp
 from drake_grasp.pipeline.config import RESULT_COLUMNS, GraspJob, PipelineConfig
+from drake_grasp.pipeline.executors import (
+    DEFAULT_MAX_RETRIES,
+    DEFAULT_STOP_GRACE,
+    BatchInterrupted,
+    InlineExecutor,
+    ProcessExecutor,
+    RayExecutor,
+    StopRequest,
+    Task,
+)
+from drake_grasp.pipeline.journal import (
+    ResultsExistError,
+    ResultsJournal,
+    ResumeMismatchError,
+    grasp_key,
+    is_infrastructure_failure,
+    write_table,
+)
 from drake_grasp.pipeline.report import write_report
 from drake_grasp.pipeline.stages import process_grasp
-
-
-def _worker(args) -> dict:
-    job, config, replay_dir = args
-    return process_grasp(job, config, replay_dir)
-
 
 # ----------------------------------------------------------------------------- batch
 
@@ -87,51 +104,77 @@ def _default_workers() -> int:
     return max(1, min(4, os.cpu_count() or 1))
 
 
+BACKENDS = ("process", "ray")
+
+
 def run_jobs(
     jobs: list[GraspJob],
     config: PipelineConfig,
     workers: int | None = None,
     progress: bool = False,
     replay_dir: str | None = None,
+    *,
+    backend: str = "process",
+    address: str | None = None,
+    on_row: Callable[[dict], None] | None = None,
+    work: Callable = process_grasp,
+    max_retries: int = DEFAULT_MAX_RETRIES,
+    stop_grace: float = DEFAULT_STOP_GRACE,
 ) -> list[dict]:
-    """Process ``jobs`` (in worker processes from a spawn context when ``workers > 1``) and
-    return the rows in job order. ``replay_dir`` records the first job's trials."""
-    workers = _default_workers() if workers is None else int(workers)
-    tasks = [(job, config, replay_dir if i == 0 else None) for i, job in enumerate(jobs)]
+    """Process ``jobs`` and return their rows in job order; ``replay_dir`` records the first
+    job's trials.
+
+    ``backend="process"``: ``workers`` worker processes (:class:`ProcessExecutor`; one
+    worker, or one job, runs in this process); ``backend="ray"``: Ray actors
+    (:class:`RayExecutor`; ``address`` joins a cluster, else a local instance). ``on_row``
+    is called with each row as soon as it exists (the journal). A worker that dies costs its
+    grasp ``max_retries`` more attempts, then a ``"worker died: ..."`` row. ``work`` is the
+    per-grasp function (a module-level callable ``work(job, config, replay_dir) -> row``).
+
+    Ctrl-C (SIGINT) stops the batch (:class:`StopRequest`; the grasps running get
+    ``stop_grace`` seconds, a second Ctrl-C ends them now): the rows made so far, plus an
+    ``"interrupted: ..."`` row for every other job, are passed to ``on_row`` and
+    :class:`BatchInterrupted` is raised with all of them.
+    """
+    choose(backend, "backend", BACKENDS)
+    if address is not None and backend != "ray":
+        raise GraspInputError("address joins a Ray cluster: it needs backend='ray'")
+    if backend == "ray":
+        executor = RayExecutor(workers, address, work=work, max_retries=max_retries)
+    else:
+        workers = _default_workers() if workers is None else int(workers)
+        if workers <= 1 or len(jobs) <= 1:
+            executor = InlineExecutor(work=work)
+        else:
+            executor = ProcessExecutor(workers, work=work, max_retries=max_retries)
+    tasks = [Task(i, job, config, replay_dir if i == 0 else None) for i, job in enumerate(jobs)]
+    rows: list[dict | None] = [None] * len(tasks)
     bar = None
-    if progress:
+    if progress and tasks:
         from tqdm import tqdm
 
         bar = tqdm(total=len(tasks), desc="grasps", unit="grasp")
-    rows: list[dict | None] = [None] * len(tasks)
-    try:
-        if workers <= 1 or len(tasks) <= 1:
-            for i, task in enumerate(tasks):
-                rows[i] = _worker(task)
-                if bar is not None:
-                    bar.update(1)
-        else:
-            import multiprocessing
-            from concurrent.futures import ProcessPoolExecutor, as_completed
 
-            context = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-                futures = {pool.submit(_worker, task): i for i, task in enumerate(tasks)}
-                for future in as_completed(futures):
-                    i = futures[future]
-                    try:
-                        rows[i] = future.result()
-                    except Exception as exc:  # a dead worker: record it, go on
-                        rows[i] = {
-                            "grasp_id": tasks[i][0].grasp_id,
-                            "status": f"worker failed: {type(exc).__name__}: {exc}"[:300],
-                        }
-                    if bar is not None:
-                        bar.update(1)
+    def record(index: int, row: dict) -> None:
+        rows[index] = row
+        if on_row is not None:
+            on_row(row)
+        if bar is not None and not str(row.get("status", "")).startswith("interrupted"):
+            bar.update(1)
+
+    stop = StopRequest(stop_grace, quiet=not progress).install()
+    try:
+        if tasks:
+            executor.run(tasks, record, stop)
     finally:
+        stop.restore()
         if bar is not None:
             bar.close()
-    return [row for row in rows if row is not None]
+    done = [row for row in rows if row is not None]
+    if stop.requested:
+        finished = sum(1 for r in done if not str(r.get("status", "")).startswith("interrupted"))
+        raise BatchInterrupted(f"interrupted: {finished} of {len(tasks)} grasps finished", done)
+    return done
 
 
 def _write_replay_index(out: Path, replay_dir: Path) -> Path | None:
@@ -154,49 +197,133 @@ def _write_replay_index(out: Path, replay_dir: Path) -> Path | None:
     return index
 
 
-def run_pipeline(config: PipelineConfig, progress: bool = False) -> pd.DataFrame:
-    """Run a batch and (if ``config.out``) write ``results.parquet``, ``results.csv``,
-    ``summary.md``, ``figures/`` and ``replay.html`` there. With ``config.resume`` the grasps
-    whose ``grasp_id`` is already in ``out/results.parquet`` are skipped and the table grows.
+def run_pipeline(
+    config: PipelineConfig,
+    progress: bool = False,
+    *,
+    backend: str = "process",
+    address: str | None = None,
+    overwrite: bool = False,
+    force: bool = False,
+    work: Callable = process_grasp,
+    max_retries: int = DEFAULT_MAX_RETRIES,
+    stop_grace: float = DEFAULT_STOP_GRACE,
+) -> pd.DataFrame:
+    """Run a batch; with ``config.out`` keep every row in ``out/journal.jsonl`` the moment it
+    exists and (re)write ``results.parquet``, ``results.csv``, ``summary.md``, ``figures/``
+    and ``replay.html`` from the journal at the end, also after Ctrl-C.
+
+    A folder that already holds results is refused (:class:`ResultsExistError`) unless
+    ``config.resume`` (continue them) or ``overwrite`` (remove them first). ``resume`` runs
+    the grasps without a row and those whose row is an infrastructure failure (worker died,
+    interrupted), keeps every other row (a grasp failure is a result), and refuses
+    (:class:`ResumeMismatchError`) when the stored run had another seed, source, object, hand
+    or any other setting that decides the rows (``journal.IDENTITY_FIELDS``) unless ``force``.
+    ``backend``, ``address``, ``work``, ``max_retries`` and ``stop_grace`` are those of
+    :func:`run_jobs`. Ctrl-C raises :class:`BatchInterrupted` (with ``.results``, the table
+    written) after the outputs are written.
     """
+    choose(backend, "backend", BACKENDS)
+    if config.resume and overwrite:
+        raise GraspInputError("resume and overwrite exclude each other: choose one")
     jobs = build_jobs(config)
-    out = Path(config.out) if config.out else None
-    previous = None
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        table = out / "results.parquet"
-        if config.resume and table.exists():
-            previous = pd.read_parquet(table)
-            done = set(previous["grasp_id"].tolist())
-            jobs = [job for job in jobs if job.grasp_id not in done]
-    replay_dir = None
-    if out is not None and config.simulate and (previous is None or not len(previous)):
-        replay_dir = out / "replay"
-        replay_dir.mkdir(exist_ok=True)
-    rows = run_jobs(
-        jobs, config, config.workers, progress, None if replay_dir is None else str(replay_dir)
-    )
-    frame = results_frame(rows)
-    if previous is not None:
-        frame = (
-            results_frame(previous.to_dict("records") + frame.to_dict("records"))
-            if len(frame)
-            else previous
-        )
-    if out is not None:
-        frame.to_parquet(out / "results.parquet", index=False)
-        frame.to_csv(out / "results.csv", index=False)
-        table41 = None
-        ok = frame[frame["status"] == "ok"]
-        if len(ok):
-            table41 = table41_from_row(ok.iloc[0], config)
-        write_report(frame, out, table41, title=f"drake-grasp run ({config.object}, {config.hand})")
-        if replay_dir is not None:
-            _write_replay_index(out, replay_dir)
-        (out / "config.txt").write_text(
-            "\n".join(f"{k} = {v!r}" for k, v in asdict(config).items()) + "\n"
-        )
+    options = {
+        "backend": backend,
+        "address": address,
+        "work": work,
+        "max_retries": max_retries,
+        "stop_grace": stop_grace,
+    }
+    if config.out is None:
+        return results_frame(run_jobs(jobs, config, config.workers, progress, **options))
+    out = Path(config.out)
+    with ResultsJournal(out) as journal:
+        history = _prepare_folder(journal, config, overwrite, force)
+        previous = journal.rows()
+        keep = {
+            grasp_key(r["grasp_id"]) for r in previous if not is_infrastructure_failure(r["status"])
+        }
+        todo = [job for job in jobs if grasp_key(job.grasp_id) not in keep]
+        journal.write_manifest(config, backend, history)
+        replay_dir = None
+        if config.simulate and not previous:
+            replay_dir = out / "replay"
+            replay_dir.mkdir(exist_ok=True)
+        interrupted = None
+        try:
+            run_jobs(
+                todo,
+                config,
+                config.workers,
+                progress,
+                None if replay_dir is None else str(replay_dir),
+                on_row=journal.append,
+                **options,
+            )
+        except BatchInterrupted as exc:
+            interrupted = exc
+        frame = _order_rows(journal.rows(), jobs)
+        write_outputs(frame, out, config, replay_dir)
+    if interrupted is not None:
+        exc = BatchInterrupted(f"{interrupted.message}; their rows are in {out}", interrupted.rows)
+        exc.results = frame
+        raise exc
     return frame
+
+
+def _prepare_folder(journal: ResultsJournal, config: PipelineConfig, overwrite, force) -> list:
+    """Refuse to mix or overwrite results silently; return the manifest's history to keep."""
+    out = journal.out
+    if journal.holds_results():
+        if overwrite:
+            journal.clear()
+        elif not config.resume:
+            raise ResultsExistError(
+                f"{out} already holds results: --resume to continue them, --overwrite to "
+                "replace them, or another --out"
+            )
+    if not config.resume:
+        return []
+    differences = journal.check_resume(config)
+    if differences and not force:
+        raise ResumeMismatchError(
+            f"--resume with other settings than the results in {out} were made with ("
+            + "; ".join(differences)
+            + "): --force to resume anyway"
+        )
+    manifest = journal.manifest() or {}
+    history = list(manifest.get("history", []))
+    if differences:
+        history.append({"forced_resume": differences})
+    if not journal.path.exists() and (out / "results.parquet").exists():
+        # A folder written before the journal existed: its table becomes the journal.
+        journal.import_rows(pd.read_parquet(out / "results.parquet").to_dict("records"))
+    return history
+
+
+def _order_rows(rows: list[dict], jobs: list[GraspJob]) -> pd.DataFrame:
+    """The results table: the run's jobs in order, then rows of grasps not in this run."""
+    order = {grasp_key(job.grasp_id): i for i, job in enumerate(jobs)}
+    ranked = sorted(
+        enumerate(rows), key=lambda ir: (order.get(grasp_key(ir[1]["grasp_id"]), len(order)), ir[0])
+    )
+    return results_frame([row for _, row in ranked])
+
+
+def write_outputs(frame: pd.DataFrame, out: Path, config: PipelineConfig, replay_dir=None):
+    """``results.parquet``/``.csv`` (each written then renamed), ``summary.md``,
+    ``figures/``, ``replay.html`` and ``config.txt`` for the table ``frame``."""
+    write_table(frame, out)
+    table41 = None
+    ok = frame[frame["status"] == "ok"]
+    if len(ok):
+        table41 = table41_from_row(ok.iloc[0], config)
+    write_report(frame, out, table41, title=f"drake-grasp run ({config.object}, {config.hand})")
+    if replay_dir is not None:
+        _write_replay_index(out, replay_dir)
+    (out / "config.txt").write_text(
+        "\n".join(f"{k} = {v!r}" for k, v in asdict(config).items()) + "\n"
+    )
 
 
 def table41_from_row(row, config: PipelineConfig) -> pd.DataFrame:

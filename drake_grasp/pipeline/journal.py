@@ -1,0 +1,311 @@
+"""The durable results store of a batch: an append-only journal plus the run's manifest.
+
+Layout of an output folder ``DIR``::
+
+    DIR/journal.jsonl   one JSON object per finished grasp, appended, flushed and fsync'ed as
+                        soon as the row arrives (the source of truth)
+    DIR/run.json        the run's manifest: the settings that decide its rows (seed, source,
+                        object, hand, ...), written to a temporary file and renamed
+    DIR/results.parquet, results.csv, summary.md, figures/ ...
+                        rebuilt from the journal (:meth:`ResultsJournal.rows`) at the end of a
+                        run, also after an interruption
+
+A crash (SIGKILL, power loss) can only cut the line being written; :meth:`ResultsJournal.rows`
+ignores a line that does not parse, so what was on disk before stays readable. When a grasp
+has several rows (a ``--resume`` re-ran an infrastructure failure) the last one wins.
+
+Statuses: ``"ok"``, a grasp failure ``"<stage> failed: ..."`` (kept by ``--resume``), or an
+infrastructure failure (:data:`INFRASTRUCTURE_STATUSES`: ``"worker died: ..."``,
+``"interrupted: ..."``) that ``--resume`` runs again.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import hashlib
+import json
+import math
+import os
+import shutil
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from drake_grasp.errors import GraspInputError
+
+JOURNAL = "journal.jsonl"
+MANIFEST = "run.json"
+
+#: Status prefixes of rows that failed for an infrastructure reason; ``--resume`` re-runs them.
+#: (``"worker failed"`` is what versions before the journal wrote for a dead worker.)
+INFRASTRUCTURE_STATUSES = ("worker died", "interrupted", "worker failed")
+
+#: The settings that decide a run's rows: a ``--resume`` must agree on all of them (or be
+#: forced). The number of grasps, workers, backend and output folder may change.
+IDENTITY_FIELDS = (
+    "seed",
+    "source",
+    "object",
+    "hand",
+    "mass",
+    "friction",
+    "torsional_friction",
+    "simulate",
+    "safety_margin",
+    "cone",
+    "edges",
+    "objective",
+    "edge_sweep",
+    "position_controller",
+    "force_only_model",
+    "centre_on_com",
+    "position_options",
+    "regrasp_options",
+    "trial_options",
+)
+
+#: Files and folders a run writes into its folder (what ``--overwrite`` removes; nothing else
+#: in the folder is touched).
+RUN_OUTPUTS = (
+    JOURNAL,
+    MANIFEST,
+    "results.parquet",
+    "results.csv",
+    "summary.md",
+    "config.txt",
+    "replay.html",
+    "figures",
+    "replay",
+)
+
+
+class ResultsExistError(GraspInputError):
+    """The output folder already holds results and neither resume nor overwrite was asked."""
+
+
+class ResumeMismatchError(GraspInputError):
+    """``--resume`` with settings that differ from those the stored results were made with."""
+
+
+class FolderBusyError(GraspInputError):
+    """Another run is writing into the same output folder."""
+
+
+def is_infrastructure_failure(status) -> bool:
+    """True for a row that failed for a reason outside the grasp (its worker died, the run was
+    interrupted): ``--resume`` runs such grasps again."""
+    return isinstance(status, str) and status.startswith(INFRASTRUCTURE_STATUSES)
+
+
+def _plain(value):
+    """JSON for numpy scalars and arrays (rows are meant to hold plain numbers already)."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"a results row holds a {type(value).__name__}, which is not a plain value")
+
+
+def _file_digest(path) -> str | None:
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError:
+        return None
+
+
+def run_identity(config) -> dict:
+    """The manifest entries of ``config`` (a :class:`PipelineConfig`) that a resume must match.
+
+    ``source`` names where the grasps come from: the stand-in sampler, or a contacts / poses
+    file by its resolved path and the SHA-256 of its content."""
+    settings = asdict(config)
+    if config.contacts_file:
+        source = {
+            "kind": "contacts",
+            "path": str(Path(config.contacts_file).resolve()),
+            "sha256": _file_digest(config.contacts_file),
+        }
+    elif config.poses_file:
+        source = {
+            "kind": "poses",
+            "path": str(Path(config.poses_file).resolve()),
+            "sha256": _file_digest(config.poses_file),
+        }
+    else:
+        source = {"kind": "standin"}
+    settings["source"] = source
+    settings["trial_options"] = {
+        k: v for k, v in settings.get("trial_options", {}).items() if k != "meshcat"
+    }
+    identity = {name: settings.get(name) for name in IDENTITY_FIELDS}
+    # JSON round trip so that tuples compare equal to the lists read back from run.json.
+    return json.loads(json.dumps(identity, default=_plain))
+
+
+def _describe(value) -> str:
+    if isinstance(value, dict) and value.get("kind") in ("contacts", "poses"):
+        return f"{value['kind']} file {value['path']}"
+    if isinstance(value, dict) and value.get("kind") == "standin":
+        return "the stand-in sampler"
+    return repr(value)
+
+
+def _write_atomically(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    with open(tmp, "w") as handle:
+        handle.write(text)
+        handle.flush()
+        os.fsync(handle.fileno())
+    os.replace(tmp, path)
+
+
+class ResultsJournal:
+    """The results of one output folder: append rows as they finish, read them back.
+
+    Opening takes an exclusive lock on ``DIR/.lock`` (another run into the same folder is
+    refused with :class:`FolderBusyError`); :meth:`close` releases it.
+    """
+
+    def __init__(self, out):
+        self.out = Path(out)
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.path = self.out / JOURNAL
+        self._lock = open(self.out / ".lock", "a")
+        try:
+            fcntl.flock(self._lock.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            self._lock.close()
+            raise FolderBusyError(f"another drake-grasp run is writing into {self.out}") from None
+        self._handle = None
+
+    # -- state of the folder
+
+    def holds_results(self) -> bool:
+        """True when the folder has results of an earlier run (journal or results table)."""
+        return self.path.exists() or (self.out / "results.parquet").exists()
+
+    def manifest(self) -> dict | None:
+        path = self.out / MANIFEST
+        if not path.exists():
+            return None
+        return json.loads(path.read_text())
+
+    def write_manifest(self, config, backend: str, history: list | None = None) -> None:
+        """Store the run's settings beside its results (``run.json``, written then renamed)."""
+        manifest = {
+            "identity": run_identity(config),
+            "settings": json.loads(json.dumps(asdict(config), default=_plain)),
+            "backend": backend,
+            "history": history or [],
+        }
+        _write_atomically(self.out / MANIFEST, json.dumps(manifest, indent=1, sort_keys=True))
+
+    def check_resume(self, config) -> list[str]:
+        """The differences between ``config`` and the stored manifest, one line each ("seed:
+        stored 0, now 1"); empty when they agree or when there is no manifest."""
+        manifest = self.manifest()
+        if manifest is None:
+            return []
+        stored, now = manifest.get("identity", {}), run_identity(config)
+        return [
+            f"{name}: stored {_describe(stored.get(name))}, now {_describe(now.get(name))}"
+            for name in IDENTITY_FIELDS
+            if stored.get(name) != now.get(name)
+        ]
+
+    def clear(self) -> None:
+        """Remove what earlier runs wrote here (:data:`RUN_OUTPUTS`); other files stay."""
+        self._close_handle()
+        for name in RUN_OUTPUTS:
+            path = self.out / name
+            if path.is_dir():
+                shutil.rmtree(path)
+            elif path.exists():
+                path.unlink()
+
+    # -- rows
+
+    def append(self, row: dict) -> None:
+        """Write one finished row: one line, flushed and fsync'ed before returning."""
+        if self._handle is None:
+            self._handle = open(self.path, "a")
+        line = json.dumps(row, default=_plain, allow_nan=True)
+        self._handle.write(line + "\n")
+        self._handle.flush()
+        os.fsync(self._handle.fileno())
+
+    def rows(self) -> list[dict]:
+        """Every grasp's last row, in the order grasps first appear in the journal. A line that
+        does not parse (cut by a crash while it was written) is skipped."""
+        latest: dict = {}
+        if self.path.exists():
+            with open(self.path) as handle:
+                for line in handle:
+                    try:
+                        row = json.loads(line)
+                    except json.JSONDecodeError:
+                        continue
+                    if isinstance(row, dict) and "grasp_id" in row:
+                        latest[grasp_key(row["grasp_id"])] = row
+        return list(latest.values())
+
+    def import_rows(self, rows: list[dict]) -> None:
+        """Seed an empty journal with rows of a results table written before the journal
+        existed (a ``--resume`` of such a folder)."""
+        for row in rows:
+            self.append(row)
+
+    def _close_handle(self) -> None:
+        if self._handle is not None:
+            self._handle.close()
+            self._handle = None
+
+    def close(self) -> None:
+        self._close_handle()
+        if not self._lock.closed:
+            fcntl.flock(self._lock.fileno(), fcntl.LOCK_UN)
+            self._lock.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def grasp_key(grasp_id):
+    """Grasp ids compare by value: 3, 3.0 and np.int64(3) are one grasp; strings are strings."""
+    if isinstance(grasp_id, np.integer):
+        return int(grasp_id)
+    if isinstance(grasp_id, float | np.floating) and math.isfinite(grasp_id):
+        if float(grasp_id).is_integer():
+            return int(grasp_id)
+    return grasp_id
+
+
+def write_table(frame, out: Path) -> None:
+    """``results.parquet`` and ``results.csv`` from ``frame``, each written then renamed."""
+    for name, write in (
+        ("results.parquet", lambda p: frame.to_parquet(p, index=False)),
+        ("results.csv", lambda p: frame.to_csv(p, index=False)),
+    ):
+        target = out / name
+        tmp = target.with_name(f".{name}.tmp-{os.getpid()}")
+        write(tmp)
+        os.replace(tmp, target)
+
+
+__all__ = [
+    "INFRASTRUCTURE_STATUSES",
+    "FolderBusyError",
+    "ResultsExistError",
+    "ResultsJournal",
+    "ResumeMismatchError",
+    "grasp_key",
+    "is_infrastructure_failure",
+    "run_identity",
+    "write_table",
+]
