@@ -56,10 +56,12 @@ class Task:
 class BatchInterrupted(KeyboardInterrupt):
     """The batch was stopped by Ctrl-C (SIGINT); the rows that exist are in ``rows``."""
 
-    def __init__(self, message: str, rows: list | None = None):
+    def __init__(self, message: str, rows: list | None = None, immediate: bool = False):
         super().__init__(message)
         self.message = message
         self.rows = rows or []
+        self.immediate = immediate  # stopped by a second Ctrl-C
+        self.results = None  # the results table, when run_pipeline wrote one
 
 
 class StopRequest:

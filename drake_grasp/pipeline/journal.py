@@ -231,7 +231,10 @@ class ResultsJournal:
     def append(self, row: dict) -> None:
         """Write one finished row: one line, flushed and fsync'ed before returning."""
         if self._handle is None:
+            cut = _ends_without_newline(self.path)
             self._handle = open(self.path, "a")
+            if cut:  # a line cut by a crash: end it, so that it stays one unreadable line
+                self._handle.write("\n")
         line = json.dumps(row, default=_plain, allow_nan=True)
         self._handle.write(line + "\n")
         self._handle.flush()
@@ -274,6 +277,18 @@ class ResultsJournal:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def _ends_without_newline(path: Path) -> bool:
+    try:
+        with open(path, "rb") as handle:
+            handle.seek(0, os.SEEK_END)
+            if handle.tell() == 0:
+                return False
+            handle.seek(-1, os.SEEK_END)
+            return handle.read(1) != b"\n"
+    except FileNotFoundError:
+        return False
 
 
 def grasp_key(grasp_id):

@@ -173,7 +173,9 @@ def run_jobs(
     done = [row for row in rows if row is not None]
     if stop.requested:
         finished = sum(1 for r in done if not str(r.get("status", "")).startswith("interrupted"))
-        raise BatchInterrupted(f"interrupted: {finished} of {len(tasks)} grasps finished", done)
+        raise BatchInterrupted(
+            f"interrupted: {finished} of {len(tasks)} grasps finished", done, stop.immediate
+        )
     return done
 
 
@@ -224,6 +226,8 @@ def run_pipeline(
     written) after the outputs are written.
     """
     choose(backend, "backend", BACKENDS)
+    if address is not None and backend != "ray":
+        raise GraspInputError("address joins a Ray cluster: it needs backend='ray'")
     if config.resume and overwrite:
         raise GraspInputError("resume and overwrite exclude each other: choose one")
     jobs = build_jobs(config)
@@ -263,9 +267,15 @@ def run_pipeline(
         except BatchInterrupted as exc:
             interrupted = exc
         frame = _order_rows(journal.rows(), jobs)
-        write_outputs(frame, out, config, replay_dir)
+        # After a second Ctrl-C only the table is written (the report follows on --resume).
+        immediate = interrupted is not None and interrupted.immediate
+        write_outputs(frame, out, config, replay_dir, report=not immediate)
     if interrupted is not None:
-        exc = BatchInterrupted(f"{interrupted.message}; their rows are in {out}", interrupted.rows)
+        exc = BatchInterrupted(
+            f"{interrupted.message}; their rows are in {out}",
+            interrupted.rows,
+            interrupted.immediate,
+        )
         exc.results = frame
         raise exc
     return frame
@@ -310,10 +320,14 @@ def _order_rows(rows: list[dict], jobs: list[GraspJob]) -> pd.DataFrame:
     return results_frame([row for _, row in ranked])
 
 
-def write_outputs(frame: pd.DataFrame, out: Path, config: PipelineConfig, replay_dir=None):
-    """``results.parquet``/``.csv`` (each written then renamed), ``summary.md``,
-    ``figures/``, ``replay.html`` and ``config.txt`` for the table ``frame``."""
+def write_outputs(
+    frame: pd.DataFrame, out: Path, config: PipelineConfig, replay_dir=None, report: bool = True
+) -> None:
+    """``results.parquet``/``.csv`` (each written then renamed), then (``report``)
+    ``summary.md``, ``figures/``, ``replay.html`` and ``config.txt`` for the table ``frame``."""
     write_table(frame, out)
+    if not report:
+        return
     table41 = None
     ok = frame[frame["status"] == "ok"]
     if len(ok):
