@@ -7,6 +7,7 @@ Subcommands::
                     [--mass KG] [--out DIR]
                     [--workers K] [--resume] [--meshcat] [--contacts FILE | --poses FILE]
     drake-grasp trial [--object ...] [--squeeze N] [--pose x y z yaw] [--out DIR] [--meshcat]
+    drake-grasp train [--steps N] [--seed S] [--out policy.onnx] [--workers K]
 
 Imports of numpy, pandas and pydrake happen inside the subcommands so that ``--help`` is
 instant.
@@ -46,7 +47,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Turn a rough robotic grasp into a good one: residual position control, "
         "friction-cone force optimisation and a Drake simulation that proves it.",
     )
-    sub = parser.add_subparsers(dest="command", metavar="{demo,run,trial}")
+    sub = parser.add_subparsers(dest="command", metavar="{demo,run,trial,train}")
 
     demo = sub.add_parser(
         "demo", help="optimal forces on the thesis cube and the Table 4.1 analogue"
@@ -90,6 +91,11 @@ def build_parser() -> argparse.ArgumentParser:
     source = run.add_mutually_exclusive_group()
     source.add_argument("--contacts", help="CSV/Parquet of initial contacts (docs/pipeline.md)")
     source.add_argument("--poses", help="CSV/Parquet of 4x4 gripper poses (docs/pipeline.md)")
+    source.add_argument(
+        "--policy",
+        help="initial grasps from a policy: 'learned' (the shipped one) or PATH.onnx "
+        "(docs/learning.md; default: the stand-in sampler)",
+    )
     run.add_argument(
         "--no-centre",
         action="store_true",
@@ -125,6 +131,25 @@ def build_parser() -> argparse.ArgumentParser:
     trial.add_argument("--residual-controller", action="store_true")
     trial.add_argument("--out", default="drake_grasp_trial", help="output directory")
     trial.add_argument("--meshcat", action="store_true")
+
+    train = sub.add_parser(
+        "train",
+        help="train an initial-grasp policy in GraspEnv (CEM) and export it as ONNX",
+        description="Train a tiny policy with the cross-entropy method in the GraspEnv "
+        "simulation and write --out (ONNX), its .json sidecar and a learning-curve PNG "
+        "(docs/learning.md).",
+    )
+    train.add_argument("--steps", type=_positive_int, default=2400, help="training episodes (2400)")
+    train.add_argument("--seed", type=_nonnegative_int, default=0, help="seed (0)")
+    train.add_argument("--out", default="policy.onnx", help="output ONNX file (policy.onnx)")
+    train.add_argument("--workers", type=_positive_int, default=2, help="processes (2)")
+    train.add_argument("--population", type=_positive_int, default=20, help="CEM population")
+    train.add_argument(
+        "--episodes", type=_positive_int, default=3, help="contexts per candidate (3)"
+    )
+    train.add_argument(
+        "--eval-episodes", type=_nonnegative_int, default=20, help="final evaluation (20)"
+    )
     return parser
 
 
@@ -166,6 +191,7 @@ def _run_config(args, PipelineConfig):
         meshcat=args.meshcat,
         contacts_file=args.contacts,
         poses_file=args.poses,
+        policy=args.policy,
         simulate=not args.no_simulation,
         centre_on_com=not args.no_centre,
         trial_options={"meshcat": True} if args.meshcat else {},
@@ -211,13 +237,44 @@ def _trial(args) -> int:
     return 0 if result.status == "ok" else 1
 
 
+def _train(args) -> int:
+    from drake_grasp.errors import GraspInputError
+    from drake_grasp.learning.cem import CEMConfig, save_training, train_cem
+
+    command = " ".join(["drake-grasp", "train", *args.argv])
+    try:
+        config = CEMConfig(
+            steps=args.steps,
+            seed=args.seed,
+            population=args.population,
+            episodes=args.episodes,
+            workers=args.workers,
+            eval_episodes=args.eval_episodes,
+        )
+        if not args.out.lower().endswith(".onnx"):
+            raise GraspInputError(f"--out must end in .onnx, got {args.out!r}")
+        result = train_cem(config, progress=True)
+        sidecar = save_training(result, args.out, command=command)
+    except GraspInputError as exc:
+        print(f"drake-grasp train: error: {exc}", file=sys.stderr)
+        return 2
+    evaluation = sidecar["evaluation"]
+    print(
+        f"trained {result.episodes} episodes in {result.cpu_time_s:.0f} s CPU "
+        f"({result.wall_time_s:.0f} s wall); evaluation: {evaluation}; wrote {args.out}"
+    )
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
+    args.argv = argv[1:]
     if args.command is None:
         parser.print_help()
         return 1
-    handler = {"demo": _demo, "run": _run, "trial": _trial}[args.command]
+    handler = {"demo": _demo, "run": _run, "trial": _trial, "train": _train}[args.command]
     return handler(args)
 
 

@@ -73,6 +73,9 @@ class PipelineConfig:
     meshcat: bool = False
     contacts_file: str | None = None
     poses_file: str | None = None
+    #: Initial grasps from a policy: "learned" or a path to an ONNX file (docs/learning.md);
+    #: None: the stand-in sampler.
+    policy: str | None = None
     simulate: bool = True
     hand: str = "parallel_jaw"
     friction: float | None = None
@@ -99,6 +102,8 @@ class PipelineConfig:
         choose(self.force_only_model, "force_only_model", ("points", "pad", "soft_finger"))
         if self.contacts_file and self.poses_file:
             raise GraspInputError("give either contacts_file or poses_file, not both")
+        if self.policy and (self.contacts_file or self.poses_file):
+            raise GraspInputError("give a policy or a contacts/poses file, not both")
 
     def grasp_object(self):
         """The object description with this run's overrides: the one source of the mass,

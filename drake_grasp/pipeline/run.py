@@ -39,15 +39,22 @@ def _worker(args) -> dict:
 
 
 def build_jobs(config: PipelineConfig) -> list[GraspJob]:
-    """The grasps of a run: from ``contacts_file``, ``poses_file`` or the stand-in sampler."""
+    """The grasps of a run: from ``contacts_file``, ``poses_file``, a ``policy``
+    (:func:`drake_grasp.initial.policy.policy_initial_poses`) or the stand-in sampler."""
     if config.contacts_file:
         return [GraspJob(g.grasp_id, contacts=g) for g in load_contacts(config.contacts_file)]
     if config.poses_file:
         return [GraspJob(p.grasp_id, pose=p) for p in load_gripper_poses(config.poses_file)]
     obj = config.grasp_object()
+    if config.policy:
+        from drake_grasp.initial.policy import policy_initial_poses
+
+        poses = policy_initial_poses(config.policy, config.grasps, config.seed, obj, config.hand)
+    else:
+        poses = sample_initial_poses(config.grasps, config.seed, half_extent=_half_extent(obj))
     return [
         GraspJob(p.grasp_id, pose=sampled_pose_in_object_frame(p, obj.rest_rotation, obj.grasp_yaw))
-        for p in sample_initial_poses(config.grasps, config.seed, half_extent=_half_extent(obj))
+        for p in poses
     ]
 
 
