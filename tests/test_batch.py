@@ -170,8 +170,9 @@ def test_killed_worker_is_retried_then_recorded_and_resume_reruns_only_it(tmp_pa
     markers.mkdir()
     monkeypatch.setenv("DRAKE_GRASP_TEST_MARKERS", str(markers))
     good = ([[0.0, H, 0.0], [0.0, -H, 0.0]], [[0, 1, 0], [0, -1, 0]], 80.0)
-    # Both normals +y: no forces can hold the weight, a grasp failure (kept by --resume).
-    bad = ([[0.0, H, 0.0], [0.01, H, 0.0]], [[0, 1, 0], [0, 1, 0]], 80.0)
+    # One finger: the residuals need two contacts, a grasp failure (kept by --resume). (Two
+    # contacts on one face are no longer one: the position controllers' escape moves one.)
+    bad = ([[0.0, H, 0.0]], [[0, 1, 0]], 80.0)
     source = _contacts_file(tmp_path / "contacts.csv", {"a": good, "bad": bad, "b": good})
     out = tmp_path / "out"
     config = PipelineConfig(out=str(out), contacts_file=str(source), simulate=False, workers=2)
@@ -182,7 +183,7 @@ def test_killed_worker_is_retried_then_recorded_and_resume_reruns_only_it(tmp_pa
     assert first.loc["a", "status"] == "worker died: killed by SIGKILL (2 attempts)"
     assert (markers / "b").read_text().count("attempt") == 2
     assert first.loc["b", "status"] == "ok"
-    assert first.loc["bad", "status"].startswith("force optimisation (combined) failed")
+    assert " failed: GraspInputError: " in first.loc["bad", "status"]
     on_disk = pd.read_parquet(out / "results.parquet").set_index("grasp_id")
     assert on_disk.loc["a", "status"] == first.loc["a", "status"]
 

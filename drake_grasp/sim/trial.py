@@ -533,7 +533,7 @@ def frame_camera(meshcat, grasp_object, X_WO, lift_height: float) -> None:
     """Aim Meshcat's camera at the grasp: at the object's rest position raised by half the
     lift, from 45 degrees in azimuth and 35 in elevation, at 4 times the object's
     characteristic length (the replay then shows the object and the fingers, not the room)."""
-    target = np.asarray(X_WO.translation(), dtype=float) + [0.0, 0.0, 0.5 * lift_height]
+    target = np.asarray(X_WO.translation(), dtype=float) + np.array([0.0, 0.0, 0.5 * lift_height])
     distance = 4.0 * float(grasp_object.shape.characteristic_length) + 0.5 * lift_height
     elevation, azimuth = math.radians(35.0), math.radians(-45.0)
     direction = np.array(
