@@ -43,7 +43,6 @@ import pandas as pd
 
 from drake_grasp._validation import as_finite_array
 from drake_grasp.errors import GraspInputError
-from drake_grasp.geometry.rays import ray_exit
 
 POSITION_COLUMNS = ("px", "py", "pz")
 NORMAL_COLUMNS = ("nx", "ny", "nz")
@@ -216,10 +215,9 @@ def closing_contacts(
 ) -> InitialGrasp:
     """The kinematic closing of :func:`kinematic_closing` on any convex ``shape``
     (:class:`drake_grasp.geometry.shapes.Shape`): each fingertip moves along -+a from far outside
-    until
-    it meets the surface, found by bisection on ``shape.signed_distance`` along the line
-    c + t a (to 1e-12 of the shape's size); the normal is ``shape.normal`` there, evaluated a
-    hair outside so a polyhedron assigns the face the finger arrives on.
+    until it meets the surface where the line c + t a leaves the shape
+    (:meth:`Shape.ray_exit`); the normal is ``shape.normal`` there, evaluated a hair outside so
+    a polyhedron assigns the face the finger arrives on.
 
     The closing axis is horizontal in the world: a_W = R_z(yaw_O + yaw) e_y with yaw_O the
     object's yaw at rest, expressed in O as a = R_OW a_W (``R_WO``: the object's rest
@@ -236,7 +234,7 @@ def closing_contacts(
     scale = float(shape.characteristic_length)
     positions, normals = [], []
     for direction in (a, -a):
-        point = c + ray_exit(shape, c, direction) * direction
+        point = np.asarray(shape.ray_exit(c, direction), dtype=float)
         positions.append(point)
         normals.append(np.asarray(shape.normal(point + 1e-6 * scale * direction), dtype=float))
     return _kinematic_grasp(pose, grasp_id, positions, normals)

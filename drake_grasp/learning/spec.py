@@ -44,7 +44,7 @@ import math
 
 import numpy as np
 
-from drake_grasp.geometry.rays import ray_exit
+from drake_grasp.geometry.rays import exit_distance
 
 OBSERVATION_NAMES = (
     "object_x",
@@ -88,8 +88,8 @@ def object_features(grasp_object) -> np.ndarray:
     extents = [
         0.5
         * (
-            ray_exit(grasp_object.shape, com, axis)
-            + ray_exit(grasp_object.shape, com, -np.asarray(axis))
+            exit_distance(grasp_object.shape, com, axis)
+            + exit_distance(grasp_object.shape, com, -np.asarray(axis))
         )
         for axis in grasp_frame_axes(grasp_object)
     ]

@@ -22,7 +22,7 @@ import pandas as pd
 from drake_grasp._validation import choose
 from drake_grasp.errors import GraspInputError
 from drake_grasp.force.edge_sweep import force_against_edges
-from drake_grasp.geometry.rays import ray_exit
+from drake_grasp.geometry.rays import exit_distance
 from drake_grasp.initial.standin import (
     InitialPose,
     load_contacts,
@@ -81,7 +81,7 @@ def _half_extent(grasp_object) -> float:
     R = grasp_object.rest_rotation
     yaw = grasp_object.grasp_yaw + math.atan2(R[1, 0], R[0, 0])
     axis_O = R.T @ np.array([-math.sin(yaw), math.cos(yaw), 0.0])
-    return ray_exit(grasp_object.shape, grasp_object.center_of_mass, axis_O)
+    return exit_distance(grasp_object.shape, grasp_object.center_of_mass, axis_O)
 
 
 def sampled_pose_in_object_frame(pose: InitialPose, R_WO, base_yaw: float) -> InitialPose:

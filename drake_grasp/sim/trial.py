@@ -37,7 +37,7 @@ from drake_grasp._validation import (
     as_positive_float,
 )
 from drake_grasp.errors import GraspInputError
-from drake_grasp.geometry.rays import ray_exit
+from drake_grasp.geometry.rays import exit_distance
 from drake_grasp.sim.scene import (
     FINGER_FORCE,
     FINGER_FORCE_INPUT,
@@ -561,7 +561,7 @@ def _closing_half_width(grasp_object, X_WO, p_WF, yaw: float) -> float:
     shape = grasp_object.shape
     if float(shape.signed_distance(c)) >= 0.0:
         c = np.asarray(grasp_object.center_of_mass, dtype=float)
-    return max(ray_exit(shape, c, a), ray_exit(shape, c, -a))
+    return max(exit_distance(shape, c, a), exit_distance(shape, c, -a))
 
 
 def _expected_contacts(trial: GraspTrial, X_WO, p_WF, yaw: float, half: float) -> np.ndarray:
