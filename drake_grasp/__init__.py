@@ -31,6 +31,7 @@ _EXPORTS = {
     ],
     "force.optimizer": ["optimize_grasp_forces", "GraspForceOptimizer", "ForceSolution"],
     "geometry.shapes": ["Shape", "Box", "ConvexPolyhedron", "Sphere", "Ellipsoid"],
+    "geometry.mesh": ["MeshShape"],
     "mechanics.residuals": [
         "force_residual",
         "force_residual_vector",

@@ -9,8 +9,15 @@ to draw fresh random examples locally.
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 from hypothesis import settings
+
+# Drake's model package offline (issue 11): tests read the local copy named by
+# DRAKE_MODELS_PATH, by default ../shared/drake_models next to the repository (never copied in).
+os.environ.setdefault(
+    "DRAKE_MODELS_PATH", str(Path(__file__).resolve().parents[1].parent / "shared" / "drake_models")
+)
 
 settings.register_profile("deterministic", derandomize=True, print_blob=True)
 settings.register_profile("explore", derandomize=False, print_blob=True)

@@ -37,7 +37,9 @@ Parametrisations (``parametrization=``):
   step uses the exact gradient of eps_tau (3.25 with the curvature term kept, and the motion of
   the centroid), ``dp_i = -lambda * g_i`` with::
 
-      g_i = P_i [ (n_i - f / n_c) x tau ] + W_i (tau x (p_i - c)),   W_i = [t1 t2] K_i [t1 t2]'.
+      g_i = P_i [ (n_i - f / n_c) x tau ] + W_i' (tau x (p_i - c)),   W_i = [t1 t2] K_i [t1 t2]'
+
+  (W_i' = W_i on smooth surfaces; the interpolated normals of a mesh give a non-symmetric K).
 
   ``moment_jacobian="approximate"`` uses the thesis' J^_tau (3.27) instead: g_i = n_i x tau.
 
@@ -72,8 +74,9 @@ Trial steps ``lambda, lambda/2, lambda/4, ...`` (at most ``max_backtracks``) are
 acceptable one is taken and the next step starts at twice it (capped at ``max_step_size``) when
 the first trial was accepted, or at the accepted one otherwise. Acceptance:
 
-* force phase: eps_f strictly decreases, or it is unchanged while no normal changed (progress
-  across a flat face, where eps_f is piecewise constant);
+* force phase: eps_f strictly decreases, or it is unchanged while no normal changed and every
+  contact is on a flat patch (progress across a flat face, where eps_f is piecewise constant;
+  on curved patches such a step is merely too small to matter);
 * force phase: in addition, Armijo sufficient decrease (c = 0.25) along the true slope of eps_f
   (zero on flat faces; it rejects the near-reflections f -> -f on curved patches);
 * moment phase: Armijo sufficient decrease (c = 0.25) of the merit eps_tau~ + eps_f along the
@@ -177,6 +180,7 @@ _GN_CUTOFF = 1e-3
 ESCAPE_KINDS = ("opposite", "through", "restart")
 _ESCAPE_SAMPLES = 16  # surface samples per contact for the "restart" candidates
 _ESCAPE_DECREASE = 1e-6  # an escape must lower eps_f + eps_tau~ by this relative amount
+_RESTART_DISTANCE = 0.25  # an uphill restart moves a contact by at least this times L
 
 
 @dataclass(frozen=True, eq=False)
@@ -381,7 +385,8 @@ class ContactPositionController:
     ) -> tuple[dict, BatchState]:
         """One update from an evaluated state: the output dict of :meth:`step_batch` and the
         evaluated state after the step (the next step's input, without re-evaluating it).
-        ``allow_escape`` (B,) bool: the grasps that may escape (the drivers' budget)."""
+        ``allow_escape`` (B,) bool: the grasps that may escape, from the drivers' budget (and
+        then also uphill, see :meth:`_escape_rows`); None: the step API (downhill only)."""
         if self.parametrization == "spherical":
             from drake_grasp.position.spherical import spherical_step_batch
 
@@ -399,13 +404,17 @@ class ContactPositionController:
                 if need and allow_escape is not None:
                     need = bool(allow_escape[0])
                 if need:
-                    final = self._escape_rows(out, final, np.array([0]))
+                    final = self._escape_rows(
+                        out, final, np.array([0]), uphill=allow_escape is not None
+                    )
             else:
                 stuck = ~out["accepted"] & ~out["converged"]
                 if allow_escape is not None:
                     stuck &= allow_escape
                 if stuck.any():
-                    final = self._escape_rows(out, final, np.flatnonzero(stuck))
+                    final = self._escape_rows(
+                        out, final, np.flatnonzero(stuck), uphill=allow_escape is not None
+                    )
         return out, final
 
     # ----------------------------------------------------------------------------------------
@@ -451,9 +460,13 @@ class ContactPositionController:
         positions[:, np.arange(count), contact] = new_points
         return positions, contact, kind
 
-    def _escape_rows(self, out: dict, final: BatchState, rows: np.ndarray) -> BatchState:
+    def _escape_rows(
+        self, out: dict, final: BatchState, rows: np.ndarray, uphill: bool = False
+    ) -> BatchState:
         """Escape the grasps ``rows`` of a step's output in place (positions, residuals,
-        converged, next step size, escape fields); returns the updated evaluated state."""
+        converged, next step size, escape fields); returns the updated evaluated state.
+        ``uphill``: when no candidate lowers the merit, restart from the best one anyway (the
+        drivers, which cap the escapes per run)."""
         sub = _take(final, rows)
         candidates, contact, kind = self.escape_candidates(sub)
         k, count, n, _ = candidates.shape
@@ -462,6 +475,14 @@ class ContactPositionController:
         best = merit.argmin(axis=1)
         merit0 = sub.eps_f + sub.eps_tau
         good = merit[np.arange(k), best] < merit0 * (1.0 - _ESCAPE_DECREASE)
+        if uphill:
+            # a restart must change the grasp: the best candidate that moves a contact by at
+            # least L / 4 (near a local minimum the "opposite" point is the contact itself)
+            shift = np.linalg.norm(candidates - sub.positions[:, None], axis=3).max(axis=2)
+            moved = shift > _RESTART_DISTANCE * self.length
+            merit_moved = np.where(moved, merit, np.inf)
+            best = np.where(good, best, merit_moved.argmin(axis=1))
+            good = good | np.isfinite(merit_moved.min(axis=1))
         if not good.any():
             return final
         pick = np.arange(k)[good] * count + best[good]
@@ -627,7 +648,8 @@ class ContactPositionController:
             r = state.positions - state.positions.mean(axis=1, keepdims=True)
             w = _cross(tau, r)
             a = np.stack([np.einsum("bij,bij->bi", t1, w), np.einsum("bij,bij->bi", t2, w)], -1)
-            ka = np.einsum("bikl,bil->bik", curvature, a)
+            # K' a: the chain rule through dn = T K du (K is not symmetric on meshes)
+            ka = np.einsum("bilk,bil->bik", curvature, a)
             g += ka[..., 0:1] * t1 + ka[..., 1:2] * t2
         return g
 
@@ -765,6 +787,8 @@ class ContactPositionController:
         first_try = np.zeros(b, dtype=bool)
         alternation = np.zeros(b, dtype=bool)
         pending = active & np.any(direction != 0.0, axis=(1, 2))
+        # "eps_f unchanged, no normal changed" is progress only across flat faces
+        all_flat = np.ones(b, dtype=bool) if self._polyhedral else flat.all(axis=1)
         trial_lam = np.minimum(lam, self.max_step_size)
         for attempt in range(self.max_backtracks + 1):
             if not pending.any():
@@ -783,7 +807,7 @@ class ContactPositionController:
             changed = np.sqrt((dn * dn).sum(axis=2)) > _NORMAL_CHANGE  # np.linalg.norm
             if b == 1:  # one grasp: the acceptance test on Python floats
                 ok_one, alt_one = self._acceptable_one(
-                    sub, new, changed, bool(moment_like[0]), trial_lam, slope, merit0
+                    sub, new, changed, bool(moment_like[0]), trial_lam, slope, merit0, all_flat[0]
                 )
                 if ok_one:
                     out_pos, out_n = new.positions, new.normals
@@ -807,6 +831,7 @@ class ContactPositionController:
                     trial_lam[rows],
                     slope[rows],
                     merit0[rows],
+                    all_flat[rows],
                 )
             if alt.any():
                 fixed = self._one_finger(sub, disp, flat[rows], changed, alt, merit0[rows])
@@ -887,14 +912,14 @@ class ContactPositionController:
         }
         return out, final
 
-    def _acceptable(self, old, new, changed, moment_like, lam, slope, merit0):
+    def _acceptable(self, old, new, changed, moment_like, lam, slope, merit0, all_flat):
         """Acceptance test of a trial step (module docstring) and the alternation signature."""
         rel = 1e-12
         decrease_f = new.eps_f < old.eps_f * (1.0 - rel) - 1e-300
         same_f = np.abs(new.eps_f - old.eps_f) <= rel * old.eps_f + 1e-30
         moved_face = changed.any(axis=1)
         armijo_f = new.eps_f <= old.eps_f + _ARMIJO * lam * slope
-        force_ok = (decrease_f & armijo_f) | (same_f & ~moved_face)
+        force_ok = (decrease_f & armijo_f) | (same_f & ~moved_face & all_flat)
         merit = new.eps_tau + new.eps_f
         moment_ok = (merit <= merit0 + _ARMIJO * lam * slope) & (merit < merit0)
         ok = np.where(moment_like, moment_ok, force_ok)
@@ -902,7 +927,9 @@ class ContactPositionController:
         return ok, alt
 
     @staticmethod
-    def _acceptable_one(old, new, changed, moment_like, lam, slope, merit0) -> tuple[bool, bool]:
+    def _acceptable_one(
+        old, new, changed, moment_like, lam, slope, merit0, all_flat
+    ) -> tuple[bool, bool]:
         """:meth:`_acceptable` for one grasp (B = 1) on Python floats: the same IEEE operations
         in the same order, without a dozen array operations."""
         rel = 1e-12
@@ -914,7 +941,7 @@ class ContactPositionController:
             return (merit <= merit0 + _ARMIJO * lam * slope) and (merit < merit0), False
         decrease_f = new_f < old_f * (1.0 - rel) - 1e-300
         armijo_f = new_f <= old_f + _ARMIJO * lam * slope
-        ok = (decrease_f and armijo_f) or (same_f and not changed.any())
+        ok = (decrease_f and armijo_f) or (same_f and not changed.any() and bool(all_flat))
         alt = (not ok) and same_f and int(changed.sum()) >= 2
         return ok, alt
 
@@ -1068,7 +1095,7 @@ def optimize_contact_positions_batch(
             k = np.flatnonzero(slow)
             out["next_step"] = out["next_step"].copy()
             sub_out = {key: value[k].copy() for key, value in out.items()}
-            controller_obj._escape_rows(sub_out, _take(after, k), np.arange(k.size))
+            controller_obj._escape_rows(sub_out, _take(after, k), np.arange(k.size), uphill=True)
             for key in out:
                 out[key][k] = sub_out[key]
             escaped = out["escape"]
@@ -1195,7 +1222,7 @@ def _driver_escape(ctrl: ContactPositionController, out: dict, state: BatchState
     updates ``out`` in place (as :meth:`ContactPositionController._advance` does) and says
     whether it escaped."""
     out["next_step"] = np.asarray(out["next_step"], dtype=float).copy()
-    ctrl._escape_rows(out, state, np.array([0]))
+    ctrl._escape_rows(out, state, np.array([0]), uphill=True)
     return bool(out["escape"][0])
 
 
@@ -1218,7 +1245,7 @@ def _run_single(
     iterations = 0
     escapes = 0
     while not converged and iterations < max_iterations:
-        out, state = ctrl._advance(state, lam, None if escapes < max_escapes else _NO_ESCAPE)
+        out, state = ctrl._advance(state, lam, _ESCAPE if escapes < max_escapes else _NO_ESCAPE)
         iterations += 1
         current = out["positions"]
         normals = out["normals"][0]
@@ -1401,6 +1428,7 @@ def _positive_float(value, name: str) -> float:
 
 
 _NO_ESCAPE = np.zeros(1, dtype=bool)
+_ESCAPE = np.ones(1, dtype=bool)
 
 
 def _escape_kind_name(code: int) -> str:
