@@ -6,6 +6,14 @@ import numpy as np
 
 from drake_grasp.errors import GraspInputError
 
+#: Largest coordinate [m] accepted for a position, a centre of mass or a query point, and the
+#: range of object sizes [m]: inside these every length, product and norm the package forms
+#: stays far from float64 overflow and underflow (issue 9); outside, GraspInputError.
+MAX_COORDINATE = 1e12
+MIN_SIZE, MAX_SIZE = 1e-9, 1e9
+#: Largest friction coefficient mu, torsional friction gamma [m] and wrench entry [N, N m].
+MAX_FRICTION, MAX_TORSIONAL_FRICTION, MAX_WRENCH = 1e6, MAX_SIZE, 1e100
+
 
 def as_finite_array(value, name: str, shape: tuple[int | None, ...] | None = None) -> np.ndarray:
     """Return ``value`` as a float ndarray, checking finiteness and (optionally) its shape.
@@ -37,6 +45,14 @@ def as_nonnegative_float(value, name: str) -> float:
     return number
 
 
+def as_bounded_float(value, name: str, upper: float) -> float:
+    """Return ``value`` as a finite float in [0, upper]."""
+    number = as_nonnegative_float(value, name)
+    if number > upper:
+        raise GraspInputError(f"{name} must be at most {upper:g}, got {number!r}")
+    return number
+
+
 def as_positive_float(value, name: str) -> float:
     """Return ``value`` as a finite float > 0."""
     number = float(as_finite_array(value, name, shape=()))
@@ -46,12 +62,28 @@ def as_positive_float(value, name: str) -> float:
 
 
 def as_unit_vector(value, name: str) -> np.ndarray:
-    """Return a finite 3-vector normalised to unit length (zero length is an error)."""
+    """Return a finite 3-vector normalised to unit length (zero length is an error).
+
+    Divided by its largest component first, so that tiny (1e-300) and huge (1e300) vectors
+    normalise to full precision instead of under- or overflowing when squared.
+    """
     vector = as_finite_array(value, name, shape=(3,))
-    norm = float(np.linalg.norm(vector))
-    if norm < 1e-12:
+    scale = float(np.abs(vector).max())
+    if scale == 0.0:
         raise GraspInputError(f"{name} must have non-zero length, got {value!r}")
-    return vector / norm
+    vector = vector / scale
+    return vector / float(np.linalg.norm(vector))
+
+
+def as_point(value, name: str, shape: tuple[int | None, ...] = (3,)) -> np.ndarray:
+    """A finite array of coordinates [m], each at most :data:`MAX_COORDINATE` in magnitude."""
+    array = as_finite_array(value, name, shape)
+    if array.size and float(np.abs(array).max()) > MAX_COORDINATE:
+        raise GraspInputError(
+            f"{name} must have coordinates of at most {MAX_COORDINATE:g} m in magnitude, "
+            f"got {value!r}"
+        )
+    return array
 
 
 def choose(value: str, name: str, options) -> str:

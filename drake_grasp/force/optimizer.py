@@ -102,7 +102,14 @@ from pydrake.solvers import (
     SolverOptions,
 )
 
-from drake_grasp._validation import as_finite_array, choose
+from drake_grasp._validation import (
+    MAX_FRICTION,
+    MAX_TORSIONAL_FRICTION,
+    MAX_WRENCH,
+    as_bounded_float,
+    as_finite_array,
+    choose,
+)
 from drake_grasp.errors import GraspInputError, InaccurateSolutionError, InfeasibleGraspError
 from drake_grasp.mechanics.cones import (
     check_edges,
@@ -148,6 +155,7 @@ SOLUTION_TOLERANCE = 1e-6
 #: to 2e4 N with every objective (benchmarks/bench_force_scaling.py); outside these windows
 #: forces and lengths are rescaled by powers of two.
 _LOADS = (2.0**-6, 2.0**10)
+MIN_ARM = 2.0**-30  # about 1e-9 m
 _LENGTHS = (2.0**-7, 2.0**3)
 
 _SOLUTION_FOUND = SolutionResult.kSolutionFound
@@ -298,8 +306,8 @@ class GraspForceOptimizer:
             no quadratic cost), raises GraspInputError with Drake's explanation.
         solver_options: optional ``{option_name: value}`` (int, float or str values)
             passed to that solver, e.g. ``{"eps_abs": 1e-9, "eps_rel": 1e-9}`` for SCS or
-            ``{"max_iter": 50}`` for Clarabel. Names the solver does not know make ``Solve``
-            raise Drake's RuntimeError on the first solve.
+            ``{"max_iter": 50}`` for Clarabel. Names or values the solver rejects raise
+            GraspInputError here (checked on a one-variable LP), not at the first solve.
 
     Example (two soft fingers, gravity on a 2 kg object)::
 
@@ -342,6 +350,8 @@ class GraspForceOptimizer:
                     f"solver option {key!r} must be an int, float or str, got {value!r}"
                 )
             self._options.SetOption(self._solver.solver_id(), key, value)
+        if solver_options:
+            self._check_options(dict(solver_options))
         self._result = MathematicalProgramResult()
 
         # Structure of f_c.
@@ -396,6 +406,20 @@ class GraspForceOptimizer:
         self._build()
 
     # ------------------------------------------------------------------ construction
+    def _check_options(self, options: dict) -> None:
+        """Solve a one-variable LP with the options, so that a name or value the solver
+        rejects raises GraspInputError here (Drake raises RuntimeError only at Solve)."""
+        probe = MathematicalProgram()
+        x = probe.NewContinuousVariables(1, "x")
+        probe.AddBoundingBoxConstraint(0.0, 1.0, x)
+        probe.AddLinearCost(np.ones(1), 0.0, x)
+        try:
+            self._solver.Solve(probe, None, self._options)
+        except RuntimeError as exc:
+            raise GraspInputError(
+                f"solver_options {options!r} rejected by {self.solver_name}: {exc}"
+            ) from exc
+
     def _build(self) -> None:
         prog = MathematicalProgram()
         l_total = self.num_components
@@ -557,8 +581,8 @@ class GraspForceOptimizer:
         ):
             g_matrix = as_finite_array(grasp_matrix, "grasp_matrix", (6, self.num_components))
         self._set_wrench(_as_wrench(external_wrench))
-        mu = _as_coefficient(friction, "friction")
-        gamma = _as_coefficient(torsional_friction, "torsional_friction")
+        mu = _as_coefficient(friction, "friction", MAX_FRICTION)
+        gamma = _as_coefficient(torsional_friction, "torsional_friction", MAX_TORSIONAL_FRICTION)
         return self._solve(g_matrix, mu, gamma)
 
     def _set_wrench(self, wrench: np.ndarray) -> None:
@@ -652,7 +676,9 @@ class GraspForceOptimizer:
         # units stay N and m, and the program is the unscaled one.
         arms = self._lever_arms(g_matrix[3:].ravel().tolist())
         arm = max(max(arms), -min(arms))
-        length = 1.0 if arm == 0.0 or _LENGTHS[0] <= arm <= _LENGTHS[1] else _power_of_two(arm)
+        if arm < MIN_ARM:  # contacts (nearly) at the centre of mass: no length to scale by
+            arm = MIN_ARM
+        length = 1.0 if _LENGTHS[0] <= arm <= _LENGTHS[1] else _power_of_two(arm)
         load = self._force_load
         if self._torque_load > load * length:
             load = self._torque_load / length
@@ -806,22 +832,25 @@ def _power_of_two(value: float) -> float:
     return math.ldexp(1.0, exponent - 1) if mantissa == 0.5 else math.ldexp(1.0, exponent)
 
 
-def _as_coefficient(value, name: str) -> float:
-    """A finite float >= 0 (fast path for Python floats)."""
-    if type(value) is float and math.isfinite(value) and value >= 0.0:
+def _as_coefficient(value, name: str, upper: float) -> float:
+    """A finite float in [0, upper] (fast path for Python floats)."""
+    if type(value) is float and 0.0 <= value <= upper:
         return value
-    number = float(as_finite_array(value, name, ()))
-    if number < 0.0:
-        raise GraspInputError(f"{name} must be >= 0, got {number!r}")
-    return number
+    return as_bounded_float(value, name, upper)
 
 
 def _as_wrench(value) -> np.ndarray:
-    """external_wrench as a finite float 6-vector (fast path for float ndarrays)."""
+    """external_wrench as a finite float 6-vector, entries at most 1e100 (fast path for float
+    ndarrays)."""
     if type(value) is np.ndarray and value.dtype is _FLOAT64 and value.shape == (6,):
-        if math.isfinite(sum(value.tolist())):  # any nan/inf makes the sum non-finite
+        if sum(map(abs, value.tolist())) <= MAX_WRENCH:  # nan/inf fail the comparison
             return value
-    return as_finite_array(value, "external_wrench", (6,))
+    wrench = as_finite_array(value, "external_wrench", (6,))
+    if float(np.abs(wrench).max()) > MAX_WRENCH:
+        raise GraspInputError(
+            f"external_wrench entries must be at most {MAX_WRENCH:g} in magnitude, got {value!r}"
+        )
+    return wrench
 
 
 def optimize_grasp_forces(

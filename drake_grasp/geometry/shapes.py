@@ -41,7 +41,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
-from drake_grasp._validation import as_finite_array
+from drake_grasp._validation import MAX_COORDINATE, MAX_SIZE, MIN_SIZE, as_finite_array, as_point
 from drake_grasp.errors import GraspInputError
 
 __all__ = [
@@ -74,8 +74,14 @@ def _as_points(points, name: str = "points") -> tuple[np.ndarray, bool]:
         array = array[None, :]
     elif array.ndim != 2 or array.shape[1] != 3:
         raise GraspInputError(f"{name} must have shape (3,) or (n, 3), got {array.shape}")
-    if not np.isfinite(array).all():
-        raise GraspInputError(f"{name} must be finite, got {points!r}")
+    # One comparison checks finiteness and range (NaN compares False).
+    if array.size and not float(np.abs(array).max()) <= MAX_COORDINATE:
+        if not np.isfinite(array).all():
+            raise GraspInputError(f"{name} must be finite, got {points!r}")
+        raise GraspInputError(
+            f"{name} must have coordinates of at most {MAX_COORDINATE:g} m in magnitude, "
+            f"got {points!r}"
+        )
     return array, single
 
 
@@ -88,6 +94,10 @@ def _positive_sizes(value, name: str, count: int) -> np.ndarray:
         raise GraspInputError(f"{name} must be a scalar or have shape ({count},), got {value!r}")
     if np.any(array <= 0.0):
         raise GraspInputError(f"{name} must be > 0, got {value!r}")
+    if np.any(array < MIN_SIZE) or np.any(array > MAX_SIZE):
+        raise GraspInputError(
+            f"{name} must be between {MIN_SIZE:g} m and {MAX_SIZE:g} m, got {value!r}"
+        )
     return array.astype(float)
 
 
@@ -106,8 +116,9 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def row_norm(a: np.ndarray) -> np.ndarray:
-    """Euclidean norm along the last axis."""
-    return np.sqrt(np.einsum("...i,...i->...", a, a))
+    """Euclidean norm along the last axis of (..., 3) arrays, by ``hypot`` (no overflow or
+    underflow of the squares, and faster than einsum + sqrt for a few rows)."""
+    return np.hypot(np.hypot(a[..., 0], a[..., 1]), a[..., 2])
 
 
 def default_tangents(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -264,7 +275,7 @@ class ConvexPolyhedron(Shape):
     """
 
     def __init__(self, vertices):
-        points = as_finite_array(vertices, "vertices", shape=(None, 3))
+        points = as_point(vertices, "vertices", shape=(None, 3))
         if points.shape[0] < 4:
             raise GraspInputError(
                 f"vertices must hold at least 4 non-coplanar points, got {points.shape[0]}"
@@ -272,6 +283,8 @@ class ConvexPolyhedron(Shape):
         scale = float(np.ptp(points, axis=0).max())
         if scale <= 0.0:
             raise GraspInputError(f"vertices are all the same point: {vertices!r}")
+        if scale < MIN_SIZE:
+            raise GraspInputError(f"vertices span {scale:g} m, less than {MIN_SIZE:g} m")
         try:
             hull = ConvexHull(points)
         except QhullError as exc:
@@ -677,7 +690,8 @@ class Box(ConvexPolyhedron):
         offsets = np.repeat(h, 2)
         faces = []
         for j in range(6):
-            on = np.flatnonzero(np.isclose(vertices @ normals[j], offsets[j]))
+            # relative to the box (np.isclose's absolute 1e-8 merges a 1e-8 m box's faces)
+            on = np.flatnonzero(np.abs(vertices @ normals[j] - offsets[j]) <= 1e-9 * h.max())
             rel = vertices[on] - normals[j] * offsets[j]
             order = np.argsort(np.arctan2(rel @ t2[j], rel @ t1[j]))
             loop = tuple(int(i) for i in on[order])

@@ -10,6 +10,8 @@ edges, so the optimum is non-increasing along s = 4, 8, 16, ... (Table 4.1's sha
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import scipy.linalg
 
@@ -64,11 +66,18 @@ def cone_violation(components, friction: float, torsional_friction: float = 0.0)
     f = _components(components)
     friction = as_nonnegative_float(friction, "friction")
     torsional_friction = as_nonnegative_float(torsional_friction, "torsional_friction")
+    f = f.tolist()  # Python floats: an overflow gives inf (checked), not a warning
     violation = -f[0]
-    if f.size >= 3:
-        violation = max(violation, float(np.linalg.norm(f[1:3]) - friction * f[0]))
-    if f.size >= 4:
-        violation = max(violation, float(abs(f[3]) - torsional_friction * f[0]))
+    if len(f) >= 3:
+        violation = max(violation, math.hypot(f[1], f[2]) - friction * f[0])
+    if len(f) >= 4:
+        violation = max(violation, abs(f[3]) - torsional_friction * f[0])
+    return _finite_violation(violation, components)
+
+
+def _finite_violation(violation: float, components) -> float:
+    if not np.isfinite(violation):
+        raise GraspInputError(f"the cone violation of components {components!r} overflows float64")
     return max(0.0, float(violation))
 
 
@@ -89,4 +98,4 @@ def pyramid_violation(components, friction: float, edges: int, torsional_frictio
         violation = max(violation, float(np.max(support) - friction * np.cos(np.pi / s) * f[0]))
     if f.size >= 4:
         violation = max(violation, float(abs(f[3]) - torsional_friction * f[0]))
-    return max(0.0, float(violation))
+    return _finite_violation(violation, components)

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from drake_grasp._validation import as_finite_array, as_unit_vector
+from drake_grasp._validation import as_finite_array, as_point, as_unit_vector
 from drake_grasp.errors import GraspInputError
 
 
@@ -78,6 +78,10 @@ def contact_rotation(normal: np.ndarray, tangent: np.ndarray | None = None) -> n
         t1 = default_tangent(n)
     else:
         t = as_finite_array(tangent, "tangent", shape=(3,))
+        scale = float(np.abs(t).max())
+        if scale == 0.0:
+            raise GraspInputError(f"tangent must have non-zero length, got {tangent!r}")
+        t = t / scale  # before squaring: 1e200 or 1e-200 tangents normalise to full precision
         t = t - n * float(n @ t)
         norm = float(np.linalg.norm(t))
         if norm < 1e-9:
@@ -119,7 +123,7 @@ class Contact:
     tangent: np.ndarray | None = field(default=None)
 
     def __post_init__(self):
-        object.__setattr__(self, "position", as_finite_array(self.position, "position", (3,)))
+        object.__setattr__(self, "position", as_point(self.position, "position"))
         object.__setattr__(self, "normal", as_unit_vector(self.normal, "normal"))
         object.__setattr__(self, "model", _as_model(self.model))
         rotation = contact_rotation(self.normal, self.tangent)
@@ -139,9 +143,16 @@ class Contact:
         """The wrench [force; torque] on the object at the centre of mass, in O, that this
         contact applies with the given contact-frame components (2.11, 2.18)."""
         f = as_finite_array(force_components, "force_components", (self.num_components,))
+        com = as_point(center_of_mass, "center_of_mass")
         full = np.zeros(6)
         full[: self.num_components] = f
-        force = self.rotation @ full[:3]
-        torque = np.cross(self.position - np.asarray(center_of_mass, float), force)
-        torque = torque + self.rotation @ full[3:]
-        return np.concatenate([force, torque])
+        with np.errstate(over="ignore", invalid="ignore"):  # checked below
+            force = self.rotation @ full[:3]
+            torque = np.cross(self.position - com, force)
+            torque = torque + self.rotation @ full[3:]
+            wrench = np.concatenate([force, torque])
+        if not np.isfinite(wrench).all():
+            raise GraspInputError(
+                f"the wrench of force_components {force_components!r} overflows float64"
+            )
+        return wrench

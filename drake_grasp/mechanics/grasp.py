@@ -18,7 +18,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drake_grasp._validation import as_finite_array, as_nonnegative_float
+from drake_grasp._validation import (
+    MAX_FRICTION,
+    MAX_TORSIONAL_FRICTION,
+    as_bounded_float,
+    as_finite_array,
+    as_point,
+)
 from drake_grasp.errors import GraspInputError
 from drake_grasp.mechanics.contact import Contact, ContactModel, selection_matrix
 
@@ -62,9 +68,9 @@ class Grasp:
 
     Args:
         contacts: the contacts (any number >= 1, any mix of models).
-        friction: Coulomb coefficient mu >= 0 (2.2).
-        torsional_friction: gamma >= 0 of the soft-finger bound |tau_n| <= gamma f_n (2.4),
-            a length [m] as in the thesis (gamma = 0.2 there).
+        friction: Coulomb coefficient 0 <= mu <= 1e6 (2.2).
+        torsional_friction: 0 <= gamma <= 1e9 of the soft-finger bound |tau_n| <= gamma f_n
+            (2.4), a length [m] as in the thesis (gamma = 0.2 there).
         center_of_mass: p_O,com, the point about which torques are taken (default the origin
             of O).
     """
@@ -85,15 +91,15 @@ class Grasp:
                 raise GraspInputError(f"contacts[{index}] must be a Contact, got {contact!r}")
         object.__setattr__(self, "contacts", contacts)
         object.__setattr__(self, "_models", tuple(contact.model for contact in contacts))
-        object.__setattr__(self, "friction", as_nonnegative_float(self.friction, "friction"))
+        object.__setattr__(
+            self, "friction", as_bounded_float(self.friction, "friction", MAX_FRICTION)
+        )
         object.__setattr__(
             self,
             "torsional_friction",
-            as_nonnegative_float(self.torsional_friction, "torsional_friction"),
+            as_bounded_float(self.torsional_friction, "torsional_friction", MAX_TORSIONAL_FRICTION),
         )
-        object.__setattr__(
-            self, "center_of_mass", as_finite_array(self.center_of_mass, "center_of_mass", (3,))
-        )
+        object.__setattr__(self, "center_of_mass", as_point(self.center_of_mass, "center_of_mass"))
 
     @property
     def num_contacts(self) -> int:
