@@ -239,8 +239,8 @@ def test_second_ctrl_c_stops_at_once(tmp_path):
         os.killpg(run.pid, signal.SIGINT)
         run.wait(15)
         elapsed = time.monotonic() - start
-        # The first Ctrl-C alone would wait up to 5 s for the running grasps.
-        assert elapsed < 3.0, elapsed
+        # The first Ctrl-C alone would wait 3 s for the running grasps (they take longer).
+        assert elapsed < 2.5, elapsed
         assert run.returncode == 130
         assert _wait_for(lambda: not any(_alive(p) for p in workers), 3)
     table = pd.read_parquet(out / "results.parquet")

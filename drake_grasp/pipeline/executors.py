@@ -37,7 +37,7 @@ from drake_grasp.pipeline.stages import process_grasp
 #: Attempts after the first for a grasp whose worker died.
 DEFAULT_MAX_RETRIES = 2
 #: Seconds the grasps in flight get to finish after the first Ctrl-C.
-DEFAULT_STOP_GRACE = 5.0
+DEFAULT_STOP_GRACE = 3.0
 _POLL = 0.2  # seconds between checks of the stop request and the workers
 
 _PR_SET_PDEATHSIG = 1
@@ -105,8 +105,11 @@ class StopRequest:
         self.request()
 
     def install(self) -> StopRequest:
+        """Handle SIGINT here (again, if a library replaced the handler since)."""
         if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, self._handler)
+            previous = signal.signal(signal.SIGINT, self._handler)
+            if self._previous is None:
+                self._previous = previous
         return self
 
     def restore(self) -> None:
@@ -443,6 +446,7 @@ class RayExecutor:
         attempts: dict[int, int] = {}
         inflight: dict = {}  # ObjectRef -> (actor slot, task)
         idle = list(range(len(actors)))
+        lost: list[Task] = []  # grasps whose actor died after a stop was asked
         try:
             while pending or inflight:
                 if stop.requested and (stop.grace_over() or not inflight):
@@ -457,6 +461,9 @@ class RayExecutor:
                     try:
                         row = ray.get(ref)
                     except RayActorError as exc:
+                        if stop.requested:  # Ctrl-C also reaches a local Ray's workers
+                            lost.append(task)
+                            continue
                         attempts[task.index] = attempts.get(task.index, 0) + 1
                         n = attempts[task.index]
                         if n <= self.max_retries:
@@ -477,7 +484,7 @@ class RayExecutor:
                         on_row(task.index, row)
                     idle.append(slot)
         finally:
-            unfinished = [task for _, task in inflight.values()] + list(pending)
+            unfinished = lost + [task for _, task in inflight.values()] + list(pending)
             for actor in actors:
                 ray.kill(actor)
             if started:

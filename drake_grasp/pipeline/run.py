@@ -49,7 +49,7 @@ from drake_grasp.pipeline.journal import (
     is_infrastructure_failure,
     write_table,
 )
-from drake_grasp.pipeline.report import write_report
+from drake_grasp.pipeline.report import summary_markdown, write_report
 from drake_grasp.pipeline.stages import process_grasp
 
 # ----------------------------------------------------------------------------- batch
@@ -257,7 +257,8 @@ def run_pipeline(
         todo = [job for job in jobs if grasp_key(job.grasp_id) not in keep]
         journal.write_manifest(config, backend, history)
         replay_dir = None
-        if config.simulate and not previous:
+        # On a Ray cluster the first grasp may run on another machine: no replay there.
+        if config.simulate and not previous and address is None:
             replay_dir = out / "replay"
             replay_dir.mkdir(exist_ok=True)
         interrupted = None
@@ -274,9 +275,12 @@ def run_pipeline(
         except BatchInterrupted as exc:
             interrupted = exc
         frame = _order_rows(journal.rows(), jobs)
-        # After a second Ctrl-C only the table is written (the report follows on --resume).
-        immediate = interrupted is not None and interrupted.immediate
-        write_outputs(frame, out, config, replay_dir, report=not immediate)
+        # Interrupted: the table and summary.md (after a second Ctrl-C the table only); the
+        # figures follow on --resume. A stop must not wait for matplotlib.
+        report = "full"
+        if interrupted is not None:
+            report = "table" if interrupted.immediate else "summary"
+        write_outputs(frame, out, config, replay_dir, report=report)
     if interrupted is not None:
         exc = BatchInterrupted(
             f"{interrupted.message}; their rows are in {out}",
@@ -328,23 +332,29 @@ def _order_rows(rows: list[dict], jobs: list[GraspJob]) -> pd.DataFrame:
 
 
 def write_outputs(
-    frame: pd.DataFrame, out: Path, config: PipelineConfig, replay_dir=None, report: bool = True
+    frame: pd.DataFrame, out: Path, config: PipelineConfig, replay_dir=None, report: str = "full"
 ) -> None:
-    """``results.parquet``/``.csv`` (each written then renamed), then (``report``)
-    ``summary.md``, ``figures/``, ``replay.html`` and ``config.txt`` for the table ``frame``."""
+    """``results.parquet``/``.csv`` (each written then renamed), ``config.txt`` and, as
+    ``report`` says, ``summary.md`` (``"summary"``) and also ``figures/`` and ``replay.html``
+    (``"full"``); ``"table"`` writes the table alone."""
+    choose(report, "report", ("full", "summary", "table"))
     write_table(frame, out)
-    if not report:
+    if report == "table":
         return
     table41 = None
     ok = frame[frame["status"] == "ok"]
     if len(ok):
         table41 = table41_from_row(ok.iloc[0], config)
-    write_report(frame, out, table41, title=f"drake-grasp run ({config.object}, {config.hand})")
-    if replay_dir is not None:
-        _write_replay_index(out, replay_dir)
+    title = f"drake-grasp run ({config.object}, {config.hand})"
     (out / "config.txt").write_text(
         "\n".join(f"{k} = {v!r}" for k, v in asdict(config).items()) + "\n"
     )
+    if report == "summary":
+        (out / "summary.md").write_text(summary_markdown(frame, table41, title=title) + "\n")
+        return
+    write_report(frame, out, table41, title=title)
+    if replay_dir is not None:
+        _write_replay_index(out, replay_dir)
 
 
 def table41_from_row(row, config: PipelineConfig) -> pd.DataFrame:
