@@ -355,3 +355,28 @@ def test_ray_rows_equal_process_rows(tmp_path):
     pd.testing.assert_frame_equal(process, ray_)
     manifest = json.loads((tmp_path / "ray" / "run.json").read_text())
     assert manifest["backend"] == "ray"
+
+
+# ----------------------------------------------------------------------------- speed
+
+
+@pytest.mark.slow
+def test_a_reused_scene_gives_the_trial_a_fresh_build_gives():
+    from drake_grasp.sim import trial as simulation
+
+    short = {"lift_duration": 0.3, "hold_duration": 0.2, "squeeze_force": 35.0}
+    simulation.clear_scene_cache()
+    fresh = simulation.run_grasp_trial(simulation.GraspTrial(**short))
+    assert len(simulation._SCENES) == 1
+    scene = next(iter(simulation._SCENES.values()))
+    # Another trial in between leaves its commands and state in the cached scene's systems.
+    other = simulation.GraspTrial(
+        **{**short, "squeeze_force": 60.0}, initial_gripper_pose=[0.004, 0, 0.003, 0.2]
+    )
+    simulation.run_grasp_trial(other)
+    reused = simulation.run_grasp_trial(simulation.GraspTrial(**short))
+    assert next(iter(simulation._SCENES.values())) is scene  # not rebuilt
+    assert reused.status == fresh.status == "ok" and reused.held == fresh.held
+    assert reused.slip == fresh.slip
+    np.testing.assert_array_equal(reused.normal_forces, fresh.normal_forces)
+    pd.testing.assert_frame_equal(reused.logs, fresh.logs)

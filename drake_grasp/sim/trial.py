@@ -25,6 +25,7 @@ The squeeze needed by a centred two-finger grasp of the thesis cube is the bound
 import json
 import math
 import time
+from collections import OrderedDict
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -367,6 +368,36 @@ def _initial_pad_pose(trial: GraspTrial, X_WO, grasp_yaw: float) -> tuple[np.nda
     return X_WO @ pose[:3], yaw_O + grasp_yaw + pose[3]
 
 
+#: Scenes built in this process, by configuration: a trial without controllers or Meshcat
+#: reuses one (a new Simulator, so a fresh context: every trial sets its state, parameters,
+#: palm segment and finger commands before simulating) instead of rebuilding the diagram. A
+#: worker process or Ray actor so builds its scene once per batch.
+_SCENES: OrderedDict = OrderedDict()
+_SCENES_KEPT = 4
+
+
+def _scene_for(config: SceneConfig, force_factory=None, residual_factory=None) -> Scene:
+    if force_factory is not None or residual_factory is not None or config.meshcat:
+        return build_scene(
+            config,
+            force_controller_factory=force_factory,
+            residual_controller_factory=residual_factory,
+        )
+    key = json.dumps(asdict(config), sort_keys=True)
+    scene = _SCENES.pop(key, None)
+    if scene is None:
+        scene = build_scene(config)
+    _SCENES[key] = scene
+    while len(_SCENES) > _SCENES_KEPT:
+        _SCENES.popitem(last=False)
+    return scene
+
+
+def clear_scene_cache() -> None:
+    """Forget the scenes kept for reuse (the next trial builds its scene)."""
+    _SCENES.clear()
+
+
 def run_grasp_trial(trial: GraspTrial) -> TrialResult:
     """Simulate one grasp trial; physics failures come back as ``status``, never raised.
 
@@ -426,11 +457,7 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
                 grasp_object.shape, expected, period=0.01, geometry=geometry
             )
 
-    scene = build_scene(
-        scene_config,
-        force_controller_factory=force_factory,
-        residual_controller_factory=residual_factory,
-    )
+    scene = _scene_for(scene_config, force_factory, residual_factory)
     runner = _TrialRunner(trial, scene)
     driver, root = scene.driver, runner.root
     grasp_q = hand.palm_pose_for_midpoint(p_WF, yaw)
