@@ -241,8 +241,15 @@ def _train(args) -> int:
     from drake_grasp.errors import GraspInputError
     from drake_grasp.learning.cem import CEMConfig, save_training, train_cem
 
-    command = " ".join(["drake-grasp", "train", *args.argv])
+    # Every option with its effective value: the recorded command reproduces the run.
+    command = (
+        f"drake-grasp train --steps {args.steps} --seed {args.seed} --out {args.out} "
+        f"--workers {args.workers} --population {args.population} --episodes {args.episodes} "
+        f"--eval-episodes {args.eval_episodes}"
+    )
     try:
+        if not args.out.lower().endswith(".onnx"):
+            raise GraspInputError(f"--out must end in .onnx, got {args.out!r}")
         config = CEMConfig(
             steps=args.steps,
             seed=args.seed,
@@ -251,8 +258,6 @@ def _train(args) -> int:
             workers=args.workers,
             eval_episodes=args.eval_episodes,
         )
-        if not args.out.lower().endswith(".onnx"):
-            raise GraspInputError(f"--out must end in .onnx, got {args.out!r}")
         result = train_cem(config, progress=True)
         sidecar = save_training(result, args.out, command=command)
     except GraspInputError as exc:
@@ -268,9 +273,7 @@ def _train(args) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
-    args.argv = argv[1:]
     if args.command is None:
         parser.print_help()
         return 1
