@@ -327,7 +327,12 @@ def test_an_error_inside_the_simulation_becomes_a_status(monkeypatch):
         original(self, context, output)
 
     monkeypatch.setattr(scene.GripperCommand, "CalcActuation", failing)
+    # A scene built before the patch (trials reuse scenes) binds the original callback.
+    from drake_grasp.sim.trial import clear_scene_cache
+
+    clear_scene_cache()
     result = run_grasp_trial(closing_only(squeeze_force=35.0))
+    clear_scene_cache()  # the patched scene must not serve later trials
     assert result.status.startswith("simulator error at t=0.1")
     assert "injected failure" in result.status
     assert not result.held
