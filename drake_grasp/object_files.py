@@ -25,28 +25,60 @@ from drake_grasp.model_files import (
 )
 from drake_grasp.objects import DEFAULT_FRICTION, DEFAULT_TORSIONAL_FRICTION, GraspObject
 
+#: glTF is y-up; Drake turns a glTF file's frame to its z-up one by +90 degrees about x
+#: ((x, y, z) -> (x, -z, y)), so a visual's pose in an SDF applies to the turned mesh.
+GLTF_TO_DRAKE = np.array(
+    [[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, -1.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]]
+)
+
 #: Largest plausible object extent [m]: a mesh in millimetres read as metres is 1000x too big.
 MAX_EXTENT = 2.0
 
 
-def standing_rest_pose(points: np.ndarray) -> tuple[tuple[float, ...], float]:
-    """The rest pose X_WO [x, y, z, roll, pitch, yaw] that stands the object on the table top
-    (z = 0) with the longest axis of its bounding box (of ``points``, in O) vertical and the
-    shortest along W's y (the default closing axis: grasp yaw 0), and that yaw."""
+#: Pads 20 mm square: an object standing lower than twice that is grasped near the table.
+_MIN_HEIGHT = 0.04
+
+
+def standing_rest_pose(points: np.ndarray, max_width: float) -> tuple[tuple[float, ...], float]:
+    """The rest pose X_WO [x, y, z, roll, pitch, yaw] on the table top (z = 0) and the grasp
+    yaw (0: closing along W's y) for an object bounded by ``points`` (in O).
+
+    The object rests on a face of its bounding box: among the three choices of vertical axis,
+    those whose thinner horizontal side fits in ``max_width`` (the default hand's opening);
+    of these the lowest that stands at least 4 cm (two pad heights) tall, else the lowest. The
+    thinner horizontal side lies along W's y, the closing axis. GraspInputError when no side
+    fits."""
     from pydrake.math import RollPitchYaw, RotationMatrix
 
     extent = np.ptp(points, axis=0)
-    order = np.argsort(extent)  # shortest, middle, longest
+    choices = []
+    for up in range(3):
+        across, along = sorted((a for a in range(3) if a != up), key=lambda a: extent[a])
+        if extent[across] <= max_width:
+            choices.append((extent[up] < _MIN_HEIGHT, extent[up], up, across, along))
+    if not choices:
+        raise GraspInputError(
+            f"the object ({extent[0]:.3f} x {extent[1]:.3f} x {extent[2]:.3f} m) is wider than "
+            f"the hand opens ({max_width:.3f} m) on every side"
+        )
+    _, _, up, across, along = min(choices)
     R_OW = np.zeros((3, 3))  # columns: W's x, y, z axes in O
-    R_OW[order[1], 0] = 1.0
-    R_OW[order[0], 1] = 1.0
-    R_OW[order[2], 2] = 1.0
+    R_OW[along, 0] = 1.0
+    R_OW[across, 1] = 1.0
+    R_OW[up, 2] = 1.0
     if np.linalg.det(R_OW) < 0:
         R_OW[:, 0] *= -1.0
     R_WO = R_OW.T
     z = -float((points @ R_WO.T)[:, 2].min())
     rpy = RollPitchYaw(RotationMatrix(R_WO)).vector()
     return (0.0, 0.0, z, *(float(a) for a in rpy)), 0.0
+
+
+def _default_opening() -> float:
+    """The default hand's opening less 5 mm of clearance per finger [m]."""
+    from drake_grasp.hands import load_hand
+
+    return 2.0 * load_hand().finger_travel - 0.01
 
 
 def _check_extent(points: np.ndarray, where: str) -> None:
@@ -78,11 +110,11 @@ def load_model_object(url: str, *, mass: float | None = None) -> GraspObject:
     meshes = [g for g in link.visuals if g.kind == "mesh"]
     if meshes:  # the real surface
         visual = meshes[0]
-        shape = MeshShape.from_file(
-            resolve_relative(visual.uri, path),
-            scale=float(visual.scale[0]),
-            transform=pose_matrix(visual.pose),
-        )
+        file = resolve_relative(visual.uri, path)
+        transform = pose_matrix(visual.pose)
+        if file.suffix.lower() in (".gltf", ".glb"):
+            transform = transform @ GLTF_TO_DRAKE  # as Drake reads glTF
+        shape = MeshShape.from_file(file, scale=float(visual.scale[0]), transform=transform)
     elif len(collisions) == 1 and collisions[0].kind == "box":
         from drake_grasp.geometry.shapes import ConvexPolyhedron
 
@@ -93,7 +125,7 @@ def load_model_object(url: str, *, mass: float | None = None) -> GraspObject:
         friction, source = link_friction(facts, name), "model"
     except GraspInputError:
         friction, source = DEFAULT_FRICTION, "default"
-    rest_pose, grasp_yaw = standing_rest_pose(points)
+    rest_pose, grasp_yaw = standing_rest_pose(points, _default_opening())
     return GraspObject(
         name=facts.model_name or name,
         shape=shape,
@@ -128,7 +160,7 @@ def load_mesh_object(
     shift = np.eye(4)
     shift[:3, 3] = -raw.center_of_mass
     shape = MeshShape.from_file(file, scale=scale, transform=shift)
-    rest_pose, grasp_yaw = standing_rest_pose(shape.vertices)
+    rest_pose, grasp_yaw = _mesh_rest_pose(shape.vertices)
     inertia = shape.inertia(mass)
     url = _write_mesh_model(file.stem, shape, mass, inertia, DEFAULT_FRICTION)
     return GraspObject(
@@ -148,6 +180,15 @@ def load_mesh_object(
     )
 
 
+def _mesh_rest_pose(vertices: np.ndarray) -> tuple[tuple[float, ...], float]:
+    """A bare mesh's rest pose: as :func:`standing_rest_pose`, or (a mesh no side of which
+    fits the hand: it can still be position-optimised) upright in its own frame."""
+    try:
+        return standing_rest_pose(vertices, _default_opening())
+    except GraspInputError:
+        return (0.0, 0.0, -float(vertices[:, 2].min()), 0.0, 0.0, 0.0), 0.0
+
+
 def _body_name(stem: str) -> str:
     return "".join(c if c.isalnum() else "_" for c in stem) or "mesh"
 
@@ -159,8 +200,9 @@ def _write_mesh_model(stem: str, shape, mass: float, inertia: np.ndarray, fricti
 
     hull = trimesh.Trimesh(shape.vertices, shape.faces, process=False).convex_hull
     body = _body_name(stem)
-    ixx, iyy, izz = np.diag(inertia)
-    ixy, ixz, iyz = inertia[0, 1], inertia[0, 2], inertia[1, 2]
+    ixx, iyy, izz = (float(v) for v in np.diag(inertia))
+    ixy, ixz, iyz = float(inertia[0, 1]), float(inertia[0, 2]), float(inertia[1, 2])
+    mass, friction = float(mass), float(friction)
     key = hashlib.sha1(
         np.ascontiguousarray(hull.vertices).tobytes() + f"{mass!r}{friction!r}".encode()
     ).hexdigest()[:16]

@@ -27,10 +27,10 @@ Sources:
   convex hull (``mass_properties_from``); the simulation gets a generated SDF whose collision
   geometry is the mesh's convex hull (point contact).
 
-Rest pose of a file's object (the registered ones carry their own): standing on the table top
-with its longest bounding-box axis vertical and its shortest one along the closing axis of
-the default grasp (the parallel jaw's stroke is 8 cm; most objects fit only across their
-thinnest side).
+Rest pose of a file's object (the registered ones carry their own): on a face of its bounding
+box, the lowest that stands at least 4 cm tall among those whose thinner horizontal side fits
+the default hand's opening (the parallel jaw opens 8 cm), that side along the closing axis of
+the default grasp (:func:`drake_grasp.object_files.standing_rest_pose`).
 """
 
 from __future__ import annotations

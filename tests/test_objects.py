@@ -148,3 +148,92 @@ def test_cli_run_with_friction_half_gives_the_bound_and_holds(tmp_path):
     assert row["normal_force_combined"] == pytest.approx(2.0 * G / (2 * 0.5), rel=1e-3)
     assert bool(row["held_combined"])
     assert row["applied_force_combined"] == pytest.approx(1.08 * 19.62, rel=2e-3)
+
+
+# ----------------------------------------------------------------------------- files
+
+
+def test_a_ycb_model_loads_with_its_mass_and_a_mesh_on_its_collision_box(drake_models_path):
+    """Drake's mustard bottle: mass from the SDF (0.603 kg), no friction declared (the default,
+    said so), the visual glTF mesh (turned z-up as Drake reads glTF) lying on the collision
+    box, resting on the table with its thin side across the jaw."""
+    from drake_grasp.geometry.mesh import MeshShape
+    from drake_grasp.model_files import geometry_points
+
+    url = "package://drake_models/ycb/006_mustard_bottle.sdf"
+    bottle = load_object(url)
+    assert (bottle.mass, bottle.friction, bottle.friction_source) == (0.603, 0.5, "default")
+    assert isinstance(bottle.shape, MeshShape) and bottle.model_url == url
+    box = read_sdf(url).link("base_link_mustard").collisions[0]
+    assert box.kind == "box"
+    corners = geometry_points(box)
+    mesh = bottle.shape.vertices
+    # Across the bottle (x, z) the mesh's bounding box is the collision box (an inset proxy)
+    # within 6 mm per side; along it (y) the mesh is longer by the cap the box leaves out.
+    for axis in (0, 2):
+        assert abs(mesh[:, axis].min() - corners[:, axis].min()) < 0.006
+        assert abs(mesh[:, axis].max() - corners[:, axis].max()) < 0.006
+    assert np.ptp(mesh[:, 1]) > np.ptp(corners[:, 1])
+    assert float(bottle.shape.signed_distance(bottle.center_of_mass)) < -0.02  # inside
+    # At rest the collision box touches z = 0 from above, its 0.052 m side along W's y.
+    R = bottle.rest_rotation
+    world = corners @ R.T + np.asarray(bottle.rest_pose[:3])
+    assert world[:, 2].min() == pytest.approx(0.0, abs=1e-12)
+    assert np.ptp(world[:, 1]) == pytest.approx(0.0522, abs=1e-9)
+
+
+def _block(tmp_path, size=(0.05, 0.06, 0.1), name="block.stl"):
+    import trimesh
+
+    path = tmp_path / name
+    trimesh.creation.box(size).export(path)
+    return path
+
+
+def test_a_bare_mesh_takes_its_mass_from_the_density_and_inertia_from_the_mesh(tmp_path):
+    block = load_object(_block(tmp_path), density=1000.0)
+    assert block.mass == pytest.approx(1000.0 * 0.05 * 0.06 * 0.1)
+    assert block.mass_properties_from == "mesh"
+    m = block.mass  # solid box: I_xx = m (b^2 + c^2) / 12, ...
+    expected = m / 12 * np.array([0.06**2 + 0.1**2, 0.05**2 + 0.1**2, 0.05**2 + 0.06**2])
+    np.testing.assert_allclose(np.diag(block.inertia), expected, rtol=1e-6)
+    np.testing.assert_allclose(block.center_of_mass, 0.0, atol=1e-12)
+    # It rests on its 0.06 x 0.1 face (0.05 m tall), the 0.06 side across the jaw.
+    assert block.rest_pose[2] == pytest.approx(0.025, abs=1e-9)
+    assert read_sdf(block.model_url).link("block").mass == pytest.approx(m)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "word"),
+    [
+        ({}, "needs mass"),
+        ({"mass": 1.0, "scale": 1000.0}, "wrong units"),
+        ({"mass": 1.0, "scale": -1.0}, "scale"),
+    ],
+)
+def test_bad_mesh_objects_raise_with_the_reason(tmp_path, kwargs, word):
+    with pytest.raises(GraspInputError, match=word):
+        load_object(_block(tmp_path), **kwargs)
+
+
+def test_unknown_files_and_missing_packages_raise(tmp_path):
+    (tmp_path / "object.xyz").write_text("")
+    with pytest.raises(GraspInputError, match="unknown object file type"):
+        load_object(str(tmp_path / "object.xyz"))
+    with pytest.raises(GraspInputError, match="not found"):
+        load_object(str(tmp_path / "missing.sdf"))
+
+
+@pytest.mark.slow
+def test_a_bare_mesh_holds_above_the_bound_and_drops_below(tmp_path):
+    """The generated model (convex-hull collision, the description's mass and friction):
+    0.3 kg at mu 0.5 needs m g / (2 mu) = 2.94 N per finger."""
+    from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
+
+    path = str(_block(tmp_path))
+    block = load_object(path, mass=0.3)
+    bound = block.two_finger_bound()
+    assert bound == pytest.approx(0.3 * G / 1.0)
+    held = run_grasp_trial(GraspTrial(object=path, mass=0.3, squeeze_force=1.08 * bound))
+    dropped = run_grasp_trial(GraspTrial(object=path, mass=0.3, squeeze_force=0.90 * bound))
+    assert held.held and not dropped.held

@@ -5,6 +5,15 @@ from __future__ import annotations
 import numpy as np
 
 
+def heading(R_WO, R_WO_rest) -> float:
+    """The object's heading: the angle about W's z of the rotation from its rest orientation
+    ``R_WO_rest`` to ``R_WO`` (exact when the object sits in its rest orientation turned about
+    the vertical; 0 at rest). Robust where a roll-pitch-yaw split is not (a rest pose with
+    its x axis vertical has pitch -90 degrees, where yaw and roll trade off)."""
+    M = np.asarray(R_WO, dtype=float) @ np.asarray(R_WO_rest, dtype=float).T
+    return float(np.arctan2(M[1, 0], M[0, 0]))
+
+
 def rotation_from_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
     """R = R_z(yaw) R_y(pitch) R_x(roll), Drake's RollPitchYaw convention."""
     cr, sr, cp, sp = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch)

@@ -219,15 +219,14 @@ def closing_contacts(
     (:meth:`Shape.ray_exit`); the normal is ``shape.normal`` there, evaluated a hair outside so
     a polyhedron assigns the face the finger arrives on.
 
-    The closing axis is horizontal in the world: a_W = R_z(yaw_O + yaw) e_y with yaw_O the
-    object's yaw at rest, expressed in O as a = R_OW a_W (``R_WO``: the object's rest
-    orientation, identity by default), the convention of
-    :class:`drake_grasp.sim.trial.GraspTrial`'s ``initial_gripper_pose``; ``base_yaw`` is
-    the object's default grasp yaw (:attr:`drake_grasp.objects.GraspObject.grasp_yaw`), added to
-    yaw_O."""
+    The closing axis is horizontal in the world: a_W = R_z(base_yaw + yaw) e_y, expressed in O
+    as a = R_OW a_W (``R_WO``: the object's rest orientation, identity by default; at rest
+    the object's heading is 0), the convention of
+    :class:`drake_grasp.sim.trial.GraspTrial`'s ``initial_gripper_pose``; ``base_yaw`` is the
+    object's default grasp yaw (:attr:`drake_grasp.objects.GraspObject.grasp_yaw`)."""
     c = np.asarray(pose.pose[:3], dtype=float)
     R = np.eye(3) if R_WO is None else as_finite_array(R_WO, "R_WO", (3, 3))
-    yaw = float(pose.pose[3]) + float(base_yaw) + math.atan2(R[1, 0], R[0, 0])
+    yaw = float(pose.pose[3]) + float(base_yaw)  # at rest the object's heading is 0
     a = R.T @ np.array([-math.sin(yaw), math.cos(yaw), 0.0])
     if float(shape.signed_distance(c)) >= 0.0:
         raise GraspInputError(f"the fingertip midpoint {c.tolist()} is not inside the object")

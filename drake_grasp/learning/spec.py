@@ -74,7 +74,7 @@ def grasp_frame_axes(grasp_object) -> np.ndarray:
     """The axes of the object's default grasp frame G expressed in O (rows x, y, z): x along
     the face, y the closing axis R_OW R_z(yaw_O + grasp_yaw) e_y, z the world vertical."""
     R = grasp_object.rest_rotation
-    yaw = grasp_object.grasp_yaw + math.atan2(R[1, 0], R[0, 0])
+    yaw = grasp_object.grasp_yaw  # at rest the object's heading is 0
     c, s = math.cos(yaw), math.sin(yaw)
     R_WG = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     return (R.T @ R_WG).T

@@ -79,7 +79,7 @@ def _half_extent(grasp_object) -> float:
     """Half the object's extent along its default closing axis from the centre of mass: the
     scale of the stand-in's offsets (the cube's half edge, 0.025 m)."""
     R = grasp_object.rest_rotation
-    yaw = grasp_object.grasp_yaw + math.atan2(R[1, 0], R[0, 0])
+    yaw = grasp_object.grasp_yaw  # at rest the object's heading is 0
     axis_O = R.T @ np.array([-math.sin(yaw), math.cos(yaw), 0.0])
     return exit_distance(grasp_object.shape, grasp_object.center_of_mass, axis_O)
 
@@ -87,10 +87,11 @@ def _half_extent(grasp_object) -> float:
 def sampled_pose_in_object_frame(pose: InitialPose, R_WO, base_yaw: float) -> InitialPose:
     """Map a stand-in pose, whose offsets are drawn in the grasp's frame (x along the face,
     horizontal and across the closing axis; z the height), into the object frame O at rest:
-    p_O = R_OW R_z(yaw_O + base_yaw) [dx, 0, dz]. For the upright cube this is the identity;
-    for the prism standing on its end the height error becomes O's y."""
+    p_O = R_OW R_z(base_yaw) [dx, 0, dz] (at rest the object's heading is 0). For the upright
+    cube this is the identity; for the prism standing on its end the height error becomes O's
+    y."""
     R = np.asarray(R_WO, dtype=float)
-    yaw = float(base_yaw) + math.atan2(R[1, 0], R[0, 0])
+    yaw = float(base_yaw)
     c, s = math.cos(yaw), math.sin(yaw)
     offset_W = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ np.asarray(pose.pose[:3])
     offset_O = R.T @ offset_W

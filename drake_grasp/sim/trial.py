@@ -39,6 +39,7 @@ from drake_grasp._validation import (
 )
 from drake_grasp.errors import GraspInputError
 from drake_grasp.geometry.rays import exit_distance
+from drake_grasp.geometry.transforms import heading
 from drake_grasp.sim.scene import (
     FINGER_FORCE,
     FINGER_FORCE_INPUT,
@@ -351,7 +352,7 @@ class _TrialRunner:
         self.scene.driver.set_palm_segment(self.root, self.palm_reference(), end, t, t + duration)
 
 
-def _initial_pad_pose(trial: GraspTrial, X_WO, grasp_yaw: float) -> tuple[np.ndarray, float]:
+def _initial_pad_pose(trial: GraspTrial, X_WO, grasp_object) -> tuple[np.ndarray, float]:
     """(p_WF, yaw) of the pad midpoint F for the trial's initial grasp."""
     if trial.contact_targets is not None:
         targets = np.asarray(trial.contact_targets, dtype=float)
@@ -364,8 +365,8 @@ def _initial_pad_pose(trial: GraspTrial, X_WO, grasp_yaw: float) -> tuple[np.nda
         if trial.initial_gripper_pose is None
         else np.asarray(trial.initial_gripper_pose, float)
     )
-    yaw_O = float(X_WO.rotation().ToRollPitchYaw().yaw_angle())
-    return X_WO @ pose[:3], yaw_O + grasp_yaw + pose[3]
+    yaw_O = heading(X_WO.rotation().matrix(), grasp_object.rest_rotation)
+    return X_WO @ pose[:3], yaw_O + grasp_object.grasp_yaw + pose[3]
 
 
 #: Scenes built in this process, by configuration: a trial without controllers or Meshcat
@@ -437,7 +438,7 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
             )
 
     X_WO = object_pose_transform(scene_config.rest_pose())
-    p_WF, yaw = _initial_pad_pose(trial, X_WO, grasp_object.grasp_yaw)
+    p_WF, yaw = _initial_pad_pose(trial, X_WO, grasp_object)
     half_width = _closing_half_width(grasp_object, X_WO, p_WF, yaw)
     if half_width >= hand.finger_travel:
         raise GraspInputError(
