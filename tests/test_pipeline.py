@@ -549,3 +549,24 @@ def test_sampled_offsets_map_to_the_prism_frame():
     R_prism, yaw_prism = prism.rest_rotation, prism.grasp_yaw
     mapped = sampled_pose_in_object_frame(pose, R_prism, yaw_prism).pose
     np.testing.assert_allclose(mapped, [0.0, 0.007, -0.004, 0.1], atol=1e-15)
+
+
+def test_centring_on_a_curved_surface_accepts_a_few_degrees():
+    """On a sphere-like ellipsoid every UFE pair is antipodal through the centre only where
+    the normals are exactly opposite; a grasp whose axis misses the centre by 3 mm (normals
+    turned by 4.1 degrees, atan(1.2 / 16.7) by hand) is moved
+    onto it when the normals turn by less than the tolerance, and left alone with 0."""
+    from drake_grasp.geometry.shapes import Ellipsoid
+    from drake_grasp.position.centring import axis_offset, centre_on_com
+
+    shape = Ellipsoid([0.05, 0.06, 0.05])
+    p = np.array([[0.0, 0.06, 0.0], [0.0, -0.06, 0.0]]) + [0.003, 0.0, 0.0]
+    p = shape.project(p)
+    n = shape.normal(p)
+    unchanged = centre_on_com(shape, p, n, center_of_mass=[0.0, 0.0, 0.0])
+    assert not unchanged[2]
+    q, m, ok = centre_on_com(shape, p, n, center_of_mass=[0.0, 0.0, 0.0], angle_tol_deg=5.0)
+    assert ok and np.linalg.norm(axis_offset(q)) < 1e-6 < np.linalg.norm(axis_offset(p))
+    # The moved normals are within 5 degrees of the old ones (here: they become exactly
+    # antipodal, the ellipsoid's normals on its y axis).
+    np.testing.assert_allclose(m, [[0, 1, 0], [0, -1, 0]], atol=1e-9)

@@ -239,6 +239,7 @@ def position_optimisation(state: GraspState) -> None:
             normals,
             tol=max(1e-12, 10 * float(solution.moment_residual)),
             center_of_mass=state.grasp_object.center_of_mass,
+            angle_tol_deg=CENTRING_ANGLE_DEG,
         )
     row["time_position_opt_s"] = time.perf_counter() - start
     eps_f, eps_tau = unit_residuals(positions, normals)
@@ -329,6 +330,10 @@ def validation_combined(state: GraspState) -> None:
     if len(np.atleast_1d(result.normal_forces)):
         row["applied_force_combined"] = float(np.mean(result.normal_forces))
     _check(result, "combined")
+
+
+#: How far (degrees) centring may turn a contact normal on a curved or scanned surface.
+CENTRING_ANGLE_DEG = 5.0
 
 
 #: The stages in order: (name used in a failure's status, function).

@@ -17,8 +17,23 @@ def unit_residuals(positions, normals) -> tuple[float, float]:
     return float(residuals.force_residual(n)), float(residuals.moment_residual(positions, n))
 
 
+def axis_offset(positions, center_of_mass=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """The vector from the centre of mass to the nearest point of the line through two contacts
+    (the grasp axis), perpendicular to it [m]."""
+    p = np.asarray(positions, dtype=float)
+    axis = p[0] - p[1]
+    axis = axis / np.linalg.norm(axis)
+    d = 0.5 * (p[0] + p[1]) - np.asarray(center_of_mass, dtype=float)
+    return d - float(d @ axis) * axis
+
+
 def centre_on_com(
-    shape, positions, normals, tol: float = 1e-12, center_of_mass=(0.0, 0.0, 0.0)
+    shape,
+    positions,
+    normals,
+    tol: float = 1e-12,
+    center_of_mass=(0.0, 0.0, 0.0),
+    angle_tol_deg: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray, bool]:
     """Slide a two-finger UFE grasp across its faces so its axis passes through the COM.
 
@@ -31,25 +46,30 @@ def centre_on_com(
     capacity is about mu x 11 mm, and it shares its friction between torsion and the
     tangential force), so such grasps slip at the optimiser's force. The step: with
     a = (p_0 - p_1)/|p_0 - p_1| and d = (p_0 + p_1)/2 - p_com, move both contacts by
-    -(d - (d.a) a) and project them on the surface. Accepted only when both contacts keep
-    their normals (same faces) and the unit residuals stay <= ``tol``; otherwise the grasp is
-    returned unchanged. Returns (positions, normals, accepted).
+    -(d - (d.a) a) (:func:`axis_offset`) and project them on the surface. Accepted when both
+    contacts keep their normals (same faces) and the unit residuals stay <= ``tol``, or, with
+    ``angle_tol_deg`` > 0, when each normal turned by at most that angle and the two stay
+    antipodal within it: on a tessellated or scanned surface UFE points are isolated (the
+    normals are never exactly antipodal elsewhere), and a few degrees are far inside any
+    friction cone (mu = 0.5: 26.6 degrees), so the centred grasp holds with less force.
+    Otherwise the grasp is returned unchanged. Returns (positions, normals, accepted).
     """
     p = np.asarray(positions, dtype=float)
     n = np.asarray(normals, dtype=float)
-    if p.shape != (2, 3):
+    if p.shape != (2, 3) or float(np.linalg.norm(p[0] - p[1])) < 1e-12:
         return p, n, False
-    axis = p[0] - p[1]
-    length = float(np.linalg.norm(axis))
-    if length < 1e-12:
-        return p, n, False
-    axis /= length
-    d = 0.5 * (p[0] + p[1]) - np.asarray(center_of_mass, dtype=float)
-    shift = d - float(d @ axis) * axis
-    moved = np.asarray(shape.project(p - shift), dtype=float)
+    moved = np.asarray(shape.project(p - axis_offset(p, center_of_mass)), dtype=float)
     moved_normals = np.asarray(shape.normal(moved), dtype=float)
     same_faces = np.allclose(moved_normals, n, atol=1e-9)
     eps_f, eps_tau = unit_residuals(moved, moved_normals)
     if same_faces and eps_f <= tol and eps_tau <= tol:
         return moved, moved_normals, True
+    if angle_tol_deg > 0.0:
+        cos_tol = np.cos(np.radians(angle_tol_deg))
+        turned = np.sum(moved_normals * n, axis=1) / np.linalg.norm(moved_normals, axis=1)
+        antipodal = -float(moved_normals[0] @ moved_normals[1]) / float(
+            np.linalg.norm(moved_normals[0]) * np.linalg.norm(moved_normals[1])
+        )
+        if np.all(turned >= cos_tol) and antipodal >= cos_tol:
+            return moved, moved_normals, True
     return p, n, False
