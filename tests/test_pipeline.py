@@ -560,7 +560,7 @@ def test_centring_on_a_curved_surface_accepts_a_few_degrees():
     from drake_grasp.position.centring import axis_offset, centre_on_com
 
     shape = Ellipsoid([0.05, 0.06, 0.05])
-    p = np.array([[0.0, 0.06, 0.0], [0.0, -0.06, 0.0]]) + [0.003, 0.0, 0.0]
+    p = np.array([[0.003, 0.06, 0.0], [0.003, -0.06, 0.0]])
     p = shape.project(p)
     n = shape.normal(p)
     unchanged = centre_on_com(shape, p, n, center_of_mass=[0.0, 0.0, 0.0])
