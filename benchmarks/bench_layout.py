@@ -49,6 +49,11 @@ start = time.process_time()
 for grasp in grasps:
     optimizer.solve(grasp, wrench)
 solve_us = (time.process_time() - start) / len(grasps) * 1e6
+# The same with the wrench given as a new list every call (checked every call, no cache).
+start = time.process_time()
+for grasp in grasps:
+    optimizer.solve(grasp, list(wrench))
+fresh_us = (time.process_time() - start) / len(grasps) * 1e6
 
 cube = Box(0.05)
 times = []
@@ -66,7 +71,7 @@ for k in range(300):
 position_ms = float(np.median(times) * 1e3)
 
 result = run_grasp_trial(GraspTrial(squeeze_force=1.08 * 2.0 * 9.81 / 0.66))
-print(json.dumps({"solve_us": solve_us, "position_ms": position_ms,
+print(json.dumps({"solve_us": solve_us, "fresh_us": fresh_us, "position_ms": position_ms,
                   "trial_rtr": result.cpu_real_time_rate, "held": bool(result.held),
                   "package": drake_grasp.__file__}))
 """
@@ -109,6 +114,7 @@ def main() -> None:
     best = {
         side: {
             "solve_us": min(r["solve_us"] for r in rs),
+            "fresh_us": min(r["fresh_us"] for r in rs),
             "position_ms": min(r["position_ms"] for r in rs),
             "trial_rtr": max(r["trial_rtr"] for r in rs),
             "held": all(r["held"] for r in rs),
@@ -134,6 +140,14 @@ def main() -> None:
         f"{n['trial_rtr']:.2f}x | {n['trial_rtr'] / o['trial_rtr']:.2f} |",
         "",
         f"Both versions held the cube in every round: {o['held'] and n['held']}.",
+        "",
+        "Speed tricks kept (issue: keep one only where a figure depends on it): the optimiser's "
+        "check-once wrench (a wrench array equal bit for bit to the last one is not checked "
+        f"again) saves {n['fresh_us'] - n['solve_us']:.0f} us of "
+        f"{n['fresh_us']:.0f} us per solve here ({n['fresh_us'] / n['solve_us']:.2f}x), which "
+        "the force optimiser's 5,000 grasps/s figure (section force_optimization) needs; the "
+        "position controllers' one-grasp scalar path took the one-grasp median from 1.35 ms "
+        "to 0.79 ms when it was written (commit 6eef14a), which the 1 ms figure needs.",
         "",
     ]
     write_section(HERE / "RESULTS.md", SECTION, "\n".join(lines))
