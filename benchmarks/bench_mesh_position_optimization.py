@@ -3,7 +3,8 @@
 Meshes: the six YCB visual meshes of Drake's model package (glTF, about 16,000 triangles each;
 read from ``$DRAKE_MODELS_PATH/ycb/meshes``, default ``../shared/drake_models`` next to the
 repository), and two generated non-convex meshes: a torus (R = 0.05 m, r = 0.02 m, 4,096
-triangles) and an L-shaped prism (0.06 x 0.06 x 0.04 m, arms 0.03 m wide).
+triangles; also with ``normals="phong"`` and with ``kernel_radius=0.006``) and an L-shaped
+prism (0.06 x 0.06 x 0.04 m, arms 0.03 m wide).
 
 For each mesh, ``--n`` random two-contact starts (uniform by area, seeded) through
 ``optimize_contact_positions`` with its defaults (pole-free switching, at most 500 steps, 5
@@ -56,6 +57,12 @@ def generated_meshes() -> dict[str, MeshShape]:
     prism = trimesh.creation.extrude_triangulation(outline, triangles, h)
     return {
         "torus (generated)": MeshShape(torus.vertices, torus.faces, name="torus"),
+        "torus (generated), normals='phong'": MeshShape(
+            torus.vertices, torus.faces, normals="phong", name="torus"
+        ),
+        "torus (generated), kernel_radius=0.006": MeshShape(
+            torus.vertices, torus.faces, kernel_radius=0.006, name="torus"
+        ),
         "L-shape (generated)": MeshShape(prism.vertices, prism.faces, name="L-shape"),
     }
 
