@@ -26,9 +26,10 @@ the real surface of a scanned object (issue 11 item 2).
   (all those normals equal) has exactly the face normal and zero curvature.
   ``normals="phong"`` is the classic alternative: per-corner normals (angle-weighted mean of
   the group's face normals around the vertex) interpolated barycentrically, which is only C0
-  across triangle edges; on scanned meshes its kinks and bumps stall the controllers far more
-  often (measured: 20-30 % of two-contact starts reach UFE on the YCB meshes against 40-90 %
-  with the kernel field, see docs/shapes.md).
+  across triangle edges: best on clean tessellations of smooth surfaces (a torus: 95 % of
+  two-contact starts reach UFE, 48 % with the default kernel, 100 % with a kernel radius of
+  0.3 times the tube's), worst on scans (the YCB meshes: 27-67 % against 60-85 % with the
+  kernel field; docs/shapes.md).
 * **Curvature**: the derivative of the normal field, ``dn = [t1 t2] K du`` for a step
   ``du`` along (t1, t2) retracted onto the triangle's plane: ``K = T' (dn/dx) P T`` with
   ``dn/dx = (I - n n') dM/dx / |M|`` of the field's unnormalised sum M, P the projector onto
