@@ -205,18 +205,22 @@ def _assert_mesh_ufe(mesh: MeshShape, solution) -> None:
 
 def test_torus_pinch_reaches_ufe_across_the_tube():
     """Two contacts on the top and the bottom of the tube (z = +-r at radius R), 0.1 rad apart
-    around the axis: UFE pinches the tube vertically, normals -+e_z, one above the other."""
+    around the axis. Every pair antipodal across the tube (same azimuth, through the core
+    circle rho = R, z = 0) is a UFE: normals opposite, along the chord of length 2 r."""
     mesh = _torus()
     assert mesh.watertight
     start = np.array([[0.05, 0.0, 0.02], [0.05 * np.cos(0.1), 0.05 * np.sin(0.1), -0.02]])
     solution = optimize_contact_positions(mesh, start)
     _assert_mesh_ufe(mesh, solution)
-    assert np.allclose(np.abs(solution.normals[:, 2]), 1.0, atol=1e-3)
-    assert np.allclose(solution.positions[0, :2], solution.positions[1, :2], atol=1e-4)
-    # the closest point of the torus (R + r cos v, r sin v) lies within the chord error
     p = solution.positions
-    tube = np.hypot(np.hypot(p[:, 0], p[:, 1]) - 0.05, p[:, 2])
-    assert np.allclose(tube, 0.02, atol=5e-4)
+    middle = p.mean(axis=0)
+    assert np.hypot(middle[0], middle[1]) == pytest.approx(0.05, abs=5e-4)
+    assert middle[2] == pytest.approx(0.0, abs=5e-4)
+    assert np.linalg.norm(p[0] - p[1]) == pytest.approx(0.04, abs=1e-3)
+    azimuth = np.arctan2(p[:, 1], p[:, 0])
+    assert azimuth[0] == pytest.approx(azimuth[1], abs=1e-3)
+    chord = (p[0] - p[1]) / np.linalg.norm(p[0] - p[1])
+    assert abs(chord @ solution.normals[0]) == pytest.approx(1.0, abs=1e-6)
 
 
 def test_l_shape_same_face_start_escapes_to_the_opposite_face():

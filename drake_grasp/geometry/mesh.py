@@ -20,16 +20,16 @@ the real surface of a scanned object (issue 11 item 2).
   :class:`~drake_grasp.geometry.shapes.ConvexPolyhedron`, and the controllers' edge unfolding
   applies. Within a group, ``normals="kernel"`` (default) is a C2 field: the normalised sum of
   the area-weighted face normals of the group's triangles whose centroids lie within
-  ``kernel_radius`` h of the point (default 3 median edge lengths), weighted by the Wendland
+  ``kernel_radius`` h of the point (default: 3 median edge lengths, but at most a tenth of the
+  bounding radius L and at least 1.5 edge lengths), weighted by the Wendland
   kernel ``(1 - r)^4 (4 r + 1)``, r = distance / h, and restricted to triangles facing the
   same side as the point's own (a thin wall's other side is not blended in). A flat region
   (all those normals equal) has exactly the face normal and zero curvature.
   ``normals="phong"`` is the classic alternative: per-corner normals (angle-weighted mean of
   the group's face normals around the vertex) interpolated barycentrically, which is only C0
-  across triangle edges: best on clean tessellations of smooth surfaces (a torus: 95 % of
-  two-contact starts reach UFE, 48 % with the default kernel, 100 % with a kernel radius of
-  0.3 times the tube's), worst on scans (the YCB meshes: 27-67 % against 60-85 % with the
-  kernel field; docs/shapes.md).
+  across triangle edges: good on clean tessellations of smooth surfaces (a torus: 95 % of
+  two-contact starts reach UFE, 100 % with the kernel field), worst on scans (the YCB meshes:
+  27-67 % against 60-85 % with the kernel field; docs/shapes.md).
 * **Curvature**: the derivative of the normal field, ``dn = [t1 t2] K du`` for a step
   ``du`` along (t1, t2) retracted onto the triangle's plane: ``K = T' (dn/dx) P T`` with
   ``dn/dx = (I - n n') dM/dx / |M|`` of the field's unnormalised sum M, P the projector onto
@@ -131,7 +131,8 @@ class MeshShape(Shape):
         crease_angle_deg: faces meeting at more than this angle keep separate normals (a
             crease, as on a polyhedron); below it the normal is interpolated (smooth).
         normals: ``"kernel"`` (default, C2) or ``"phong"`` (module docstring).
-        kernel_radius: h of the kernel field [m] (default 3 median edge lengths).
+        kernel_radius: h of the kernel field [m] (default ``min(3 e, max(1.5 e, 0.1 L))``, e the
+            median edge length, L the bounding radius).
         name: a label for messages (e.g. the file name).
 
     Duplicate vertices are merged, degenerate (zero-area) triangles dropped, and the winding
@@ -400,7 +401,11 @@ class MeshShape(Shape):
             [row_norm(self._b - self._a), row_norm(self._c - self._b), row_norm(self._a - self._c)]
         )
         if self._kernel_radius_arg is None:
-            h = _KERNEL_EDGES * float(np.median(edges))
+            # 3 median edge lengths (smooths a scan's triangle-scale bumps), but at most a
+            # tenth of the bounding radius (the field must follow the shape: a wider kernel on
+            # a torus' tube averages over much of it) and at least 1.5 edges (enough triangles)
+            edge = float(np.median(edges))
+            h = min(_KERNEL_EDGES * edge, max(1.5 * edge, 0.1 * self._length))
         else:
             h = float(as_finite_array(self._kernel_radius_arg, "kernel_radius", shape=()))
             if not h > 0.0:
