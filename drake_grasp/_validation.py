@@ -45,6 +45,24 @@ def as_nonnegative_float(value, name: str) -> float:
     return number
 
 
+_FLOAT64 = np.dtype(np.float64)
+
+
+def as_wrench(value, name: str = "external_wrench") -> np.ndarray:
+    """A wrench [force; torque] as a finite float 6-vector with entries at most
+    :data:`MAX_WRENCH` in magnitude (fast path: a float64 ndarray of shape (6,) is returned
+    as is)."""
+    if type(value) is np.ndarray and value.dtype is _FLOAT64 and value.shape == (6,):
+        if sum(map(abs, value.tolist())) <= MAX_WRENCH:  # nan/inf fail the comparison
+            return value
+    wrench = as_finite_array(value, name, (6,))
+    if float(np.abs(wrench).max()) > MAX_WRENCH:
+        raise GraspInputError(
+            f"{name} entries must be at most {MAX_WRENCH:g} in magnitude, got {value!r}"
+        )
+    return wrench
+
+
 def as_bounded_float(value, name: str, upper: float) -> float:
     """Return ``value`` as a finite float in [0, upper]."""
     number = as_nonnegative_float(value, name)

@@ -112,3 +112,39 @@ def test_cone_violation_overflow_is_typed():
     with pytest.raises(GraspInputError, match="overflows"):
         cone_violation([-1e308, 1e308, 1e308], 2.0)
     assert cone_violation([1.0, 3.0, 4.0], 1.0) == 4.0  # ||(3, 4)|| - 1 * 1
+
+
+def _pads(force_0=10.0):
+    from types import SimpleNamespace
+
+    corners = [(y, z) for y in (-0.005, 0.005) for z in (-0.005, 0.005)]
+    return [
+        SimpleNamespace(
+            positions=[[side * 0.025, y, z] for y, z in corners],
+            normals=[[side, 0.0, 0.0]] * 4,
+            normal_forces=[force_0, 10.0, 10.0, 10.0],
+        )
+        for side in (1.0, -1.0)
+    ]
+
+
+@pytest.mark.parametrize(
+    "wrench", [[math.nan, 0, 0, 0, 0, 0], 3.0, [0, 0, -19.62, 0, 0], [0, 0, 1e200, 0, 0, 0]]
+)
+def test_point_and_pad_models_check_the_wrench(wrench):
+    from drake_grasp.force.point_models import optimize_pad_forces, optimize_point_forces
+
+    with pytest.raises(GraspInputError, match="external_wrench"):
+        optimize_pad_forces(_pads(), wrench, 0.33)  # linprog's / numpy's ValueError before
+    with pytest.raises(GraspInputError, match="external_wrench"):
+        optimize_point_forces(_pads(), wrench, 0.33)
+
+
+def test_pad_model_by_hand_and_nan_point_forces():
+    from drake_grasp.force.point_models import optimize_pad_forces
+
+    # Equal shares on both pads, centred: each finger needs m g / (2 mu) = 29.727 N.
+    forces = optimize_pad_forces(_pads(), [0, 0, -19.62, 0, 0, 0], 0.33)
+    np.testing.assert_allclose(forces, 19.62 / (2 * 0.33), rtol=1e-9)
+    with pytest.raises(GraspInputError, match="finger 0 normal_forces"):
+        optimize_pad_forces(_pads(math.nan), [0, 0, -19.62, 0, 0, 0], 0.33)  # was dropped

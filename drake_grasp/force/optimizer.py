@@ -105,9 +105,9 @@ from pydrake.solvers import (
 from drake_grasp._validation import (
     MAX_FRICTION,
     MAX_TORSIONAL_FRICTION,
-    MAX_WRENCH,
     as_bounded_float,
     as_finite_array,
+    as_wrench,
     choose,
 )
 from drake_grasp.errors import GraspInputError, InaccurateSolutionError, InfeasibleGraspError
@@ -565,7 +565,7 @@ class GraspForceOptimizer:
             and w.shape == (6,)
             and w.tobytes() == self._wrench_key
         ):
-            self._set_wrench(_as_wrench(w))
+            self._set_wrench(as_wrench(w))
         return self._solve(grasp.grasp_matrix(), grasp.friction, grasp.torsional_friction)
 
     def solve_matrix(
@@ -580,7 +580,7 @@ class GraspForceOptimizer:
             and math.isfinite(g_matrix.sum())
         ):
             g_matrix = as_finite_array(grasp_matrix, "grasp_matrix", (6, self.num_components))
-        self._set_wrench(_as_wrench(external_wrench))
+        self._set_wrench(as_wrench(external_wrench))
         mu = _as_coefficient(friction, "friction", MAX_FRICTION)
         gamma = _as_coefficient(torsional_friction, "torsional_friction", MAX_TORSIONAL_FRICTION)
         return self._solve(g_matrix, mu, gamma)
@@ -837,20 +837,6 @@ def _as_coefficient(value, name: str, upper: float) -> float:
     if type(value) is float and 0.0 <= value <= upper:
         return value
     return as_bounded_float(value, name, upper)
-
-
-def _as_wrench(value) -> np.ndarray:
-    """external_wrench as a finite float 6-vector, entries at most 1e100 (fast path for float
-    ndarrays)."""
-    if type(value) is np.ndarray and value.dtype is _FLOAT64 and value.shape == (6,):
-        if sum(map(abs, value.tolist())) <= MAX_WRENCH:  # nan/inf fail the comparison
-            return value
-    wrench = as_finite_array(value, "external_wrench", (6,))
-    if float(np.abs(wrench).max()) > MAX_WRENCH:
-        raise GraspInputError(
-            f"external_wrench entries must be at most {MAX_WRENCH:g} in magnitude, got {value!r}"
-        )
-    return wrench
 
 
 def optimize_grasp_forces(

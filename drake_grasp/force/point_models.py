@@ -15,9 +15,10 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import linprog
 
+from drake_grasp._validation import as_finite_array, as_wrench
 from drake_grasp.errors import GraspInputError, InfeasibleGraspError
 from drake_grasp.force.reuse import shared_optimizer
-from drake_grasp.mechanics.cones import pyramid_edges
+from drake_grasp.mechanics.cones import check_edges, pyramid_edges
 from drake_grasp.mechanics.contact import Contact, ContactModel
 from drake_grasp.mechanics.grasp import Grasp
 
@@ -38,18 +39,19 @@ def point_contact_grasp(
     contacts: list[Contact] = []
     slices = []
     for i, finger in enumerate(points):
-        forces = np.asarray(finger.normal_forces, dtype=float)
+        # A NaN force used to fail "> min_force" and drop its point silently.
+        forces = as_finite_array(finger.normal_forces, f"finger {i} normal_forces", (None,))
+        count = len(forces)
+        positions = as_finite_array(finger.positions, f"finger {i} positions", (count, 3))
+        normals = as_finite_array(finger.normals, f"finger {i} normals", (count, 3))
         keep = forces > min_force
         if not np.any(keep):
             raise GraspInputError(
                 f"finger {i} has no contact point with normal force > {min_force} N"
             )
         start = len(contacts)
-        for p, n in zip(
-            np.asarray(finger.positions, dtype=float)[keep],
-            np.asarray(finger.normals, dtype=float)[keep],
-        ):
-            contacts.append(Contact(p, n / np.linalg.norm(n), ContactModel.POINT_WITH_FRICTION))
+        for p, n in zip(positions[keep], normals[keep]):
+            contacts.append(Contact(p, n, ContactModel.POINT_WITH_FRICTION))  # n normalised
         slices.append(slice(start, len(contacts)))
     return Grasp(contacts, friction), slices
 
@@ -71,17 +73,19 @@ def optimize_pad_forces(points, external_wrench, friction: float, edges: int = 3
     approximately (the pad's tilt under the load changes with it). Returns F (per finger);
     raises InfeasibleGraspError when no admissible forces exist.
     """
+    wrench = as_wrench(external_wrench)
+    edges = check_edges(edges)
     grasp, slices = point_contact_grasp(points, friction)
     num_points, num_fingers = grasp.num_contacts, len(slices)
     measured = np.concatenate(
         [
             np.asarray(f.normal_forces, dtype=float)[
-                np.asarray(f.normal_forces) > POINT_FORCE_THRESHOLD
+                np.asarray(f.normal_forces, dtype=float) > POINT_FORCE_THRESHOLD
             ]
             for f in points
         ]
     )
-    block = pyramid_edges(friction, edges)  # (3, s), normal first
+    block = pyramid_edges(grasp.friction, edges)  # (3, s), normal first
     G = grasp.grasp_matrix()  # (6, 3 K)
     GE = np.hstack([G[:, 3 * k : 3 * k + 3] @ block for k in range(num_points)])
     a_wrench = np.hstack([GE, np.zeros((6, num_fingers))])
@@ -92,7 +96,6 @@ def optimize_pad_forces(points, external_wrench, friction: float, edges: int = 3
             a_split[k, k * edges : (k + 1) * edges] = 1.0
             a_split[k, num_points * edges + i] = -w
     cost = np.concatenate([np.zeros(num_points * edges), np.ones(num_fingers)])
-    wrench = np.asarray(external_wrench, dtype=float)
     result = linprog(
         cost,
         A_eq=np.vstack([a_wrench, a_split]),
