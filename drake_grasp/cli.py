@@ -211,6 +211,7 @@ def _run(args) -> int:
         return 2
     try:
         config = _run_config(args, PipelineConfig)
+        _check_writable(args.out)
         results = run_pipeline(
             config,
             progress=True,
@@ -229,6 +230,26 @@ def _run(args) -> int:
     ok = int((results["status"] == "ok").sum()) if len(results) else 0
     print(f"{ok}/{len(results)} grasps ok; results in {args.out}/ (summary.md, figures/)")
     return 0
+
+
+def _check_writable(out) -> None:
+    """``--out`` must be a folder we can create and write (issue 9: an unwritable one gave a
+    traceback, ``--out ""`` wrote into the working directory)."""
+    import os
+    from pathlib import Path
+
+    from drake_grasp.errors import GraspInputError
+
+    if not str(out).strip():
+        raise GraspInputError("--out must name a folder, got an empty string")
+    folder = Path(out)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / f".drake_grasp_write_test_{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise GraspInputError(f"cannot write to --out {str(out)!r}: {exc.strerror or exc}") from exc
 
 
 def _resume_command(argv: Sequence[str]) -> str:
@@ -271,12 +292,16 @@ def _trial(args) -> int:
     from drake_grasp.sim import trial as simulation
 
     if args.config:
+        import yaml
         from pydrake.common.yaml import yaml_load_typed
 
         try:
             trial = yaml_load_typed(schema=simulation.GraspTrial, filename=args.config)
-        except (RuntimeError, OSError, TypeError, ValueError) as exc:
-            print(f"drake-grasp trial: error: cannot read {args.config!r}: {exc}", file=sys.stderr)
+        except (RuntimeError, OSError, TypeError, ValueError, yaml.YAMLError) as exc:
+            reason = " ".join(str(exc).split())  # one line (YAML errors span several)
+            print(
+                f"drake-grasp trial: error: cannot read {args.config!r}: {reason}", file=sys.stderr
+            )
             return 2
     else:
         trial = simulation.GraspTrial(squeeze_force=100.0)

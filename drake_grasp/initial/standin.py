@@ -34,6 +34,7 @@ data row, header excluded) and the column.
 
 from __future__ import annotations
 
+import csv
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -315,12 +316,29 @@ def _read_table(path) -> pd.DataFrame:
     suffix = path.suffix.lower()
     try:
         if suffix == ".csv":
+            _check_csv_fields(path)
             return pd.read_csv(path)
         if suffix in (".parquet", ".pq"):
             return pd.read_parquet(path)
     except (ValueError, OSError) as exc:  # pandas parser errors are ValueErrors
         raise GraspInputError(f"cannot read {str(path)!r}: {exc}") from exc
     raise GraspInputError(f"{str(path)!r}: expected a .csv or .parquet file, got {suffix!r}")
+
+
+def _check_csv_fields(path: Path) -> None:
+    """Every CSV row has as many fields as the header (issue 9: an extra field in row 1 made
+    pandas take the first column as the index and report "row 2 normal_force NaN")."""
+    with path.open(newline="", encoding="utf-8", errors="replace") as handle:
+        reader = csv.reader(handle)
+        header = next(reader, None)
+        if header is None:
+            return
+        for row, record in enumerate(reader, start=1):
+            if record and len(record) != len(header):
+                raise GraspInputError(
+                    f"{str(path)!r} row {row}: {len(record)} fields, but the header has "
+                    f"{len(header)} ({', '.join(header)})"
+                )
 
 
 def _require_columns(frame: pd.DataFrame, columns, path) -> None:
@@ -368,6 +386,8 @@ def load_contacts(path) -> list[InitialGrasp]:
             raise GraspInputError(f"{str(path)!r} row {row + 1}: grasp_id is missing")
         grasp_id = grasp_id.item() if hasattr(grasp_id, "item") else grasp_id
         finger = frame["finger"].iloc[row]
+        if pd.isna(finger):  # NaN != NaN: it passed the duplicate check (issue 9)
+            raise GraspInputError(f"{str(path)!r} row {row + 1}: column 'finger' is missing")
         finger = finger.item() if hasattr(finger, "item") else finger
         position = _row_values(frame, POSITION_COLUMNS, row, path)
         normal = _row_values(frame, NORMAL_COLUMNS, row, path)
@@ -429,9 +449,13 @@ def pose_from_matrix(matrix, name: str = "pose", tolerance: float = 1e-6) -> np.
     return np.array([X[0, 3], X[1, 3], X[2, 3], math.atan2(R[1, 0], R[0, 0])])
 
 
-def load_gripper_poses(path, default_squeeze_force: float = 100.0) -> list[InitialPose]:
+def load_gripper_poses(
+    path, default_squeeze_force: float = 100.0, max_squeeze_force: float | None = None
+) -> list[InitialPose]:
     """Read a CSV/Parquet table of 4x4 gripper poses (columns ``grasp_id``, ``m00`` ..
     ``m33`` row-major, optional ``squeeze_force`` [N]); one :class:`InitialPose` per row.
+    A squeeze above ``max_squeeze_force`` (the hand's limit) is a file error: it is never
+    clipped (issue 9).
 
     The pose is the fingertip midpoint and palm yaw in the object frame at rest (the same
     convention as :class:`InitialPose`)."""
@@ -454,6 +478,11 @@ def load_gripper_poses(path, default_squeeze_force: float = 100.0) -> list[Initi
             if squeeze <= 0.0:
                 raise GraspInputError(
                     f"{str(path)!r} row {row + 1}: squeeze_force must be > 0, got {squeeze!r}"
+                )
+            if max_squeeze_force is not None and squeeze > max_squeeze_force:
+                raise GraspInputError(
+                    f"{str(path)!r} row {row + 1}: squeeze_force {squeeze:g} N exceeds the "
+                    f"hand's finger force limit {max_squeeze_force:g} N"
                 )
         poses.append(InitialPose(grasp_id, pose, float(squeeze)))
     return poses

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
+import os
 from dataclasses import dataclass, field
 
-from drake_grasp._validation import choose
+import numpy as np
+
+from drake_grasp._validation import as_nonnegative_float, as_positive_float, choose
 from drake_grasp.errors import GraspInputError
 from drake_grasp.force.edge_sweep import DEFAULT_EDGES
 from drake_grasp.hands import load_hand
@@ -98,6 +102,7 @@ class PipelineConfig:
     )
 
     def __post_init__(self):
+        _validate_fields(self)
         self.grasp_object()
         load_hand(self.hand)
         choose(self.cone, "cone", ("lorentz", "pyramid"))
@@ -128,6 +133,65 @@ class PipelineConfig:
             "friction": self.friction,
             **self.trial_options,
         }
+
+
+#: Most grasps in one run: the job list is built up front (1e12 grasps took 1.4 GB before any
+#: work); at about 0.8 s CPU per simulated grasp 1e6 grasps are already ~9 CPU-days.
+MAX_GRASPS = 1_000_000
+
+
+def _validate_fields(config: PipelineConfig) -> None:
+    """Check every field before a run starts (issue 9: mass -2 and safety_margin -1 passed,
+    friction -1 or objective "bogus" failed every row instead of stopping at once)."""
+    from drake_grasp.force.optimizer import CONES, OBJECTIVES
+    from drake_grasp.mechanics.cones import check_edges
+    from drake_grasp.position.controllers import CONTROLLERS
+
+    def integer(name, value, low, high=None):
+        if isinstance(value, bool) or not isinstance(value, int | np.integer):
+            raise GraspInputError(f"{name} must be an integer, got {value!r}")
+        if value < low or (high is not None and value > high):
+            bound = f">= {low}" if high is None else f"between {low} and {high:,}"
+            raise GraspInputError(f"{name} must be {bound}, got {value!r}")
+
+    integer("grasps", config.grasps, 0, MAX_GRASPS)
+    integer("seed", config.seed, 0)
+    if config.workers is not None:
+        integer("workers", config.workers, 1)
+    for name in ("resume", "meshcat", "simulate", "centre_on_com"):
+        if not isinstance(getattr(config, name), bool):
+            raise GraspInputError(f"{name} must be True or False, got {getattr(config, name)!r}")
+    for name in ("out", "contacts_file", "poses_file", "policy"):
+        value = getattr(config, name)
+        if value is not None and (not isinstance(value, str | os.PathLike) or not str(value)):
+            raise GraspInputError(f"{name} must be a path or None, got {value!r}")
+    for name in ("friction", "torsional_friction", "mass"):
+        value = getattr(config, name)
+        if value is not None:
+            (as_nonnegative_float if name != "mass" else as_positive_float)(value, name)
+    as_positive_float(config.scale, "scale")
+    as_nonnegative_float(config.safety_margin, "safety_margin")
+    choose(config.objective, "objective", OBJECTIVES)
+    choose(config.cone, "cone", CONES)
+    choose(config.position_controller, "position_controller", CONTROLLERS)
+    check_edges(config.edges)
+    if not isinstance(config.edge_sweep, tuple | list):
+        raise GraspInputError(
+            f"edge_sweep must be a tuple of edge counts, got {config.edge_sweep!r}"
+        )
+    for edges in config.edge_sweep:
+        check_edges(edges)
+    for name in ("position_options", "trial_options", "regrasp_options"):
+        value = getattr(config, name)
+        if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
+            raise GraspInputError(f"{name} must be a dict with str keys, got {value!r}")
+    from drake_grasp.sim.trial import GraspTrial
+
+    known = {f.name for f in dataclasses.fields(GraspTrial)}
+    for name in ("trial_options", "regrasp_options"):
+        unknown = sorted(set(getattr(config, name)) - known)
+        if unknown:
+            raise GraspInputError(f"{name} has unknown GraspTrial fields {unknown}")
 
 
 @dataclass

@@ -23,6 +23,7 @@ from drake_grasp._validation import choose
 from drake_grasp.errors import GraspInputError
 from drake_grasp.force.edge_sweep import force_against_edges
 from drake_grasp.geometry.rays import exit_distance
+from drake_grasp.hands import load_hand
 from drake_grasp.initial.standin import (
     InitialPose,
     load_contacts,
@@ -61,7 +62,9 @@ def build_jobs(config: PipelineConfig) -> list[GraspJob]:
     if config.contacts_file:
         return [GraspJob(g.grasp_id, contacts=g) for g in load_contacts(config.contacts_file)]
     if config.poses_file:
-        return [GraspJob(p.grasp_id, pose=p) for p in load_gripper_poses(config.poses_file)]
+        limit = load_hand(config.hand).max_force
+        poses = load_gripper_poses(config.poses_file, max_squeeze_force=limit)
+        return [GraspJob(p.grasp_id, pose=p) for p in poses]
     obj = config.grasp_object()
     if config.policy:
         from drake_grasp.initial.policy import policy_initial_poses
@@ -145,6 +148,12 @@ def run_jobs(
     :class:`BatchInterrupted` is raised with all of them.
     """
     choose(backend, "backend", BACKENDS)
+    cpus = os.cpu_count() or 1
+    if backend == "process" and config.workers is not None and config.workers > cpus:
+        raise GraspInputError(  # issue 9: --workers 1000 started 1000 processes
+            f"workers={config.workers} exceeds this machine's {cpus} CPUs (the process "
+            "backend runs one simulation per worker process); use at most that, or --backend ray"
+        )
     if address is not None and backend != "ray":
         raise GraspInputError("address joins a Ray cluster: it needs backend='ray'")
     if backend == "ray":
@@ -234,6 +243,12 @@ def run_pipeline(
     written) after the outputs are written.
     """
     choose(backend, "backend", BACKENDS)
+    cpus = os.cpu_count() or 1
+    if backend == "process" and config.workers is not None and config.workers > cpus:
+        raise GraspInputError(  # issue 9: --workers 1000 started 1000 processes
+            f"workers={config.workers} exceeds this machine's {cpus} CPUs (the process "
+            "backend runs one simulation per worker process); use at most that, or --backend ray"
+        )
     if address is not None and backend != "ray":
         raise GraspInputError("address joins a Ray cluster: it needs backend='ray'")
     if config.resume and overwrite:
@@ -319,8 +334,24 @@ def _prepare_folder(journal: ResultsJournal, config: PipelineConfig, overwrite, 
         history.append({"forced_resume": differences})
     if not journal.path.exists() and (out / "results.parquet").exists():
         # A folder written before the journal existed: its table becomes the journal.
-        journal.import_rows(pd.read_parquet(out / "results.parquet").to_dict("records"))
+        journal.import_rows(_read_results_table(out / "results.parquet").to_dict("records"))
     return history
+
+
+def _read_results_table(path: Path) -> pd.DataFrame:
+    """A results table to resume from, or GraspInputError (issue 9: a corrupt or foreign
+    results.parquet raised pyarrow's error with a traceback)."""
+    try:
+        frame = pd.read_parquet(path)
+    except (OSError, ValueError) as exc:  # pyarrow's ArrowInvalid is a ValueError
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise GraspInputError(f"cannot resume from {str(path)!r}: {first}") from exc
+    missing = [c for c in ("grasp_id", "status") if c not in frame.columns]
+    if missing:
+        raise GraspInputError(
+            f"cannot resume from {str(path)!r}: not a drake-grasp results table (no {missing})"
+        )
+    return frame
 
 
 def _order_rows(rows: list[dict], jobs: list[GraspJob]) -> pd.DataFrame:

@@ -48,6 +48,7 @@ from drake_grasp.force.point_models import (
     optimize_point_forces,
 )
 from drake_grasp.force.reuse import shared_optimizer
+from drake_grasp.geometry.shapes import check_contacts_on_surface
 from drake_grasp.initial.standin import (
     InitialGrasp,
     closing_contacts,
@@ -130,6 +131,11 @@ def initial_grasp(state: GraspState) -> None:
     job, row = state.job, state.row
     pose = job.pose
     if job.contacts is not None:
+        # Given contacts must lie on the object with outward normals (issue 9: an inward
+        # normal or a contact off the surface got status "ok").
+        check_contacts_on_surface(
+            state.grasp_object.shape, job.contacts.positions, job.contacts.normals
+        )
         state.initial = job.contacts
     elif state.simulation is not None:
         result = state.trial(
