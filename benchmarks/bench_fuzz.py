@@ -5,7 +5,8 @@ force optimisation, cones) ``--examples`` times (default 10,000) with hypothesis
 instead of failing, and prints the counts: ``ok`` (finite result), ``typed`` (a drake_grasp
 error), and every defect kind (``untyped:<exception>:<call>``, ``silent:<what>:<call>``).
 
-Usage: ``python benchmarks/bench_fuzz.py [--examples 10000] [--seed 0]``. To count the code of
+Usage: ``python benchmarks/bench_fuzz.py [--examples 10000] [--seed 0] [--chunk 1000]``
+(``--chunk`` examples per hypothesis run, seeds ``seed, seed + 1, ...``). To count the code of
 another revision, put its source first on PYTHONPATH (e.g. a ``git archive`` of it).
 """
 
@@ -13,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import logging
 import signal
 import sys
 import time
@@ -29,46 +31,50 @@ class _Hang(BaseException):
     """Raised by SIGALRM in a call that runs too long (a BaseException: not 'untyped')."""
 
 
-def _guarded(thunk):
-    return thunk
-
-
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--examples", type=int, default=10_000)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--timeout", type=int, default=10, help="seconds per call")
+    parser.add_argument("--chunk", type=int, default=1000, help="examples per hypothesis run")
     args = parser.parse_args(argv)
     counts: collections.Counter = collections.Counter()
 
-    @seed(args.seed)
-    @settings(
-        max_examples=args.examples,
-        deadline=None,
-        database=None,
-        derandomize=False,
-        suppress_health_check=list(HealthCheck),
-    )
-    @given(call=calls())
-    def run(call):
-        name, thunk = call
-        signal.alarm(args.timeout)  # a call running longer is a hang, counted as a defect
-        try:
-            counts[outcome(name, _guarded(thunk))] += 1
-        except _Hang:
-            counts[f"hang:{name}"] += 1
-        finally:
-            signal.alarm(0)
+    def run_chunk(chunk_seed: int, examples: int) -> None:
+        @seed(chunk_seed)
+        @settings(
+            max_examples=examples,
+            deadline=None,
+            database=None,
+            derandomize=False,
+            suppress_health_check=list(HealthCheck),
+        )
+        @given(call=calls())
+        def run(call):
+            name, thunk = call
+            signal.alarm(args.timeout)  # a call running longer is a hang, counted as a defect
+            try:
+                counts[outcome(name, thunk)] += 1
+            except _Hang:
+                counts[f"hang:{name}"] += 1
+            finally:
+                signal.alarm(0)
+
+        run()
 
     def on_alarm(signum, frame):
         raise _Hang
 
     signal.signal(signal.SIGALRM, on_alarm)
-
+    logging.getLogger("drake").setLevel(logging.WARNING)  # Clarabel's INFO lines
     start = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        run()
+        done, index = 0, 0
+        while done < args.examples:  # chunks: hypothesis slows down on one very long run
+            size = min(args.chunk, args.examples - done)
+            run_chunk(args.seed + index, size)
+            done, index = done + size, index + 1
     elapsed = time.perf_counter() - start
     total = sum(counts.values())
     defects = {k: v for k, v in counts.items() if k not in ("ok", "typed")}

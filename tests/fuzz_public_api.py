@@ -120,7 +120,17 @@ def calls(draw):
     as the outcome of the constructor)."""
     family = draw(
         st.sampled_from(
-            ["shape", "contact", "wrench", "grasp", "quality", "force", "optimizer", "cone"]
+            [
+                "shape",
+                "contact",
+                "wrench",
+                "grasp",
+                "quality",
+                "force",
+                "optimizer",
+                "cone",
+                "point_models",
+            ]
         )
     )
     try:
@@ -210,6 +220,37 @@ def calls(draw):
                 objective=objective,
                 solver_options=options,
             ).solve(grasp, wrench)
+        if family == "point_models":
+            from types import SimpleNamespace
+
+            fingers = []
+            for side in (1.0, -1.0):
+                count = draw(st.integers(1, 3))
+                fingers.append(
+                    SimpleNamespace(
+                        positions=draw(
+                            mostly(
+                                st.just([[side * 0.025, 0.004 * k, 0.0] for k in range(count)]),
+                                st.lists(vectors(3), min_size=count, max_size=count),
+                            )
+                        ),
+                        normals=draw(mostly(st.just([[side, 0.0, 0.0]] * count), vectors(3))),
+                        normal_forces=draw(
+                            st.lists(
+                                mostly(st.floats(0.0, 100.0), nasty), min_size=count, max_size=count
+                            )
+                        ),
+                    )
+                )
+            wrench = draw(mostly(st.just([0.0, 0.0, -19.62, 0.0, 0.0, 0.0]), vectors(6)))
+            friction = draw(coefficient)
+            if draw(st.booleans()):
+                return "optimize_pad_forces", _thunk(
+                    dg.optimize_pad_forces, fingers, wrench, friction
+                )
+            return "optimize_point_forces", _thunk(
+                dg.optimize_point_forces, fingers, wrench, friction
+            )
         # cones
         name = draw(st.sampled_from(["cone_violation", "pyramid_violation", "pyramid_edges"]))
         from drake_grasp.mechanics import cones

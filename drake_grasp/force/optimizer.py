@@ -156,6 +156,7 @@ SOLUTION_TOLERANCE = 1e-6
 #: forces and lengths are rescaled by powers of two.
 _LOADS = (2.0**-6, 2.0**10)
 MIN_ARM = 2.0**-30  # about 1e-9 m
+MIN_FORCE_UNIT = 2.0**-600  # F L stays a normal float for every L
 _LENGTHS = (2.0**-7, 2.0**3)
 
 _SOLUTION_FOUND = SolutionResult.kSolutionFound
@@ -682,7 +683,10 @@ class GraspForceOptimizer:
         load = self._force_load
         if self._torque_load > load * length:
             load = self._torque_load / length
-        force = 1.0 if load == 0.0 or _LOADS[0] <= load <= _LOADS[1] else _power_of_two(load)
+        if load == 0.0 or _LOADS[0] <= load <= _LOADS[1]:
+            force = 1.0
+        else:  # a subnormal load must not make F L underflow to 0 (a NaN row aborts Drake)
+            force = _power_of_two(load) if load > MIN_FORCE_UNIT else MIN_FORCE_UNIT
         if self._scale_key != (force, length) or self._scaled_for != self._wrench_key:
             self._scale(force, length)
             self._scaled_for = self._wrench_key
