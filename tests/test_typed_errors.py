@@ -148,3 +148,13 @@ def test_pad_model_by_hand_and_nan_point_forces():
     np.testing.assert_allclose(forces, 19.62 / (2 * 0.33), rtol=1e-9)
     with pytest.raises(GraspInputError, match="finger 0 normal_forces"):
         optimize_pad_forces(_pads(math.nan), [0, 0, -19.62, 0, 0, 0], 0.33)  # was dropped
+
+
+def test_subnormal_loads_do_not_reach_drake_as_nan():
+    # A 5e-324 N load once made the torque rows' unit F L underflow to 0: 0/0 in the
+    # equilibrium's right-hand side, and Drake aborts the process on a non-finite bound.
+    grasp = Grasp([Contact([0.025, 0, 0], [1, 0, 0]), Contact([-0.025, 0, 0], [-1, 0, 0])], 0.3)
+    for wrench in ([5e-324, 0, 0, 0, 0, 0], [0, 0, 0, 5e-324, 0, 0]):
+        solution = optimize_grasp_forces(grasp, wrench, objective="l2")
+        assert np.isfinite(solution.stacked_forces).all()
+        assert np.abs(solution.stacked_forces).max() < 1e-150
