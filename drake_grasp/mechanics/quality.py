@@ -309,6 +309,10 @@ def _margin_bounds(
         upper = min(upper, float(-outer.fun))
         certify(outer.x)
         inner = None
+        if decide_at is not None and (lower > decide_at or upper <= decide_at):
+            break  # decided by the outer LP alone: no inner LP needed
+        if upper - lower <= gap:
+            break
         if iterations < max_iterations and any(c.tangents is not None for c in layout):
             # The inscribed polygons: their optimum is inside every exact cone, so it
             # certifies a lower bound even where the outer LP's optimum is a degenerate face
