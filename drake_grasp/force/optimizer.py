@@ -105,9 +105,9 @@ from pydrake.solvers import (
 from drake_grasp._validation import (
     MAX_FRICTION,
     MAX_TORSIONAL_FRICTION,
-    MAX_WRENCH,
     as_bounded_float,
     as_finite_array,
+    as_wrench,
     choose,
 )
 from drake_grasp.errors import GraspInputError, InaccurateSolutionError, InfeasibleGraspError
@@ -156,6 +156,7 @@ SOLUTION_TOLERANCE = 1e-6
 #: forces and lengths are rescaled by powers of two.
 _LOADS = (2.0**-6, 2.0**10)
 MIN_ARM = 2.0**-30  # about 1e-9 m
+MIN_FORCE_UNIT = 2.0**-600  # F L stays a normal float for every L
 _LENGTHS = (2.0**-7, 2.0**3)
 
 _SOLUTION_FOUND = SolutionResult.kSolutionFound
@@ -565,7 +566,7 @@ class GraspForceOptimizer:
             and w.shape == (6,)
             and w.tobytes() == self._wrench_key
         ):
-            self._set_wrench(_as_wrench(w))
+            self._set_wrench(as_wrench(w))
         return self._solve(grasp.grasp_matrix(), grasp.friction, grasp.torsional_friction)
 
     def solve_matrix(
@@ -580,7 +581,7 @@ class GraspForceOptimizer:
             and math.isfinite(g_matrix.sum())
         ):
             g_matrix = as_finite_array(grasp_matrix, "grasp_matrix", (6, self.num_components))
-        self._set_wrench(_as_wrench(external_wrench))
+        self._set_wrench(as_wrench(external_wrench))
         mu = _as_coefficient(friction, "friction", MAX_FRICTION)
         gamma = _as_coefficient(torsional_friction, "torsional_friction", MAX_TORSIONAL_FRICTION)
         return self._solve(g_matrix, mu, gamma)
@@ -682,7 +683,10 @@ class GraspForceOptimizer:
         load = self._force_load
         if self._torque_load > load * length:
             load = self._torque_load / length
-        force = 1.0 if load == 0.0 or _LOADS[0] <= load <= _LOADS[1] else _power_of_two(load)
+        if load == 0.0 or _LOADS[0] <= load <= _LOADS[1]:
+            force = 1.0
+        else:  # a subnormal load must not make F L underflow to 0 (a NaN row aborts Drake)
+            force = _power_of_two(load) if load > MIN_FORCE_UNIT else MIN_FORCE_UNIT
         if self._scale_key != (force, length) or self._scaled_for != self._wrench_key:
             self._scale(force, length)
             self._scaled_for = self._wrench_key
@@ -837,20 +841,6 @@ def _as_coefficient(value, name: str, upper: float) -> float:
     if type(value) is float and 0.0 <= value <= upper:
         return value
     return as_bounded_float(value, name, upper)
-
-
-def _as_wrench(value) -> np.ndarray:
-    """external_wrench as a finite float 6-vector, entries at most 1e100 (fast path for float
-    ndarrays)."""
-    if type(value) is np.ndarray and value.dtype is _FLOAT64 and value.shape == (6,):
-        if sum(map(abs, value.tolist())) <= MAX_WRENCH:  # nan/inf fail the comparison
-            return value
-    wrench = as_finite_array(value, "external_wrench", (6,))
-    if float(np.abs(wrench).max()) > MAX_WRENCH:
-        raise GraspInputError(
-            f"external_wrench entries must be at most {MAX_WRENCH:g} in magnitude, got {value!r}"
-        )
-    return wrench
 
 
 def optimize_grasp_forces(
