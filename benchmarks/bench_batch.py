@@ -6,17 +6,21 @@ in the same run, not wall times):
 
 * baseline: one default simulated trial (``run_grasp_trial(GraspTrial(squeeze_force=40))``:
   1 ms step, approach and close, 2 s lift, 2 s hold), CPU time (median of 3), in this process;
-* a simulated batch of N grasps on K worker processes (``run_pipeline`` as ``drake-grasp run``
-  does it, journal included): CPU of the workers (``getrusage(RUSAGE_CHILDREN)``, they are
-  reaped at the end) plus the main process, per grasp and per simulated trial, as a ratio to
-  the baseline; each worker's resident memory at its first and its last grasp (read by the
-  worker after each grasp: the rows carry it, see :func:`measured_grasp`);
+* the same N stand-in grasps twice on K worker processes (``run_pipeline`` as ``drake-grasp
+  run`` does it, journal included), with the trials as they were before issue 10 (1 ms, 2 s
+  lift, 2 s hold, 20 ms logs) and as the batch runs them now (``PipelineConfig.trial_*``): CPU
+  per grasp (the grasps' own ``cpu_time_s``, and ``getrusage(RUSAGE_CHILDREN)`` of the workers
+  with their start-up) as a ratio to the baseline, trials per CPU-second, and whether every
+  grasp's verdicts agree; each worker's resident memory after its first and its last grasp
+  (read by the worker after each grasp: the rows carry it, see :func:`measured_grasp`);
+* optionally (``--memory-grasps M``) a long batch: CPU per grasp, the 1,000-grasp estimate,
+  memory per worker after its grasp 10, M/4 and M/2;
 * the journal: the time to append (write, flush, fsync) one row;
 * Ray against worker processes: the same seed through both backends, rows compared with the
   timing columns excluded (and the Ray run's wall time, which includes starting Ray).
 
-Usage: ``python benchmarks/bench_batch.py [--grasps 10] [--workers 2] [--ray-grasps 4]
-[--no-write]``.
+Usage: ``python benchmarks/bench_batch.py [--grasps 20] [--workers 2] [--ray-grasps 4]
+[--memory-grasps 0] [--no-write]``.
 """
 
 from __future__ import annotations
@@ -67,12 +71,22 @@ def _children_cpu() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def simulated_batch(grasps: int, workers: int):
+#: Today's trial settings before issue 10 (GraspTrial's defaults): 1 ms, 2 s lift, 2 s hold,
+#: logs every 20 ms; the batch's defaults are PipelineConfig's trial_* fields.
+TODAY = {
+    "trial_time_step": 1e-3,
+    "trial_lift_duration": 2.0,
+    "trial_hold_duration": 2.0,
+    "trial_log_period": 0.02,
+}
+
+
+def simulated_batch(grasps: int, workers: int, settings: dict | None = None):
     from drake_grasp.pipeline.config import PipelineConfig
     from drake_grasp.pipeline.run import run_pipeline
 
     out = Path(tempfile.mkdtemp(prefix="bench_batch_"))
-    config = PipelineConfig(grasps=grasps, workers=workers, out=str(out))
+    config = PipelineConfig(grasps=grasps, workers=workers, out=str(out), **(settings or {}))
     children, own, wall = _children_cpu(), time.process_time(), time.perf_counter()
     results = run_pipeline(config, work=measured_grasp)
     wall = time.perf_counter() - wall
@@ -117,53 +131,93 @@ def ray_against_process(grasps: int, workers: int, simulate: bool):
     return equal, walls, len(a.columns), int((a["status"] == "ok").sum())
 
 
+VERDICTS = ("status", "held_initial", "held_force_only", "held_combined")
+
+
+def batch_rows(label: str, results, cpu: float, wall: float, base: float) -> list[tuple]:
+    trial_columns = [c for c in results.columns if c.startswith("time_trial_")]
+    trials = int(results[trial_columns].notna().to_numpy().sum())
+    n = len(results)
+    per_grasp = float(np.nansum(results["cpu_time_s"])) / n
+    return [
+        (
+            f"{label}: CPU per grasp ({trials / n:.0f} trials + optimisation; the grasps' own "
+            "process_time)",
+            f"{per_grasp:.2f} s",
+            f"**{per_grasp / base:.2f}x** the default trial",
+        ),
+        (
+            f"{label}: CPU per grasp with worker start-up (getrusage of the workers / {n})",
+            f"{cpu / n:.2f} s",
+            f"{cpu / n / base:.2f}x",
+        ),
+        (
+            f"{label}: trials per CPU-second",
+            f"{trials / float(np.nansum(results['cpu_time_s'])):.2f}",
+            f"{trials / float(np.nansum(results['cpu_time_s'])) * base:.2f}x the default trial's",
+        ),
+        (f"{label}: wall time", f"{wall:.1f} s", f"{wall / n:.2f} s per grasp"),
+    ]
+
+
+def memory_lines(results, at: tuple[int, ...]) -> list[str]:
+    lines = []
+    for pid, group in results.dropna(subset=["bench_pid"]).groupby("bench_pid", sort=False):
+        rss = group["bench_rss_mb"].to_numpy()
+        marks = ", ".join(
+            f"{rss[min(k, len(rss)) - 1]:.0f} MB after its grasp {min(k, len(rss))}" for k in at
+        )
+        lines.append(f"- worker {int(pid)}: {len(rss)} grasps; resident {marks}")
+    return lines
+
+
 def main() -> int:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--grasps", type=int, default=10)
+    parser.add_argument("--grasps", type=int, default=20)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--ray-grasps", type=int, default=4)
+    parser.add_argument("--memory-grasps", type=int, default=0, help="a long batch (0: none)")
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args()
     load = os.getloadavg()[0]
     now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
 
     base = baseline_trial_cpu()
-    results, cpu, wall, out = simulated_batch(args.grasps, args.workers)
-    ok = results[results["status"] == "ok"]
-    trial_columns = [c for c in results.columns if c.startswith("time_trial_")]
-    trials = int(results[trial_columns].notna().to_numpy().sum())
-    per_grasp = cpu / len(results)
-    rows = [
-        ("baseline: one default trial (1 ms, 2 s lift, 2 s hold), CPU", f"{base:.2f} s", "1x"),
-        (
-            f"batch of {args.grasps} simulated grasps, {args.workers} workers: CPU per grasp "
-            f"({trials / len(results):.0f} trials + optimisation)",
-            f"{per_grasp:.2f} s",
-            f"{per_grasp / base:.2f}x the default trial",
-        ),
-        (
-            "trials per CPU-second (batch; baseline trial alone)",
-            f"{trials / cpu:.2f}; {1 / base:.2f}",
-            f"{(trials / cpu) * base:.2f}x",
-        ),
-        (
-            f"wall time of the batch (load {load:.1f})",
-            f"{wall:.1f} s",
-            f"{wall / max(1, len(results)):.1f} s per grasp",
-        ),
+    rows = [("baseline: one default trial (1 ms, 2 s lift, 2 s hold), CPU", f"{base:.2f} s", "1x")]
+    today, cpu_t, wall_t, _ = simulated_batch(args.grasps, args.workers, TODAY)
+    new, cpu_n, wall_n, out = simulated_batch(args.grasps, args.workers)
+    label = f"{args.grasps} grasps"
+    rows += batch_rows(f"{label}, trials as before issue 10", today, cpu_t, wall_t, base)
+    rows += batch_rows(f"{label}, the batch's trials now", new, cpu_n, wall_n, base)
+    rows.append(
         (
             "journal: append one row (150 columns; write, flush, fsync)",
             f"{journal_append_us():.0f} us",
             "",
-        ),
-    ]
-    memory = []
-    for pid, group in results.dropna(subset=["bench_pid"]).groupby("bench_pid"):
-        rss = group["bench_rss_mb"].to_numpy()
-        memory.append(
-            f"- worker {int(pid)}: {len(rss)} grasps, resident {rss[0]:.0f} MB after its first, "
-            f"{rss[-1]:.0f} MB after its last (max {np.max(rss):.0f} MB)"
         )
+    )
+    agreement = []
+    for column in VERDICTS:
+        before, now_ = (f[column].astype(str).to_numpy() for f in (today, new))
+        same = int((before == now_).sum())
+        agreement.append(f"`{column}` {same}/{len(new)}")
+    forces = float(np.nanmax(np.abs(new["normal_force_combined"] - today["normal_force_combined"])))
+    ok = new[new["status"] == "ok"]
+    long_lines = []
+    if args.memory_grasps:
+        long, _, wall_l, _ = simulated_batch(args.memory_grasps, args.workers)
+        n = len(long)
+        per = float(np.nansum(long["cpu_time_s"])) / n
+        long_lines = [
+            f"Long batch, {n} simulated grasps on {args.workers} workers: wall {wall_l:.0f} s "
+            f"(load {os.getloadavg()[0]:.1f} at the end), CPU per grasp {per:.2f} s "
+            f"({per / base:.2f}x the default trial), "
+            f"{int((long['status'] == 'ok').sum())}/{n} ok; 1,000 grasps at this CPU per grasp "
+            f"on 2 idle cores: {1000 * per / 2 / 60:.1f} min.",
+            "",
+            *memory_lines(long, (10, n // (2 * args.workers), n // args.workers)),
+            "",
+        ]
     equal_nosim, walls_nosim, columns, n_ok = ray_against_process(
         max(args.ray_grasps, 2) * 2, args.workers, simulate=False
     )
@@ -177,19 +231,25 @@ def main() -> int:
             SECTION,
             "",
             f"`benchmarks/bench_batch.py --grasps {args.grasps} --workers {args.workers} "
-            f"--ray-grasps {args.ray_grasps}` ({now}; load average {load:.1f} on "
-            f"{os.cpu_count()} cores at the start, shared with other jobs: CPU times and "
-            "ratios against the baseline measured in the same run are the figures to read).",
+            f"--ray-grasps {args.ray_grasps} --memory-grasps {args.memory_grasps}` ({now}; load "
+            f"average {load:.1f} on {os.cpu_count()} cores at the start, shared with other jobs: "
+            "CPU times and ratios against the baseline measured in the same run are the figures "
+            "to read, not wall times).",
             "",
             *table,
             "",
-            f"Outcome of the simulated batch: {len(ok)}/{len(results)} ok, held combined "
-            f"{ok['held_combined'].astype(bool).mean():.0%} (outputs in {out}).",
+            f"The same {args.grasps} stand-in grasps (seed 0) with the trials as before and as "
+            f"now: verdicts agree for {', '.join(agreement)}; combined optimum differs by at most "
+            f"{forces:.2e} N; now {len(ok)}/{len(new)} ok, held combined "
+            f"{ok['held_combined'].astype(bool).mean():.0%}, slip combined max "
+            f"{ok['slip_combined'].max() * 1e3:.4f} mm over the 1 s hold (before: "
+            f"{today['slip_combined'].max() * 1e3:.4f} mm over 2 s). Outputs in {out}.",
             "",
-            "Memory per worker (resident set after each grasp, read by the worker):",
+            "Memory per worker (resident set after each grasp, read by the worker), batch now:",
             "",
-            *memory,
+            *memory_lines(new, (1, len(new) // args.workers)),
             "",
+            *long_lines,
             "Ray against worker processes (same seed, timing columns excluded):",
             "",
             f"- {max(args.ray_grasps, 2) * 2} grasps without simulation: rows {equal_nosim} "

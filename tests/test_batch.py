@@ -364,7 +364,7 @@ def test_ray_rows_equal_process_rows(tmp_path):
 def test_a_reused_scene_gives_the_trial_a_fresh_build_gives():
     from drake_grasp.sim import trial as simulation
 
-    short = {"lift_duration": 0.3, "hold_duration": 0.2, "squeeze_force": 35.0}
+    short = {"lift_duration": 0.3, "hold_duration": 0.2, "squeeze_force": 35.0, "reuse_scene": True}
     simulation.clear_scene_cache()
     fresh = simulation.run_grasp_trial(simulation.GraspTrial(**short))
     assert len(simulation._SCENES) == 1
@@ -376,6 +376,9 @@ def test_a_reused_scene_gives_the_trial_a_fresh_build_gives():
     simulation.run_grasp_trial(other)
     reused = simulation.run_grasp_trial(simulation.GraspTrial(**short))
     assert next(iter(simulation._SCENES.values())) is scene  # not rebuilt
+    # Without reuse_scene a trial builds its own scene (and leaves the kept one alone).
+    simulation.run_grasp_trial(simulation.GraspTrial(**{**short, "reuse_scene": False}))
+    assert len(simulation._SCENES) == 1
     assert reused.status == fresh.status == "ok" and reused.held == fresh.held
     assert reused.slip == fresh.slip
     np.testing.assert_array_equal(reused.normal_forces, fresh.normal_forces)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from drake_grasp._validation import choose
+from drake_grasp._validation import as_nonnegative_float, as_positive_float, choose
 from drake_grasp.errors import GraspInputError
 from drake_grasp.force.edge_sweep import DEFAULT_EDGES
 from drake_grasp.hands import load_hand
@@ -92,6 +92,14 @@ class PipelineConfig:
     force_only_model: str = "pad"
     centre_on_com: bool = True
     position_options: dict = field(default_factory=dict)
+    #: The batch's simulated trials (issue 10's convergence study, benchmarks/RESULTS.md
+    #: "batch: time step and phase durations"): a 2 ms step, a 1 s lift and a 1 s hold give
+    #: the 0.5 ms reference's verdicts and squeeze at a quarter of a default trial's CPU; logs
+    #: (the drop check, the last 0.2 s force mean) every 0.1 s. ``trial_options`` override them.
+    trial_time_step: float = 2e-3
+    trial_lift_duration: float = 1.0
+    trial_hold_duration: float = 1.0
+    trial_log_period: float = 0.1
     trial_options: dict = field(default_factory=dict)
     regrasp_options: dict = field(
         default_factory=lambda: {"lift_height": 0.0, "lift_duration": 0.01, "hold_duration": 0.0}
@@ -102,6 +110,9 @@ class PipelineConfig:
         load_hand(self.hand)
         choose(self.cone, "cone", ("lorentz", "pyramid"))
         choose(self.force_only_model, "force_only_model", ("points", "pad", "soft_finger"))
+        for name in ("trial_time_step", "trial_lift_duration", "trial_log_period"):
+            as_positive_float(getattr(self, name), name)
+        as_nonnegative_float(self.trial_hold_duration, "trial_hold_duration")
         if self.contacts_file and self.poses_file:
             raise GraspInputError("give either contacts_file or poses_file, not both")
         if self.policy and (self.contacts_file or self.poses_file):
@@ -126,6 +137,11 @@ class PipelineConfig:
             "scale": self.scale,
             "mass": self.mass,
             "friction": self.friction,
+            "time_step": self.trial_time_step,
+            "lift_duration": self.trial_lift_duration,
+            "hold_duration": self.trial_hold_duration,
+            "log_period": self.trial_log_period,
+            "reuse_scene": True,
             **self.trial_options,
         }
 

@@ -48,6 +48,7 @@ IDENTITY_FIELDS = (
     "source",
     "object",
     "hand",
+    "scale",
     "mass",
     "friction",
     "torsional_friction",
@@ -62,6 +63,10 @@ IDENTITY_FIELDS = (
     "centre_on_com",
     "position_options",
     "regrasp_options",
+    "trial_time_step",
+    "trial_lift_duration",
+    "trial_hold_duration",
+    "trial_log_period",
     "trial_options",
 )
 
@@ -134,6 +139,11 @@ def run_identity(config) -> dict:
             "path": str(Path(config.poses_file).resolve()),
             "sha256": _file_digest(config.poses_file),
         }
+    elif config.policy:
+        path = Path(config.policy)
+        source = {"kind": "policy", "name": config.policy}
+        if path.is_file():
+            source.update(path=str(path.resolve()), sha256=_file_digest(path))
     else:
         source = {"kind": "standin"}
     settings["source"] = source
@@ -150,6 +160,8 @@ def _describe(value) -> str:
         return f"{value['kind']} file {value['path']}"
     if isinstance(value, dict) and value.get("kind") == "standin":
         return "the stand-in sampler"
+    if isinstance(value, dict) and value.get("kind") == "policy":
+        return f"policy {value.get('path', value.get('name'))}"
     return repr(value)
 
 

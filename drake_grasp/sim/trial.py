@@ -106,6 +106,10 @@ class GraspTrial:
     max_object_speed: float = 5.0
     held_tolerance: float = 0.02
     stop_on_drop: bool = True
+    #: Reuse the scene built for the same scene configuration in this process (a fresh
+    #: context, the same trial bitwise; controllers and Meshcat always build their own).
+    #: Batches turn it on; off by default so that a changed system class takes effect.
+    reuse_scene: bool = False
 
     def validated(self) -> "GraspTrial":
         """Return self after checking every field (GraspInputError names the bad value)."""
@@ -457,7 +461,14 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
                 grasp_object.shape, expected, period=0.01, geometry=geometry
             )
 
-    scene = _scene_for(scene_config, force_factory, residual_factory)
+    if trial.reuse_scene:
+        scene = _scene_for(scene_config, force_factory, residual_factory)
+    else:
+        scene = build_scene(
+            scene_config,
+            force_controller_factory=force_factory,
+            residual_controller_factory=residual_factory,
+        )
     runner = _TrialRunner(trial, scene)
     driver, root = scene.driver, runner.root
     grasp_q = hand.palm_pose_for_midpoint(p_WF, yaw)
