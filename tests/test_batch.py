@@ -228,18 +228,19 @@ def test_ctrl_c_stops_within_10_s_keeps_rows_and_says_how_to_resume(tmp_path):
 @pytest.mark.slow
 def test_second_ctrl_c_stops_at_once(tmp_path):
     out, log = tmp_path / "out", tmp_path / "log.txt"
-    with _command(_stop_test_args(out, 4), log) as run:
-        # Both workers up and inside a simulated grasp (seconds long), none finished yet.
+    with _command(_stop_test_args(out, 12), log) as run:
+        # Both workers up and inside their simulated grasps (about a second of CPU each).
         assert _wait_for(lambda: len(run.track()) >= 2, 60)
-        time.sleep(3.0)
+        time.sleep(2.0)
         workers = run.track()
         os.killpg(run.pid, signal.SIGINT)
-        time.sleep(0.5)
+        time.sleep(0.2)
         start = time.monotonic()
         os.killpg(run.pid, signal.SIGINT)
         run.wait(15)
         elapsed = time.monotonic() - start
-        # The first Ctrl-C alone would wait 3 s for the running grasps (they take longer).
+        # The first Ctrl-C alone lets the running grasps finish (up to 3 s); the second ends
+        # them: their rows say so.
         assert elapsed < 2.5, elapsed
         assert run.returncode == 130
         assert _wait_for(lambda: not any(_alive(p) for p in workers), 3)
