@@ -9,7 +9,7 @@ the last 0.2 s), their differences from the 0.5 ms reference with the same durat
 CPU time of the 1.08 f* trial as a ratio to today's default trial (1 ms, 2 s lift, 2 s hold)
 measured in the same run.
 
-Usage: ``python benchmarks/bench_timestep.py [--steps 0.0005 0.001 0.002 0.004 0.005]
+Usage: ``python benchmarks/bench_timestep.py [--steps 0.0005 0.001 0.002 0.003 0.004 0.005]
 [--no-write]``.
 """
 
@@ -46,7 +46,8 @@ def main() -> int:
     from drake_grasp.objects import load_object
 
     parser = argparse.ArgumentParser()
-    parser.add_argument("--steps", type=float, nargs="+", default=[5e-4, 1e-3, 2e-3, 4e-3, 5e-3])
+    steps = [5e-4, 1e-3, 2e-3, 3e-3, 4e-3, 5e-3]
+    parser.add_argument("--steps", type=float, nargs="+", default=steps)
     parser.add_argument("--durations", type=float, nargs="+", default=[2.0, 2.0, 1.0, 1.0])
     parser.add_argument("--objects", nargs="+", default=["cube", "hexagonal_prism"])
     parser.add_argument("--no-write", action="store_true")

@@ -93,10 +93,11 @@ class PipelineConfig:
     centre_on_com: bool = True
     position_options: dict = field(default_factory=dict)
     #: The batch's simulated trials (issue 10's convergence study, benchmarks/RESULTS.md
-    #: "batch: time step and phase durations"): a 2 ms step, a 1 s lift and a 1 s hold give
-    #: the 0.5 ms reference's verdicts and squeeze at a quarter of a default trial's CPU; logs
-    #: (the drop check, the last 0.2 s force mean) every 0.1 s. ``trial_options`` override them.
-    trial_time_step: float = 2e-3
+    #: "batch: time step and phase durations"): a 3 ms step, a 1 s lift and a 1 s hold give
+    #: the 0.5 ms reference's verdicts and squeeze at about a quarter of a default trial's CPU
+    #: per trial; logs (the drop check, the last 0.2 s force mean) every 0.1 s.
+    #: ``trial_options`` override them.
+    trial_time_step: float = 3e-3
     trial_lift_duration: float = 1.0
     trial_hold_duration: float = 1.0
     trial_log_period: float = 0.1
