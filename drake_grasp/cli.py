@@ -179,13 +179,13 @@ def build_parser() -> argparse.ArgumentParser:
         "simulation and write --out (ONNX), its .json sidecar and a learning-curve PNG "
         "(docs/learning.md).",
     )
-    train.add_argument("--steps", type=_positive_int, default=2400, help="training episodes (2400)")
+    train.add_argument("--steps", type=_positive_int, default=1920, help="training episodes (1920)")
     train.add_argument("--seed", type=_nonnegative_int, default=0, help="seed (0)")
     train.add_argument("--out", default="policy.onnx", help="output ONNX file (policy.onnx)")
     train.add_argument("--workers", type=_positive_int, default=2, help="processes (2)")
-    train.add_argument("--population", type=_positive_int, default=20, help="CEM population")
+    train.add_argument("--population", type=_positive_int, default=16, help="CEM population")
     train.add_argument(
-        "--episodes", type=_positive_int, default=3, help="contexts per candidate (3)"
+        "--episodes", type=_positive_int, default=4, help="contexts per candidate (4)"
     )
     train.add_argument(
         "--eval-episodes", type=_nonnegative_int, default=20, help="final evaluation (20)"

@@ -40,13 +40,13 @@ from drake_grasp.learning.policy import MLPPolicy
 class CEMConfig:
     """Settings of a CEM run (``steps`` = environment episodes spent on training)."""
 
-    steps: int = 2400
+    steps: int = 1920
     seed: int = 0
-    population: int = 20
-    episodes: int = 3
+    population: int = 16
+    episodes: int = 4
     elite_fraction: float = 0.25
-    initial_std: float = 0.5
-    extra_noise: float = 0.1
+    initial_std: float = 0.3
+    extra_noise: float = 0.05
     smoothing: float = 0.8
     hidden: tuple[int, ...] = ()
     workers: int = 2
@@ -149,8 +149,9 @@ def train_cem(config: CEMConfig, progress: bool = False, evaluate=None) -> Train
     rng = np.random.default_rng(config.seed)
     template = MLPPolicy(config.hidden)
     size = template.num_parameters
-    # A random initial mean (not zeros, which is the centred grasp at half the force limit).
-    mean = rng.normal(0.0, config.initial_std, size)
+    # Zero weights: the centred, aligned grasp at half the force limit (the benchmark keeps
+    # this untrained policy as a control).
+    mean = np.zeros(size)
     std = np.full(size, config.initial_std)
     num_elite = max(1, round(config.elite_fraction * config.population))
     curve: list[dict] = []
