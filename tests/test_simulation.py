@@ -327,7 +327,15 @@ def test_an_error_inside_the_simulation_becomes_a_status(monkeypatch):
         original(self, context, output)
 
     monkeypatch.setattr(scene.GripperCommand, "CalcActuation", failing)
-    result = run_grasp_trial(closing_only(squeeze_force=35.0))
+    # A scene kept from an earlier trial in this process was built before the patch (its
+    # output port holds the original callback): build a fresh one, and drop it afterwards.
+    from drake_grasp.sim.trial import clear_scene_cache
+
+    clear_scene_cache()
+    try:
+        result = run_grasp_trial(closing_only(squeeze_force=35.0))
+    finally:
+        clear_scene_cache()
     assert result.status.startswith("simulator error at t=0.1")
     assert "injected failure" in result.status
     assert not result.held
