@@ -8,7 +8,7 @@ from drake_grasp.errors import GraspInputError
 
 #: Largest coordinate [m] accepted for a position, a centre of mass or a query point, and the
 #: range of object sizes [m]: inside these every length, product and norm the package forms
-#: stays far from float64 overflow and underflow (issue 9); outside, GraspInputError.
+#: stays far from float64 overflow and underflow; outside, GraspInputError.
 MAX_COORDINATE = 1e12
 MIN_SIZE, MAX_SIZE = 1e-9, 1e9
 #: Largest friction coefficient mu, torsional friction gamma [m] and wrench entry [N, N m].

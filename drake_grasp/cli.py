@@ -233,7 +233,7 @@ def _run(args) -> int:
 
 
 def _check_writable(out) -> None:
-    """``--out`` must be a folder we can create and write (issue 9: an unwritable one gave a
+    """``--out`` must be a folder we can create and write (before: an unwritable one gave a
     traceback, ``--out ""`` wrote into the working directory)."""
     import os
     from pathlib import Path

@@ -151,7 +151,7 @@ SOLVERS = {
 SOLUTION_TOLERANCE = 1e-6
 
 #: Loads [N] and lever arms [m] solved in N and m, unscaled (the program is then exactly the
-#: one before issue 9, as fast): the unscaled program met the relative 1e-6 check from 2e-4 N
+#: one before scaling, as fast): the unscaled program met the relative 1e-6 check from 2e-4 N
 #: to 2e4 N with every objective (benchmarks/bench_force_scaling.py); outside these windows
 #: forces and lengths are rescaled by powers of two.
 _LOADS = (2.0**-6, 2.0**10)

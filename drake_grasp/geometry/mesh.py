@@ -2,7 +2,7 @@
 
 :class:`MeshShape` implements the :class:`~drake_grasp.geometry.shapes.Shape` interface on a
 triangle mesh of any size and shape (convex or not), so that the position controllers run on
-the real surface of a scanned object (issue 11 item 2).
+the real surface of a scanned object.
 
 * **Closest point** (``project``): exact point-triangle distances (Ericson, *Real-Time
   Collision Detection*, 5.1.5) on candidate triangles from a spatial index, a scipy

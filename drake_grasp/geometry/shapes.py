@@ -1017,7 +1017,7 @@ def check_contacts_on_surface(
     shape: Shape, positions, normals, distance_tolerance: float | None = None, min_cos=0.5
 ) -> None:
     """Raise GraspInputError naming the first contact that is physically inconsistent with
-    ``shape`` (issue 9): farther than ``distance_tolerance`` from the surface (default 5 % of
+    ``shape``: farther than ``distance_tolerance`` from the surface (default 5 % of
     the shape's characteristic length) or whose normal is not outward, i.e. makes an angle of
     more than ``arccos(min_cos)`` (60 degrees) with the surface normal there. On a polyhedron
     every face through the contact's projection counts (a contact on an edge may carry either

@@ -326,7 +326,7 @@ def _read_table(path) -> pd.DataFrame:
 
 
 def _check_csv_fields(path: Path) -> None:
-    """Every CSV row has as many fields as the header (issue 9: an extra field in row 1 made
+    """Every CSV row has as many fields as the header (before: an extra field in row 1 made
     pandas take the first column as the index and report "row 2 normal_force NaN")."""
     with path.open(newline="", encoding="utf-8", errors="replace") as handle:
         reader = csv.reader(handle)
@@ -386,7 +386,7 @@ def load_contacts(path) -> list[InitialGrasp]:
             raise GraspInputError(f"{str(path)!r} row {row + 1}: grasp_id is missing")
         grasp_id = grasp_id.item() if hasattr(grasp_id, "item") else grasp_id
         finger = frame["finger"].iloc[row]
-        if pd.isna(finger):  # NaN != NaN: it passed the duplicate check (issue 9)
+        if pd.isna(finger):  # NaN != NaN: it passed the duplicate check
             raise GraspInputError(f"{str(path)!r} row {row + 1}: column 'finger' is missing")
         finger = finger.item() if hasattr(finger, "item") else finger
         position = _row_values(frame, POSITION_COLUMNS, row, path)
@@ -455,7 +455,7 @@ def load_gripper_poses(
     """Read a CSV/Parquet table of 4x4 gripper poses (columns ``grasp_id``, ``m00`` ..
     ``m33`` row-major, optional ``squeeze_force`` [N]); one :class:`InitialPose` per row.
     A squeeze above ``max_squeeze_force`` (the hand's limit) is a file error: it is never
-    clipped (issue 9).
+    clipped.
 
     The pose is the fingertip midpoint and palm yaw in the object frame at rest (the same
     convention as :class:`InitialPose`)."""

@@ -402,7 +402,7 @@ def force_closure_margin(
     ``upper - lower <= gap``, after ``max_iterations`` LPs, or when the bracket
     ``upper - lower`` has not shrunk in 6 rounds (the returned bounds are valid either way).
     The inner LP matters on degenerate optima, where the outer LP's vertices all sit on polygon
-    corners outside the cone and its force alone never certifies t* (issue 9). An inscribed
+    corners outside the cone and its force alone never certifies t*. An inscribed
     pyramid alone would only give a conservative answer; this bracket is exact to ``gap``.
 
     Components whose cone is degenerate (tangents with mu = 0, torsion with gamma = 0) are

@@ -96,7 +96,7 @@ class PipelineConfig:
     force_only_model: str = "pad"
     centre_on_com: bool = True
     position_options: dict = field(default_factory=dict)
-    #: The batch's simulated trials (issue 10's convergence study, benchmarks/RESULTS.md
+    #: The batch's simulated trials (the time-step convergence study, benchmarks/RESULTS.md
     #: "batch: time step and phase durations"): a 3 ms step, a 1 s lift and a 1 s hold give
     #: the 0.5 ms reference's verdicts and squeeze at about a quarter of a default trial's CPU
     #: per trial; logs (the drop check, the last 0.2 s force mean) every 0.1 s.
@@ -158,7 +158,7 @@ MAX_GRASPS = 1_000_000
 
 
 def _validate_fields(config: PipelineConfig) -> None:
-    """Check every field before a run starts (issue 9: mass -2 and safety_margin -1 passed,
+    """Check every field before a run starts (before: mass -2 and safety_margin -1 passed,
     friction -1 or objective "bogus" failed every row instead of stopping at once)."""
     from drake_grasp.force.optimizer import CONES, OBJECTIVES
     from drake_grasp.mechanics.cones import check_edges

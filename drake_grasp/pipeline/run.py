@@ -150,7 +150,7 @@ def run_jobs(
     choose(backend, "backend", BACKENDS)
     cpus = os.cpu_count() or 1
     if backend == "process" and config.workers is not None and config.workers > cpus:
-        raise GraspInputError(  # issue 9: --workers 1000 started 1000 processes
+        raise GraspInputError(  # before: --workers 1000 started 1000 processes
             f"workers={config.workers} exceeds this machine's {cpus} CPUs (the process "
             "backend runs one simulation per worker process); use at most that, or --backend ray"
         )
@@ -245,7 +245,7 @@ def run_pipeline(
     choose(backend, "backend", BACKENDS)
     cpus = os.cpu_count() or 1
     if backend == "process" and config.workers is not None and config.workers > cpus:
-        raise GraspInputError(  # issue 9: --workers 1000 started 1000 processes
+        raise GraspInputError(  # before: --workers 1000 started 1000 processes
             f"workers={config.workers} exceeds this machine's {cpus} CPUs (the process "
             "backend runs one simulation per worker process); use at most that, or --backend ray"
         )
@@ -339,7 +339,7 @@ def _prepare_folder(journal: ResultsJournal, config: PipelineConfig, overwrite, 
 
 
 def _read_results_table(path: Path) -> pd.DataFrame:
-    """A results table to resume from, or GraspInputError (issue 9: a corrupt or foreign
+    """A results table to resume from, or GraspInputError (before: a corrupt or foreign
     results.parquet raised pyarrow's error with a traceback)."""
     try:
         frame = pd.read_parquet(path)

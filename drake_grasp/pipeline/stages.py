@@ -131,7 +131,7 @@ def initial_grasp(state: GraspState) -> None:
     job, row = state.job, state.row
     pose = job.pose
     if job.contacts is not None:
-        # Given contacts must lie on the object with outward normals (issue 9: an inward
+        # Given contacts must lie on the object with outward normals (before: an inward
         # normal or a contact off the surface got status "ok").
         check_contacts_on_surface(
             state.grasp_object.shape, job.contacts.positions, job.contacts.normals

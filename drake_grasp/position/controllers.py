@@ -91,7 +91,7 @@ is not taken (``accepted=False``) and the drivers report the grasp as stalled (a
 lowers the residual. Two contacts on the same flat face are such a point for every controller
 (f is normal to the face).
 
-Escapes (issue 12 item 4; pole-free parametrisation, ``escape=True`` by default): at a
+Escapes (pole-free parametrisation, ``escape=True`` by default): at a
 stationary point that is not converged (no acceptable trial, or in the drivers also no
 decrease for ``stall_iterations`` steps) one contact is moved elsewhere instead of stopping.
 Candidates, for every contact i (all evaluated in one batch):
