@@ -15,6 +15,7 @@ import numpy as np
 
 from drake_grasp._validation import as_positive_float
 from drake_grasp.errors import GraspInputError
+from drake_grasp.grasp_object import DEFAULT_FRICTION, DEFAULT_TORSIONAL_FRICTION, GraspObject
 from drake_grasp.model_files import (
     geometry_points,
     link_friction,
@@ -23,7 +24,6 @@ from drake_grasp.model_files import (
     resolve_relative,
     resolve_url,
 )
-from drake_grasp.objects import DEFAULT_FRICTION, DEFAULT_TORSIONAL_FRICTION, GraspObject
 
 #: glTF is y-up; Drake turns a glTF file's frame to its z-up one by +90 degrees about x
 #: ((x, y, z) -> (x, -z, y)), so a visual's pose in an SDF applies to the turned mesh.

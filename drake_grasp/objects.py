@@ -37,16 +37,16 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
-import numpy as np
-
-from drake_grasp._validation import as_finite_array, as_nonnegative_float, as_positive_float
+from drake_grasp._validation import as_positive_float
 from drake_grasp.errors import GraspInputError
-from drake_grasp.geometry.transforms import rotation_from_rpy
-from drake_grasp.mechanics.wrenches import GRAVITY, gravity_wrench
+from drake_grasp.grasp_object import (
+    MESH_SUFFIXES,
+    GraspObject,
+)
 
 
 @dataclass(frozen=True)
@@ -91,82 +91,6 @@ REGISTERED = {
         math.pi / 2,
     ),
 }
-
-
-@dataclass(frozen=True, eq=False)
-class GraspObject:
-    """One object to grasp, with every fact the pipeline needs.
-
-    Attributes:
-        name: the object's name (the model's body name for registered objects).
-        shape: the :class:`~drake_grasp.geometry.shapes.Shape` the position controllers use,
-            in O.
-        mass: m [kg].
-        center_of_mass: p_O,com (3,) in O [m] (the origin for the shipped models).
-        friction: mu of the object-finger contact; the simulation sets it on the object's and
-            the fingers' geometries so that Drake's combination 2 mu1 mu2 / (mu1 + mu2) gives
-            exactly this value.
-        torsional_friction: gamma [m] of the soft-finger model (2.4).
-        model_url: the model the simulation loads (``package://`` URL).
-        body_name: the body in that model that is the object.
-        rest_pose: X_WO at rest on the table, [x, y, z, roll, pitch, yaw] [m, rad].
-        grasp_yaw: the palm yaw [rad], about W's z relative to the rest pose, of the default
-            (centred) parallel-jaw grasp.
-    """
-
-    name: str
-    shape: object
-    mass: float
-    center_of_mass: np.ndarray
-    friction: float
-    torsional_friction: float
-    model_url: str
-    body_name: str
-    rest_pose: tuple[float, ...]
-    grasp_yaw: float = 0.0
-    friction_source: str = "model"
-    mass_properties_from: str = "model"
-    inertia: np.ndarray | None = None
-
-    def __post_init__(self):
-        object.__setattr__(self, "mass", as_positive_float(self.mass, "mass"))
-        object.__setattr__(self, "friction", as_positive_float(self.friction, "friction"))
-        object.__setattr__(
-            self,
-            "torsional_friction",
-            as_nonnegative_float(self.torsional_friction, "torsional_friction"),
-        )
-        com = as_finite_array(self.center_of_mass, "center_of_mass", (3,))
-        object.__setattr__(self, "center_of_mass", com)
-        pose = as_finite_array(self.rest_pose, "rest_pose", (6,))
-        object.__setattr__(self, "rest_pose", tuple(float(v) for v in pose))
-
-    @property
-    def rest_rotation(self) -> np.ndarray:
-        """R_WO at rest (numpy, Drake's roll-pitch-yaw convention)."""
-        return rotation_from_rpy(*self.rest_pose[3:])
-
-    def weight_wrench(self, gravity: float = GRAVITY) -> np.ndarray:
-        """The weight at the centre of mass, in O at rest: [R_OW (0, 0, -m g); 0]."""
-        return gravity_wrench(self.mass, self.rest_rotation, gravity)
-
-    def two_finger_bound(self, gravity: float = GRAVITY) -> float:
-        """m g / (2 mu): the squeeze per finger a centred horizontal two-finger grasp needs
-        (both contacts on their friction cones' boundary, thesis 4.2)."""
-        return self.mass * gravity / (2.0 * self.friction)
-
-    def with_overrides(self, *, mass=None, friction=None, torsional_friction=None) -> GraspObject:
-        """A copy with the given facts replaced (None keeps the object's own)."""
-        changes = {
-            key: value
-            for key, value in (
-                ("mass", mass),
-                ("friction", friction),
-                ("torsional_friction", torsional_friction),
-            )
-            if value is not None
-        }
-        return replace(self, **changes) if changes else self
 
 
 def load_object(
@@ -226,16 +150,6 @@ def _load_source(text: str, scale: float, mass: float | None, density: float | N
         f"{text!r}: unknown object file type {suffix!r}; expected .sdf or a mesh "
         f"({', '.join(MESH_SUFFIXES)})"
     )
-
-
-#: Mesh files load_object reads (with trimesh).
-MESH_SUFFIXES = (".obj", ".stl", ".ply", ".gltf", ".glb")
-#: mu of an object whose model declares none (plastic or cardboard on a rubber pad, about 0.5).
-DEFAULT_FRICTION = 0.5
-#: gamma [m] of a file's object (the soft-finger model's torsion |tau_n| <= gamma f_n): what the
-#: simulated 2 x 2-sphere pads can give, about mu x 11 mm at mu = 0.5, not the thesis' 0.2 m
-#: (large even for its 5 cm cube; README "Where we differ").
-DEFAULT_TORSIONAL_FRICTION = 0.005
 
 
 def _looks_like_file(text: str) -> bool:

@@ -118,6 +118,19 @@ def _default_workers() -> int:
 BACKENDS = ("process", "ray")
 
 
+def _check_backend(backend: str, address, workers) -> None:
+    """The backend, its address and the worker count, before anything starts."""
+    choose(backend, "backend", BACKENDS)
+    cpus = os.cpu_count() or 1
+    if backend == "process" and workers is not None and workers > cpus:
+        raise GraspInputError(  # before: --workers 1000 started 1000 processes
+            f"workers={workers} exceeds this machine's {cpus} CPUs (the process backend "
+            "runs one simulation per worker process); use at most that, or --backend ray"
+        )
+    if address is not None and backend != "ray":
+        raise GraspInputError("address joins a Ray cluster: it needs backend='ray'")
+
+
 def run_jobs(
     jobs: list[GraspJob],
     config: PipelineConfig,
@@ -147,15 +160,7 @@ def run_jobs(
     ``"interrupted: ..."`` row for every other job, are passed to ``on_row`` and
     :class:`BatchInterrupted` is raised with all of them.
     """
-    choose(backend, "backend", BACKENDS)
-    cpus = os.cpu_count() or 1
-    if backend == "process" and config.workers is not None and config.workers > cpus:
-        raise GraspInputError(  # before: --workers 1000 started 1000 processes
-            f"workers={config.workers} exceeds this machine's {cpus} CPUs (the process "
-            "backend runs one simulation per worker process); use at most that, or --backend ray"
-        )
-    if address is not None and backend != "ray":
-        raise GraspInputError("address joins a Ray cluster: it needs backend='ray'")
+    _check_backend(backend, address, config.workers)
     if backend == "ray":
         executor = RayExecutor(workers, address, work=work, max_retries=max_retries)
     else:
@@ -242,15 +247,7 @@ def run_pipeline(
     :func:`run_jobs`. Ctrl-C raises :class:`BatchInterrupted` (with ``.results``, the table
     written) after the outputs are written.
     """
-    choose(backend, "backend", BACKENDS)
-    cpus = os.cpu_count() or 1
-    if backend == "process" and config.workers is not None and config.workers > cpus:
-        raise GraspInputError(  # before: --workers 1000 started 1000 processes
-            f"workers={config.workers} exceeds this machine's {cpus} CPUs (the process "
-            "backend runs one simulation per worker process); use at most that, or --backend ray"
-        )
-    if address is not None and backend != "ray":
-        raise GraspInputError("address joins a Ray cluster: it needs backend='ray'")
+    _check_backend(backend, address, config.workers)
     if config.resume and overwrite:
         raise GraspInputError("resume and overwrite exclude each other: choose one")
     jobs = build_jobs(config)
