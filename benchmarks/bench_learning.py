@@ -174,8 +174,8 @@ def main() -> None:
         "is a control for what centring alone gives.",
         "",
         "| initial grasps (same seed) | n | held | mean eps_tau [m^2] | median eps_tau | "
-        "mean eps_tau / stand-in's | squeeze mean [N] (min-max) |",
-        "|---|---:|---:|---:|---:|---:|---|",
+        "mean eps_tau / stand-in's | squeeze mean [N] (min-max) | commanded yaw mean (min-max) |",
+        "|---|---:|---:|---:|---:|---:|---|---|",
     ]
     names = list(dict.fromkeys(r["source"] for r in rows))
     base = np.nanmean([r["moment_residual"] for r in rows if r["source"] == "stand-in"])
@@ -184,12 +184,14 @@ def main() -> None:
         mine = [r for r in rows if r["source"] == name]
         eps = np.array([r["moment_residual"] for r in mine])
         sq = np.array([r["squeeze"] for r in mine])
+        yaw = np.array([r["yaw_deg"] for r in mine])
         held = sum(r["held"] for r in mine)
         summary[name] = (held / len(mine), np.nanmean(eps))
         lines.append(
             f"| {name} | {len(mine)} | {held}/{len(mine)} | {np.nanmean(eps):.2e} | "
             f"{np.nanmedian(eps):.2e} | {np.nanmean(eps) / base:.2f} | {sq.mean():.1f} "
-            f"({sq.min():.1f}-{sq.max():.1f}) |"
+            f"({sq.min():.1f}-{sq.max():.1f}) | {yaw.mean():.1f} deg ({yaw.min():.1f} to "
+            f"{yaw.max():.1f}) |"
         )
     learned_held, learned_eps = summary["learned"]
     standin_held, standin_eps = summary["stand-in"]

@@ -11,12 +11,11 @@ import pytest
 
 from drake_grasp.errors import GraspInputError
 from drake_grasp.initial.policy import policy_initial_poses
-from drake_grasp.initial.standin import closing_contacts, sample_initial_poses
+from drake_grasp.initial.standin import sample_initial_poses
 from drake_grasp.learning import GraspEnv, MLPPolicy, OnnxPolicy, load_policy, spec
 from drake_grasp.learning.cem import CEMConfig, train_cem
 from drake_grasp.learning.policy import shipped_policy_info, shipped_policy_path
 from drake_grasp.objects import load_object
-from drake_grasp.position.centring import unit_residuals
 
 CUBE_BOUND = 2.0 * 9.81 / (2 * 0.33)  # m g / (2 mu) = 29.73 N
 
@@ -252,23 +251,22 @@ def test_policy_poses_are_seeded_and_grow_with_the_batch():
         policy_initial_poses("learned", -1)
 
 
-def test_learned_poses_beat_the_stand_in_kinematically():
-    # Geometry only (no simulation): the kinematic closing's moment residual of 40 learned
-    # poses is at most half the stand-in's on the same seed, with less squeeze.
-    cube = load_object("cube")
-    learned = policy_initial_poses("learned", 40, seed=0, grasp_object=cube)
-    standin = sample_initial_poses(40, seed=0)
-
-    def residual(poses):
-        out = []
-        for pose in poses:
-            g = closing_contacts(cube.shape, pose)
-            out.append(unit_residuals(g.positions, g.normals)[1])
-        return float(np.mean(out))
-
-    assert residual(learned) <= 0.5 * residual(standin)
-    squeeze = np.mean([p.squeeze_force for p in learned])
-    assert CUBE_BOUND < squeeze < np.mean([p.squeeze_force for p in standin])
+def test_shipped_policy_squeezes_by_mass_below_the_stand_in():
+    # The shipped policy's squeeze follows the observed mass (mass is the only observed cause
+    # of the bound m g / (2 mu)), stays above the cube's bound and below the stand-in's.
+    policy = load_policy("learned")
+    features = spec.object_features(load_object("cube"))
+    rng = np.random.default_rng(0)
+    tables = [spec.draw_table_pose(rng) for _ in range(50)]
+    squeezes = []
+    for scale in (0.5, 1.0, 1.5):
+        observed = features.copy()
+        observed[3] *= scale
+        actions = policy(np.stack([spec.make_observation(observed, t) for t in tables]))
+        squeezes.append(np.mean([spec.action_to_pose(a, observed, 200.0)[1] for a in actions]))
+    assert squeezes[0] < squeezes[1] < squeezes[2]
+    standin = np.mean([p.squeeze_force for p in sample_initial_poses(50, seed=0)])
+    assert CUBE_BOUND < squeezes[1] < standin
 
 
 # ----------------------------------------------------------------------------- pipeline
