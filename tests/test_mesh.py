@@ -17,7 +17,7 @@ from drake_grasp.mechanics.residuals import force_residual, moment_residual
 from drake_grasp.position.controllers import optimize_contact_positions
 
 R = 0.04
-YCB = Path(os.environ["DRAKE_MODELS_PATH"]) / "ycb" / "meshes"
+YCB = Path(os.environ.get("DRAKE_MODELS_PATH", "/nonexistent")) / "ycb" / "meshes"
 
 
 def _brute_force_distance(mesh: MeshShape, points: np.ndarray) -> np.ndarray:

@@ -102,7 +102,11 @@ def configure_parser(parser: Parser) -> Parser:
     directory = models_directory()
     if not (directory / "package.xml").is_file():
         raise GraspInputError(f"drake_grasp models not found: no package.xml in {directory}")
-    for name, path in ((PACKAGE_NAME, directory), (DRAKE_MODELS, drake_models_directory())):
+    try:
+        drake_models = drake_models_directory()
+    except GraspInputError:  # a wrong DRAKE_MODELS_PATH: said when a drake_models URL is used
+        drake_models = None
+    for name, path in ((PACKAGE_NAME, directory), (DRAKE_MODELS, drake_models)):
         if path is None:
             continue
         if package_map.Contains(name):
