@@ -384,3 +384,18 @@ def test_a_reused_scene_gives_the_trial_a_fresh_build_gives():
     assert reused.slip == fresh.slip
     np.testing.assert_array_equal(reused.normal_forces, fresh.normal_forces)
     pd.testing.assert_frame_equal(reused.logs, fresh.logs)
+
+
+def test_resume_of_a_folder_written_before_the_journal_imports_its_table(tmp_path, capsys):
+    out = tmp_path / "out"
+    base = ["run", "--no-simulation", "--workers", "1", "--out", str(out)]
+    assert main([*base, "--grasps", "2"]) == 0
+    first = pd.read_parquet(out / "results.parquet")
+    (out / "journal.jsonl").unlink()  # what an older drake-grasp left: the table only
+    (out / "run.json").unlink()
+    assert main([*base, "--grasps", "2"]) == 2  # still results: not overwritten
+    assert main([*base, "--grasps", "3", "--resume"]) == 0
+    table = pd.read_parquet(out / "results.parquet")
+    assert list(table["grasp_id"]) == [0, 1, 2]
+    assert list(table["time_total_s"].iloc[:2]) == list(first["time_total_s"])  # kept as they were
+    assert len((out / "journal.jsonl").read_text().splitlines()) == 3
