@@ -121,7 +121,7 @@ def _figure(rows: list[dict], path: Path) -> None:
         ax.set_xticks(range(len(names)), [n.replace(" (", "\n(") for n in names])
         ax.grid(alpha=0.3)
     axes[0].set_yscale("log")
-    axes[0].set_ylabel("moment residual eps_tau of measured contacts [m^2]")
+    axes[0].set_ylabel("eps_tau, measured contacts [m^2]")
     axes[0].set_title("initial grasps (bar: mean); green held, red dropped")
     axes[1].axhline(29.73, color="k", ls="--", lw=1, label="m g / (2 mu) = 29.73 N")
     axes[1].set_ylabel("squeeze per finger [N]")
