@@ -23,20 +23,20 @@ Reward of an attempt (weights :data:`REWARD_WEIGHTS`), from the simulated trial 
 * ``+1`` if the object was held (both fingers in contact, lifted by at least
   ``lift_height - held_tolerance``);
 * ``- moment * min(1, eps_tau / (0.5 w^2))``: the moment residual (3.3) of the MEASURED
-  contacts (:func:`drake_grasp.position.centring.unit_residuals`), normalised by that of a
-  closing axis at right angles to the grasp axis across the object's width ``w = 2 extent_y``
-  (eps_tau = 0.5 w^2 sin^2(psi) for a yaw psi between the closing and the face normal); the
-  full penalty if a finger made no contact;
+  contacts (:func:`drake_grasp.position.centring.unit_residuals`), normalised by
+  ``0.5 w^2`` with ``w = 2 extent_y`` the object's width (two point contacts on opposite faces
+  of a box reached along an axis yawed by psi have eps_tau = 0.5 w^2 tan^2(psi), so the
+  normalised value is tan^2(psi) for them); the full penalty if a finger made no contact;
 * ``- squeeze * max(0, ln(f / (target f*)))``: the squeeze f above ``target`` (1.5) times the
   object's bound f* = m g / (2 mu) (:meth:`~drake_grasp.objects.GraspObject.two_finger_bound`);
   below it the object slips out during the lift, which costs the held reward;
 * ``-1`` (and nothing else) if the simulation failed (``info["status"]``).
 
 The trial is SHORT to keep an episode cheap (:data:`TRIAL_OPTIONS`: approach 0.1 s, close
-0.25 s, lift 3 cm in 0.3 s, hold 0.2 s, held tolerance 1 cm; about 0.25 s of CPU per episode
-against ~0.8 s for the pipeline's default 2 s lift + 2 s hold). Outcomes of the short trial
-agree with the default trial for clear cases; a marginal squeeze may hold 0.5 s but not 4 s,
-which is one reason the reward prefers 1.5 f*.
+0.25 s, lift 3 cm in 0.3 s, hold 0.2 s, held tolerance 1 cm; about 0.37 s of CPU per episode in
+training against ~0.8 s for the pipeline's default 2 s lift + 2 s hold). For the centred cube
+grasp both trials agree on ``held`` at 0.5, 0.9, 1.0 (dropped), 1.1 and 1.5 (held) times the
+bound (docs/learning.md).
 """
 
 from __future__ import annotations
