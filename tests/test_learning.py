@@ -319,3 +319,22 @@ def test_cli_train_writes_the_policy_its_sidecar_and_curve(tmp_path, capsys):
     capsys.readouterr()
     assert main(["train", "--steps", "4", "--out", str(tmp_path / "p.txt")]) == 2
     assert ".onnx" in capsys.readouterr().err
+
+
+def test_resume_refuses_another_initial_grasp_source(tmp_path):
+    # A run's identity names its policy (path and content digest): resuming a stand-in run
+    # with --policy, or a policy run with another ONNX file, is refused, not silently mixed.
+    from drake_grasp.pipeline.config import PipelineConfig
+    from drake_grasp.pipeline.journal import ResumeMismatchError
+    from drake_grasp.pipeline.run import run_pipeline
+
+    def config(**fields):
+        return PipelineConfig(grasps=1, simulate=False, out=str(tmp_path), workers=1, **fields)
+
+    run_pipeline(config(policy="learned"))
+    with pytest.raises(ResumeMismatchError, match=r"policy .*policy\.onnx"):
+        run_pipeline(config(resume=True))
+    other = MLPPolicy().to_onnx(tmp_path / "zero.onnx")
+    with pytest.raises(ResumeMismatchError, match=r"zero\.onnx"):
+        run_pipeline(config(resume=True, policy=str(other)))
+    assert len(run_pipeline(config(resume=True, policy="learned"))) == 1

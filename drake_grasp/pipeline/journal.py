@@ -124,8 +124,9 @@ def _file_digest(path) -> str | None:
 def run_identity(config) -> dict:
     """The manifest entries of ``config`` (a :class:`PipelineConfig`) that a resume must match.
 
-    ``source`` names where the grasps come from: the stand-in sampler, or a contacts / poses
-    file by its resolved path and the SHA-256 of its content."""
+    ``source`` names where the grasps come from: the stand-in sampler, a contacts / poses
+    file or a policy's ONNX file (``"learned"``: the shipped one) by its resolved path and the
+    SHA-256 of its content."""
     settings = asdict(config)
     if config.contacts_file:
         source = {
@@ -140,10 +141,15 @@ def run_identity(config) -> dict:
             "sha256": _file_digest(config.poses_file),
         }
     elif config.policy:
-        path = Path(config.policy)
-        source = {"kind": "policy", "name": config.policy}
-        if path.is_file():
-            source.update(path=str(path.resolve()), sha256=_file_digest(path))
+        from drake_grasp.learning.policy import shipped_policy_path
+
+        path = shipped_policy_path() if config.policy == "learned" else Path(config.policy)
+        source = {
+            "kind": "policy",
+            "name": str(config.policy),
+            "path": str(Path(path).resolve()),
+            "sha256": _file_digest(path),
+        }
     else:
         source = {"kind": "standin"}
     settings["source"] = source
