@@ -36,6 +36,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from results_md import write_section
 
 HERE = Path(__file__).resolve().parent
 SECTION = "## batch"
@@ -261,19 +262,8 @@ def main() -> int:
     )
     print(text)
     if not args.no_write:
-        write_section(text)
+        write_section(SECTION, text)
     return 0
-
-
-def write_section(text: str) -> None:
-    path = HERE / "RESULTS.md"
-    current = path.read_text() if path.exists() else "# Benchmark results\n"
-    if SECTION + "\n" in current:
-        start = current.index(SECTION + "\n")
-        rest = current[start + len(SECTION) :]
-        nxt = rest.find("\n## ")
-        current = current[:start] + (rest[nxt + 1 :] if nxt >= 0 else "")
-    path.write_text(current.rstrip() + "\n\n" + text.rstrip() + "\n")
 
 
 if __name__ == "__main__":

@@ -26,12 +26,12 @@ import math
 import os
 import platform
 import time
-from pathlib import Path
 
 import clarabel
 import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
+from results_md import write_section
 
 from drake_grasp.errors import InfeasibleGraspError
 from drake_grasp.force.optimizer import (
@@ -41,7 +41,6 @@ from drake_grasp.force.optimizer import (
 from drake_grasp.mechanics.contact import Contact
 from drake_grasp.mechanics.grasp import Grasp
 
-RESULTS = Path(__file__).resolve().parent / "RESULTS.md"
 SECTION = "## force_optimization"
 MASS, G_ACC, MU, GAMMA, HALF = 2.0, 9.81, 0.33, 0.2, 0.025
 GRAVITY = np.array([0.0, 0.0, -MASS * G_ACC, 0.0, 0.0, 0.0])
@@ -221,25 +220,6 @@ def clarabel_floor_run(grasps, repeat):
     return outputs, best
 
 
-def write_section(text: str) -> None:
-    """Replace (or append) this benchmark's section of RESULTS.md, re-read just before."""
-    current = RESULTS.read_text() if RESULTS.exists() else "# Benchmark results\n"
-    lines = current.splitlines(keepends=True)
-    start = next((i for i, line in enumerate(lines) if line.strip() == SECTION), None)
-    if start is None:
-        new = current.rstrip("\n") + "\n\n" + text
-    else:
-        end = next(
-            (i for i in range(start + 1, len(lines)) if lines[i].startswith("## ")), len(lines)
-        )
-        new = (
-            "".join(lines[:start])
-            + text
-            + ("\n" + "".join(lines[end:]) if end < len(lines) else "")
-        )
-    RESULTS.write_text(new)
-
-
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=1000, help="number of grasps (default 1000)")
@@ -341,7 +321,7 @@ average during the run: {load}; wall time of GraspForceOptimizer.solve was
 """
     print(text)
     if not args.no_write:
-        write_section(text)
+        write_section(SECTION, text)
     return 0
 
 

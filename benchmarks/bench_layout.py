@@ -25,6 +25,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from results_md import write_section
+
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 SECTION = "## layout"
@@ -150,20 +152,8 @@ def main() -> None:
         "to 0.79 ms when it was written (commit 6eef14a), which the 1 ms figure needs.",
         "",
     ]
-    write_section(HERE / "RESULTS.md", SECTION, "\n".join(lines))
+    write_section(SECTION, "\n".join(lines))
     print("\n".join(lines))
-
-
-def write_section(path: Path, heading: str, text: str) -> None:
-    """Replace (or append) the section starting at ``heading`` up to the next ``## ``."""
-    content = path.read_text() if path.exists() else "# Benchmark results\n"
-    start = content.find(heading + "\n")
-    if start < 0:
-        content = content.rstrip() + "\n\n" + text
-    else:
-        end = content.find("\n## ", start + len(heading))
-        content = content[:start] + text.rstrip() + "\n" + ("" if end < 0 else content[end:])
-    path.write_text(content.rstrip() + "\n")
 
 
 if __name__ == "__main__":

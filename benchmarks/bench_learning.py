@@ -27,6 +27,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
+from results_md import write_section
 
 HERE = Path(__file__).resolve().parent
 SECTION = "## learning"
@@ -227,20 +228,7 @@ def main() -> None:
     print(text)
     _figure(rows, HERE.parent / "docs" / "images" / "learning_initial_grasps.png")
     if not args.no_write:
-        _write_section(HERE / "RESULTS.md", text)
-
-
-def _write_section(path: Path, section: str) -> None:
-    """Replace (or append) the ``## learning`` section, leaving the others alone."""
-    body = path.read_text() if path.exists() else "# Benchmark results\n"
-    lines = body.splitlines(keepends=True)
-    starts = [i for i, line in enumerate(lines) if line.rstrip() == SECTION]
-    if not starts:
-        path.write_text(body.rstrip("\n") + "\n\n" + section)
-        return
-    start = starts[0]
-    end = next((i for i in range(start + 1, len(lines)) if lines[i].startswith("## ")), len(lines))
-    path.write_text("".join(lines[:start]) + section + "\n" + "".join(lines[end:]))
+        write_section(SECTION, text)
 
 
 if __name__ == "__main__":

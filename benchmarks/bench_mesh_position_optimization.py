@@ -29,12 +29,12 @@ from pathlib import Path
 
 import numpy as np
 import trimesh
+from results_md import write_section
 
 from drake_grasp.geometry.mesh import MeshShape
 from drake_grasp.position.controllers import optimize_contact_positions
 
 ROOT = Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "benchmarks" / "RESULTS.md"
 SECTION = "## mesh_position_optimization"
 TOL = 1e-12
 LOOSE = 1e-8
@@ -144,16 +144,7 @@ def main() -> int:
     )
     print(text)
     if args.write:
-        current = RESULTS.read_text()
-        start = current.find(SECTION + "\n")
-        if start < 0:
-            updated = current.rstrip("\n") + "\n\n" + text
-        else:
-            end = current.find("\n## ", start + len(SECTION))
-            updated = (
-                current[:start] + text.rstrip("\n") + "\n" + ("" if end < 0 else current[end:])
-            )
-        RESULTS.write_text(updated)
+        write_section(SECTION, text)
     return 0
 
 

@@ -31,7 +31,7 @@ def main() -> None:
     models = Path(
         os.environ.setdefault("DRAKE_MODELS_PATH", str(HERE.parents[1] / "shared" / "drake_models"))
     )
-    from bench_layout import write_section
+    from results_md import write_section
 
     from drake_grasp import PipelineConfig, load_object, run_pipeline
 
@@ -85,7 +85,7 @@ def main() -> None:
             f"{r['held_combined']} | {r['combined_over_bound']:.3f} | {r['squeeze_ratio']:.3f} | "
             f"{r['cpu_s']:.1f} | {r['failures'] or '-'} |"
         )
-    write_section(HERE / "RESULTS.md", SECTION, "\n".join(lines) + "\n")
+    write_section(SECTION, "\n".join(lines) + "\n")
     print("\n".join(lines))
 
 

@@ -26,9 +26,10 @@ import time
 from pathlib import Path
 
 import numpy as np
+from results_md import write_section
 
 HERE = Path(__file__).resolve().parent
-SECTION = "## pipeline (issue 5)"
+SECTION = "## pipeline"
 
 
 def baseline_trial() -> tuple[float, float, float]:
@@ -76,17 +77,6 @@ def outcome_lines(results) -> list[str]:
         f"{int((ok['normal_force_force_only'] > ok['normal_force_initial']).sum())} grasps",
     ]
     return lines
-
-
-def write_section(text: str) -> None:
-    path = HERE / "RESULTS.md"
-    current = path.read_text() if path.exists() else "# Benchmark results\n"
-    if SECTION in current:
-        start = current.index(SECTION)
-        rest = current[start + len(SECTION) :]
-        nxt = rest.find("\n## ")
-        current = current[:start] + (rest[nxt + 1 :] if nxt >= 0 else "")
-    path.write_text(current.rstrip() + "\n\n" + text.rstrip() + "\n")
 
 
 def main() -> int:
@@ -149,7 +139,7 @@ def main() -> int:
     )
     print(text)
     if not args.no_write:
-        write_section(text)
+        write_section(SECTION, text)
     return 0
 
 

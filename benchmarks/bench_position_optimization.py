@@ -44,6 +44,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from results_md import write_section
 from scipy.optimize import minimize
 
 from drake_grasp.geometry.shapes import Box, ConvexPolyhedron, Ellipsoid, Sphere
@@ -54,7 +55,6 @@ from drake_grasp.position.controllers import (
 
 TOL = 1e-12
 MAX_ITERATIONS = 300
-RESULTS = Path(__file__).resolve().parent / "RESULTS.md"
 SECTION = "## position_optimization"
 
 
@@ -359,7 +359,7 @@ def main() -> int:
     text = "\n".join(lines)
     print(text)
     if args.write:
-        _write_section(text)
+        write_section(SECTION, text)
     return 0
 
 
@@ -385,19 +385,6 @@ def _targets(summary: dict, cube_name: str) -> list[str]:
         f"Powell {scipy_row['us_per_grasp'] / batch['us_per_grasp']:.0f}x slower and "
         f"{100 * scipy_row['share']:.0f} % success.",
     ]
-
-
-def _write_section(text: str) -> None:
-    """Replace (or append) this script's section of RESULTS.md, re-reading it right before."""
-    current = RESULTS.read_text() if RESULTS.exists() else "# Benchmark results\n"
-    start = current.find(SECTION + "\n")
-    if start < 0:
-        updated = current.rstrip("\n") + "\n\n" + text
-    else:
-        end = current.find("\n## ", start + len(SECTION))
-        tail = "" if end < 0 else current[end:]
-        updated = current[:start] + text.rstrip("\n") + "\n" + tail
-    RESULTS.write_text(updated)
 
 
 if __name__ == "__main__":

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import scipy.optimize
+from results_md import write_section
 
 from drake_grasp.mechanics.cones import pyramid_edges
 from drake_grasp.mechanics.contact import Contact, ContactModel
@@ -251,22 +252,7 @@ def main() -> None:
     )
     print(text)
     if not args.no_write:
-        _write_section(HERE / "RESULTS.md", text)
-
-
-def _write_section(path: Path, section: str) -> None:
-    """Replace (or append) the ``## quality`` section, leaving the others alone; the file is
-    re-read right before writing because other scripts append to it too."""
-    lines = (
-        path.read_text().splitlines(keepends=True) if path.exists() else ["# Benchmark results\n"]
-    )
-    start = next((i for i, line in enumerate(lines) if line.strip() == SECTION), None)
-    if start is None:
-        body = "".join(lines).rstrip("\n") + "\n"
-        path.write_text(body + "\n" + section)
-        return
-    end = next((i for i in range(start + 1, len(lines)) if lines[i].startswith("## ")), len(lines))
-    path.write_text("".join(lines[:start]) + section + "\n" + "".join(lines[end:]))
+        write_section(SECTION, text)
 
 
 if __name__ == "__main__":

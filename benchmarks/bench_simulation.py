@@ -17,6 +17,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
+from results_md import write_section
 
 from drake_grasp.hands import load_hand
 from drake_grasp.objects import load_object
@@ -115,20 +116,7 @@ def main() -> None:
     text = "\n".join(lines) + "\n"
     print(text)
     if not args.no_write:
-        _write_section(HERE / "RESULTS.md", text)
-
-
-def _write_section(path: Path, section: str) -> None:
-    """Replace (or append) the ``## simulation`` section, leaving the others alone."""
-    body = path.read_text() if path.exists() else "# Benchmark results\n"
-    lines = body.splitlines(keepends=True)
-    starts = [i for i, line in enumerate(lines) if line.rstrip() == SECTION]
-    if not starts:
-        path.write_text(body.rstrip("\n") + "\n\n" + section)
-        return
-    start = starts[0]
-    end = next((i for i in range(start + 1, len(lines)) if lines[i].startswith("## ")), len(lines))
-    path.write_text("".join(lines[:start]) + section + "\n" + "".join(lines[end:]))
+        write_section(SECTION, text)
 
 
 if __name__ == "__main__":

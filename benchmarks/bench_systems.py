@@ -22,7 +22,9 @@ import time
 from pathlib import Path
 
 import numpy as np
+from results_md import write_section
 
+SECTION = "## systems"
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE.parent / "tests"))
@@ -178,22 +180,8 @@ def main() -> int:
     text = "\n".join(lines)
     print(text)
     if not args.no_write:
-        _write_section(HERE / "RESULTS.md", text)
+        write_section(SECTION, text)
     return 0
-
-
-def _write_section(path: Path, section: str) -> None:
-    """Replace (or append) this script's ``## systems`` section, leaving the others alone;
-    the file is re-read right before writing."""
-    existing = path.read_text() if path.exists() else "# Benchmark results\n\n"
-    lines = existing.splitlines(keepends=True)
-    start = next((i for i, line in enumerate(lines) if line.strip() == "## systems"), None)
-    if start is None:
-        body = existing if existing.endswith("\n") else existing + "\n"
-        path.write_text(body + "\n" + section)
-        return
-    end = next((i for i in range(start + 1, len(lines)) if lines[i].startswith("## ")), len(lines))
-    path.write_text("".join(lines[:start]) + section + "\n" + "".join(lines[end:]))
 
 
 if __name__ == "__main__":

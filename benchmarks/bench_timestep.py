@@ -21,6 +21,8 @@ import os
 import time
 from pathlib import Path
 
+from results_md import write_section
+
 HERE = Path(__file__).resolve().parent
 SECTION = "## batch: time step and phase durations"
 G = 9.81
@@ -94,14 +96,7 @@ def main() -> int:
     )
     print(text)
     if not args.no_write:
-        path = HERE / "RESULTS.md"
-        current = path.read_text()
-        if SECTION + "\n" in current:
-            start = current.index(SECTION + "\n")
-            rest = current[start + len(SECTION) :]
-            nxt = rest.find("\n## ")
-            current = current[:start] + (rest[nxt + 1 :] if nxt >= 0 else "")
-        path.write_text(current.rstrip() + "\n\n" + text.rstrip() + "\n")
+        write_section(SECTION, text)
     return 0
 
 
