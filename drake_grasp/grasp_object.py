@@ -43,6 +43,11 @@ class GraspObject:
         rest_pose: X_WO at rest on the table, [x, y, z, roll, pitch, yaw] [m, rad].
         grasp_yaw: the palm yaw [rad], about W's z relative to the rest pose, of the default
             (centred) parallel-jaw grasp.
+        friction_source: ``"model"`` (the file declares mu) or ``"default"``.
+        mass_properties_from: ``"model"``, ``"mesh"`` or ``"convex_hull"``.
+        inertia: I_O about the centre of mass [kg m^2] when the object came from a file.
+        collision_from: the simulated collision geometry: ``"model"`` (the file's own),
+            ``"convex_hull"`` or ``"convex_decomposition"`` (a bare mesh's generated model).
     """
 
     name: str
@@ -58,6 +63,7 @@ class GraspObject:
     friction_source: str = "model"
     mass_properties_from: str = "model"
     inertia: np.ndarray | None = None
+    collision_from: str = "model"
 
     def __post_init__(self):
         object.__setattr__(self, "mass", as_positive_float(self.mass, "mass"))

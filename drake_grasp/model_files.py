@@ -21,13 +21,20 @@ import importlib.resources
 import os
 import re
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
 from drake_grasp.errors import GraspInputError
+from drake_grasp.model_facts import (
+    GeometryFacts,
+    JointFacts,
+    LinkFacts,
+    ModelFacts,
+)
+from drake_grasp.model_facts import numbers as _numbers
+from drake_grasp.model_urdf import read_urdf_facts
 
 PACKAGE_NAME = "drake_grasp"
 DRAKE_MODELS = "drake_models"
@@ -80,77 +87,6 @@ def resolve_url(url: str) -> Path:
     if not path.is_file():
         raise GraspInputError(f"model file not found: {text!r} ({path})")
     return path
-
-
-@dataclass(frozen=True)
-class GeometryFacts:
-    """One collision or visual geometry of a link: its name, pose in the link frame
-    [x, y, z, roll, pitch, yaw], kind (``box``, ``cylinder``, ``sphere``, ``mesh``), sizes
-    (``size`` (3,), ``radius``, ``length``) and, for a mesh, its URI and scale (3,)."""
-
-    name: str
-    pose: np.ndarray
-    kind: str
-    size: np.ndarray | None = None
-    radius: float | None = None
-    length: float | None = None
-    uri: str | None = None
-    scale: np.ndarray | None = None
-
-
-@dataclass(frozen=True)
-class LinkFacts:
-    """What an SDF link says: mass [kg], inertia about its centre of mass (3, 3) [kg m^2]
-    and centre of mass in the link frame [m], the pose of the link frame in the model
-    [x, y, z, roll, pitch, yaw], the friction of each collision geometry (by name) and its
-    collision and visual geometries."""
-
-    mass: float | None
-    inertia: np.ndarray | None
-    center_of_mass: np.ndarray
-    pose: np.ndarray
-    friction: dict[str, float] = field(default_factory=dict)
-    collisions: tuple[GeometryFacts, ...] = ()
-    visuals: tuple[GeometryFacts, ...] = ()
-
-
-@dataclass(frozen=True)
-class JointFacts:
-    """An SDF joint's type, parent, child, axis limits [lower, upper] and effort limit."""
-
-    type: str
-    parent: str
-    child: str
-    lower: float
-    upper: float
-    effort: float
-
-
-@dataclass(frozen=True)
-class ModelFacts:
-    """The facts of one SDF model file."""
-
-    path: Path
-    model_name: str
-    links: dict[str, LinkFacts]
-    joints: dict[str, JointFacts]
-
-    def link(self, name: str) -> LinkFacts:
-        if name not in self.links:
-            raise GraspInputError(f"{self.path}: no link {name!r}; links {sorted(self.links)}")
-        return self.links[name]
-
-    def joint(self, name: str) -> JointFacts:
-        if name not in self.joints:
-            raise GraspInputError(f"{self.path}: no joint {name!r}; joints {sorted(self.joints)}")
-        return self.joints[name]
-
-
-def _numbers(text: str | None, count: int, where: str) -> np.ndarray:
-    values = np.array([float(v) for v in (text or "").split()], dtype=float)
-    if values.size != count or not np.all(np.isfinite(values)):
-        raise GraspInputError(f"{where}: expected {count} finite numbers, got {text!r}")
-    return values
 
 
 def _float(element, tag: str, default: float = float("nan")) -> float:
@@ -273,9 +209,18 @@ def _read_sdf_cached(path: str, mtime: float) -> ModelFacts:
 
 
 def read_sdf(url_or_path) -> ModelFacts:
-    """The :class:`ModelFacts` of an SDF file (package URL or path; cached per file)."""
+    """The :class:`ModelFacts` of an SDF file, or of a URDF file (``.urdf``,
+    :mod:`drake_grasp.model_urdf`); package URL or path; cached per file."""
     path = resolve_url(str(url_or_path))
+    if path.suffix.lower() == ".urdf":
+        return _read_urdf_cached(str(path), path.stat().st_mtime)
     return _read_sdf_cached(str(path), path.stat().st_mtime)
+
+
+@lru_cache(maxsize=64)
+def _read_urdf_cached(path: str, mtime: float) -> ModelFacts:
+    del mtime  # part of the cache key only
+    return read_urdf_facts(Path(path))
 
 
 def resolve_relative(uri: str, model_path: Path) -> Path:

@@ -8,13 +8,16 @@ from __future__ import annotations
 
 import hashlib
 import os
+import shutil
 import tempfile
+import uuid
 from pathlib import Path
 
 import numpy as np
 
 from drake_grasp._validation import as_positive_float
 from drake_grasp.errors import GraspInputError
+from drake_grasp.geometry.decomposition import collision_pieces
 from drake_grasp.grasp_object import DEFAULT_FRICTION, DEFAULT_TORSIONAL_FRICTION, GraspObject
 from drake_grasp.model_files import (
     geometry_points,
@@ -91,7 +94,8 @@ def _check_extent(points: np.ndarray, where: str) -> None:
 
 
 def load_model_object(url: str, *, mass: float | None = None) -> GraspObject:
-    """The object of an SDF model file (one link with an inertial; the heaviest if several)."""
+    """The object of an SDF or URDF model file (one link with an inertial; the heaviest if
+    several)."""
     from drake_grasp.geometry.mesh import MeshShape
 
     path = resolve_url(url)
@@ -133,7 +137,7 @@ def load_model_object(url: str, *, mass: float | None = None) -> GraspObject:
         center_of_mass=link.center_of_mass,
         friction=friction,
         torsional_friction=DEFAULT_TORSIONAL_FRICTION,
-        model_url=str(url),
+        model_url=_as_url(url, path),
         body_name=name,
         rest_pose=rest_pose,
         grasp_yaw=grasp_yaw,
@@ -142,8 +146,19 @@ def load_model_object(url: str, *, mass: float | None = None) -> GraspObject:
     )
 
 
+def _as_url(url: str, path: Path) -> str:
+    """A URL Drake's parser takes: package and file URLs as given, a path as ``file://``."""
+    text = str(url)
+    return text if text.startswith(("package://", "file://")) else "file://" + str(path.resolve())
+
+
 def load_mesh_object(
-    path: str, *, mass: float | None = None, density: float | None = None, scale: float = 1.0
+    path: str,
+    *,
+    mass: float | None = None,
+    density: float | None = None,
+    scale: float = 1.0,
+    collision: str = "auto",
 ) -> GraspObject:
     """The object of a bare mesh file (module docstring of :mod:`drake_grasp.objects`)."""
     from drake_grasp.geometry.mesh import MeshShape
@@ -162,7 +177,8 @@ def load_mesh_object(
     shape = MeshShape.from_file(file, scale=scale, transform=shift)
     rest_pose, grasp_yaw = _mesh_rest_pose(shape.vertices)
     inertia = shape.inertia(mass)
-    url = _write_mesh_model(file.stem, shape, mass, inertia, DEFAULT_FRICTION)
+    pieces, collision_from = collision_pieces(shape.vertices, shape.faces, collision)
+    url = _write_mesh_model(file.stem, shape, pieces, mass, inertia, DEFAULT_FRICTION)
     return GraspObject(
         name=file.stem,
         shape=shape,
@@ -177,6 +193,7 @@ def load_mesh_object(
         friction_source="default",
         mass_properties_from=shape.mass_properties_from,
         inertia=inertia,
+        collision_from=collision_from,
     )
 
 
@@ -193,38 +210,51 @@ def _body_name(stem: str) -> str:
     return "".join(c if c.isalnum() else "_" for c in stem) or "mesh"
 
 
-def _write_mesh_model(stem: str, shape, mass: float, inertia: np.ndarray, friction: float) -> str:
-    """An SDF for a bare mesh: its convex hull (OBJ) as point-contact collision and visual,
-    the mesh's mass and inertia, written once per content into a cache folder."""
+def _write_mesh_model(
+    stem: str, shape, pieces, mass: float, inertia: np.ndarray, friction: float
+) -> str:
+    """An SDF for a bare mesh: the mesh (OBJ, in O) as visual, its convex ``pieces`` as
+    point-contact collision geometries, its mass and inertia; written once per content into a
+    cache folder (``$DRAKE_GRASP_CACHE``, else the temporary directory)."""
     import trimesh
 
-    hull = trimesh.Trimesh(shape.vertices, shape.faces, process=False).convex_hull
     body = _body_name(stem)
     ixx, iyy, izz = (float(v) for v in np.diag(inertia))
     ixy, ixz, iyz = float(inertia[0, 1]), float(inertia[0, 2]), float(inertia[1, 2])
     mass, friction = float(mass), float(friction)
-    key = hashlib.sha1(
-        np.ascontiguousarray(hull.vertices).tobytes() + f"{mass!r}{friction!r}".encode()
-    ).hexdigest()[:16]
-    folder = (
-        Path(
-            os.environ.get("DRAKE_GRASP_CACHE", Path(tempfile.gettempdir()) / "drake_grasp_models")
-        )
-        / f"{body}_{key}"
-    )
+    digest = hashlib.sha1(f"{mass!r}{friction!r}".encode())
+    digest.update(np.ascontiguousarray(shape.vertices).tobytes())
+    for vertices, _ in pieces:
+        digest.update(np.ascontiguousarray(vertices).tobytes())
+    cache = os.environ.get("DRAKE_GRASP_CACHE", Path(tempfile.gettempdir()) / "drake_grasp_models")
+    folder = Path(cache) / f"{body}_{digest.hexdigest()[:16]}"
     sdf = folder / f"{body}.sdf"
-    if not sdf.is_file():
-        folder.mkdir(parents=True, exist_ok=True)
-        hull.export(str(folder / "hull.obj"))
-        proximity = (
-            "<drake:proximity_properties><drake:point_contact_stiffness>200000"
-            "</drake:point_contact_stiffness><drake:hunt_crossley_dissipation>20"
-            "</drake:hunt_crossley_dissipation><drake:relaxation_time>0.002"
-            f"</drake:relaxation_time><drake:mu_static>{friction}</drake:mu_static>"
-            f"<drake:mu_dynamic>{friction}</drake:mu_dynamic></drake:proximity_properties>"
+    if sdf.is_file():
+        return "file://" + str(sdf.resolve())
+    # Written into a private folder, then renamed: a worker never reads a half-written piece.
+    building = folder.with_name(f"{folder.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}")
+    building.mkdir(parents=True)
+    trimesh.Trimesh(shape.vertices, shape.faces, process=False).export(str(building / "mesh.obj"))
+    proximity = (
+        "<drake:proximity_properties><drake:point_contact_stiffness>200000"
+        "</drake:point_contact_stiffness><drake:hunt_crossley_dissipation>20"
+        "</drake:hunt_crossley_dissipation><drake:relaxation_time>0.002"
+        f"</drake:relaxation_time><drake:mu_static>{friction}</drake:mu_static>"
+        f"<drake:mu_dynamic>{friction}</drake:mu_dynamic></drake:proximity_properties>"
+    )
+    collisions = []
+    for k, (vertices, faces) in enumerate(pieces):
+        piece = trimesh.Trimesh(vertices, faces, process=False)
+        piece.export(str(building / f"piece_{k}.obj"))
+        collisions.append(
+            f"""      <collision name="piece_{k}">
+        <geometry><mesh><uri>piece_{k}.obj</uri><drake:declare_convex/></mesh></geometry>
+        {proximity}
+      </collision>"""
         )
-        text = f"""<?xml version="1.0"?>
-<!-- Generated by drake_grasp.load_object from {stem}: convex hull collision. -->
+    newline = "\n"
+    text = f"""<?xml version="1.0"?>
+<!-- Generated by drake_grasp.load_object from {stem}: {len(pieces)} convex collision piece(s). -->
 <sdf version="1.9">
   <model name="{body}">
     <link name="{body}">
@@ -232,16 +262,15 @@ def _write_mesh_model(stem: str, shape, mass: float, inertia: np.ndarray, fricti
         <mass>{mass!r}</mass>
         <inertia><ixx>{ixx!r}</ixx><iyy>{iyy!r}</iyy><izz>{izz!r}</izz><ixy>{ixy!r}</ixy><ixz>{ixz!r}</ixz><iyz>{iyz!r}</iyz></inertia>
       </inertial>
-      <visual name="visual"><geometry><mesh><uri>hull.obj</uri></mesh></geometry></visual>
-      <collision name="hull">
-        <geometry><mesh><uri>hull.obj</uri><drake:declare_convex/></mesh></geometry>
-        {proximity}
-      </collision>
+      <visual name="visual"><geometry><mesh><uri>mesh.obj</uri></mesh></geometry></visual>
+{newline.join(collisions)}
     </link>
   </model>
 </sdf>
 """
-        partial = sdf.with_suffix(".tmp")
-        partial.write_text(text)
-        partial.replace(sdf)
+    (building / sdf.name).write_text(text)
+    try:
+        building.rename(folder)
+    except OSError:  # another process finished the same model first: keep its copy
+        shutil.rmtree(building, ignore_errors=True)
     return "file://" + str(sdf.resolve())

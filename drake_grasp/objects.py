@@ -17,15 +17,17 @@ Sources:
 
 * the registered names ``"cube"`` (the thesis cube, edge 0.05 m, 2.0 kg, mu 0.33) and
   ``"hexagonal_prism"`` (Fig. 6.1, 1.0 kg, mu 0.33);
-* an SDF file or a ``package://`` URL of one (e.g. Drake's YCB objects,
+* an SDF or URDF file or a ``package://`` URL of one (e.g. Drake's YCB objects,
   ``package://drake_models/ycb/006_mustard_bottle.sdf``): mass, centre of mass and friction
   from the file (mu :data:`DEFAULT_FRICTION` when it declares none, ``friction_source`` says
   so), the shape from its visual mesh (the real surface; the collision proxy otherwise), the
   simulation loads the file itself (its own collision geometry);
 * a mesh file (OBJ, STL, PLY, glTF/GLB): needs ``mass`` (or ``density``); O is the mesh frame
   shifted to its centre of mass; inertia from the mesh when it is watertight, else from its
-  convex hull (``mass_properties_from``); the simulation gets a generated SDF whose collision
-  geometry is the mesh's convex hull (point contact).
+  convex hull (``mass_properties_from``); the simulation gets a generated SDF whose visual is
+  the mesh and whose collision geometry is its convex hull or, for a non-convex mesh, a convex
+  decomposition (CoACD; ``collision_from``, :mod:`drake_grasp.geometry.decomposition`), point
+  contact.
 
 Rest pose of a file's object (the registered ones carry their own): on a face of its bounding
 box, the lowest that stands at least 4 cm tall among those whose thinner horizontal side fits
@@ -101,14 +103,17 @@ def load_object(
     torsional_friction: float | None = None,
     scale: float = 1.0,
     density: float | None = None,
+    collision: str = "auto",
 ) -> GraspObject:
     """The :class:`GraspObject` named by ``source``, with optional overrides.
 
-    ``source``: a registered name (:data:`REGISTERED`), an SDF file or ``package://`` URL, a
+    ``source``: a registered name (:data:`REGISTERED`), an SDF or URDF file or ``package://`` URL, a
     mesh file (module docstring) or a GraspObject (returned with the overrides applied). Mass
     and friction come from the model file; ``mass``, ``friction`` and ``torsional_friction``
     override them for everything downstream. ``scale`` multiplies a mesh file's coordinates
-    (for files not in metres); ``density`` [kg/m^3] gives a bare mesh its mass.
+    (for files not in metres); ``density`` [kg/m^3] gives a bare mesh its mass; ``collision``
+    ("auto", "hull" or "decomposition") how a bare mesh collides in the simulation
+    (:mod:`drake_grasp.geometry.decomposition`; the result's ``collision_from`` says which).
     """
     if isinstance(source, GraspObject):
         base = source
@@ -118,14 +123,18 @@ def load_object(
             density = as_positive_float(density, "density")
         # A bare mesh needs its mass (or density) to build its model; others take it after.
         needs_mass = Path(str(source)).suffix.lower() in MESH_SUFFIXES
-        base = _load_source(str(source), scale, mass if needs_mass else None, density)
+        base = _load_source(
+            str(source), scale, mass if needs_mass else None, density, str(collision)
+        )
     else:
         raise GraspInputError(f"unknown object {source!r}: give a name, a file or a URL")
     return base.with_overrides(mass=mass, friction=friction, torsional_friction=torsional_friction)
 
 
 @lru_cache(maxsize=32)
-def _load_source(text: str, scale: float, mass: float | None, density: float | None):
+def _load_source(
+    text: str, scale: float, mass: float | None, density: float | None, collision: str = "auto"
+):
     """The description of a registered name or file, built once per process (a mesh's
     spatial index and a generated model are not rebuilt for every trial)."""
     if text in REGISTERED:
@@ -135,19 +144,19 @@ def _load_source(text: str, scale: float, mass: float | None, density: float | N
     if not _looks_like_file(text):
         raise GraspInputError(
             f"unknown object {text!r}; registered objects are {sorted(REGISTERED)}, or give "
-            "an SDF or mesh file or a package:// URL"
+            "an SDF, URDF or mesh file or a package:// URL"
         )
     from drake_grasp.object_files import load_mesh_object, load_model_object
 
     suffix = Path(text).suffix.lower()
     if suffix in MESH_SUFFIXES:
-        return load_mesh_object(text, mass=mass, density=density, scale=scale)
-    if suffix == ".sdf":
+        return load_mesh_object(text, mass=mass, density=density, scale=scale, collision=collision)
+    if suffix in (".sdf", ".urdf"):
         if scale != 1.0:
             raise GraspInputError(f"scale applies to mesh files, not to {text!r}")
         return load_model_object(text)
     raise GraspInputError(
-        f"{text!r}: unknown object file type {suffix!r}; expected .sdf or a mesh "
+        f"{text!r}: unknown object file type {suffix!r}; expected .sdf, .urdf or a mesh "
         f"({', '.join(MESH_SUFFIXES)})"
     )
 

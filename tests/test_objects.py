@@ -237,3 +237,103 @@ def test_a_bare_mesh_holds_above_the_bound_and_drops_below(tmp_path):
     held = run_grasp_trial(GraspTrial(object=path, mass=0.3, squeeze_force=1.08 * bound))
     dropped = run_grasp_trial(GraspTrial(object=path, mass=0.3, squeeze_force=0.90 * bound))
     assert held.held and not dropped.held
+
+
+def _l_shape_file(tmp_path):
+    """An L-shaped block: a 0.06 m square with a 0.03 m square notch, 0.04 m tall."""
+    import trimesh
+
+    a, b, h = 0.06, 0.03, 0.04
+    outline = np.array([[0, 0], [a, 0], [a, b], [b, b], [b, a], [0, a]], dtype=float)
+    triangles = np.array([[0, 1, 2], [0, 2, 3], [0, 3, 5], [3, 4, 5]])
+    mesh = trimesh.creation.extrude_triangulation(outline, triangles, h)
+    path = tmp_path / "l_block.stl"
+    mesh.export(path)
+    return str(path), mesh
+
+
+def _signed_distance_in_simulation(model_url: str, p_WQ) -> float:
+    """Drake's own signed distance from Q to the simulated object (at X_WO = identity)."""
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+    from pydrake.systems.framework import DiagramBuilder
+
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.001)
+    Parser(plant).AddModels(url=model_url)
+    plant.Finalize()
+    diagram = builder.Build()
+    context = scene_graph.GetMyContextFromRoot(diagram.CreateDefaultContext())
+    query = scene_graph.get_query_output_port().Eval(context)
+    return min(d.distance for d in query.ComputeSignedDistanceToPoint(np.asarray(p_WQ), 1.0))
+
+
+def test_a_non_convex_mesh_collides_as_its_convex_decomposition(tmp_path):
+    """Q = (0.04, 0.04, 0.02) in the L's notch: 0.01 m from the L (its faces x = 0.03 and
+    y = 0.03), but 0.01 / sqrt(2) inside the convex hull (the face x + y = 0.09)."""
+    import trimesh
+
+    path, mesh = _l_shape_file(tmp_path)
+    p_OQ = np.array([0.04, 0.04, 0.02]) - mesh.center_mass  # O: the mesh frame at the COM
+    block = load_object(path, mass=0.3)
+    assert block.collision_from == "convex_decomposition"  # hull 1.17x the volume: "auto"
+    assert _signed_distance_in_simulation(block.model_url, p_OQ) == pytest.approx(0.01, abs=1e-3)
+    hull = load_object(path, mass=0.3, collision="hull")
+    assert hull.collision_from == "convex_hull"
+    assert _signed_distance_in_simulation(hull.model_url, p_OQ) == pytest.approx(
+        -0.01 / np.sqrt(2), abs=1e-9
+    )
+    # The visual is the real mesh, not the hull (the replay and figures show the object).
+    visual = read_sdf(block.model_url).link("l_block").visuals[0]
+    shown = trimesh.load(resolve_url(block.model_url).parent / visual.uri, force="mesh")
+    assert shown.volume == pytest.approx(mesh.volume, rel=1e-9)
+    with pytest.raises(GraspInputError, match="collision"):
+        load_object(path, mass=0.3, collision="voxels")
+
+
+def test_a_convex_mesh_keeps_its_hull(tmp_path):
+    block = load_object(_block(tmp_path), mass=0.3)
+    assert block.collision_from == "convex_hull"
+    assert len(read_sdf(block.model_url).link("block").collisions) == 1
+
+
+_URDF_BLOCK = """<?xml version="1.0"?>
+<robot name="urdf_block" xmlns:drake="http://drake.mit.edu">
+  <link name="block">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 1.5707963267948966"/>
+      <mass value="0.3"/>
+      <inertia ixx="{ixx!r}" iyy="{iyy!r}" izz="{izz!r}" ixy="0" ixz="0" iyz="0"/>
+    </inertial>
+    <collision name="box">
+      <geometry><box size="0.06 0.05 0.1"/></geometry>
+      <drake:proximity_properties>
+        <drake:mu_dynamic value="0.6"/><drake:mu_static value="0.6"/>
+        <drake:point_contact_stiffness value="200000"/>
+      </drake:proximity_properties>
+    </collision>
+  </link>
+</robot>
+"""
+
+
+@pytest.mark.slow
+def test_a_urdf_object_carries_its_facts_and_holds_above_the_bound(tmp_path):
+    """A URDF block (0.06 x 0.05 x 0.1 m, 0.3 kg, mu 0.6) whose inertia is given in a frame
+    yawed 90 degrees: in the link frame I_xx and I_yy swap. Bound m g / (2 mu) = 2.4525 N."""
+    from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
+
+    m = 0.3  # the yawed frame's x is the link's y (0.05 side), its y the link's -x (0.06)
+    ixx, iyy = m * (0.06**2 + 0.1**2) / 12, m * (0.05**2 + 0.1**2) / 12
+    izz = m * (0.06**2 + 0.05**2) / 12
+    path = tmp_path / "block.urdf"
+    path.write_text(_URDF_BLOCK.format(ixx=iyy, iyy=ixx, izz=izz))
+    block = load_object(str(path))
+    assert (block.mass, block.friction, block.body_name) == (0.3, 0.6, "block")
+    np.testing.assert_allclose(np.diag(block.inertia), [ixx, iyy, izz], rtol=1e-12)
+    np.testing.assert_allclose(np.ptp(block.shape.vertices, axis=0), [0.06, 0.05, 0.1])
+    bound = block.two_finger_bound()
+    assert bound == pytest.approx(0.3 * G / 1.2)
+    held = run_grasp_trial(GraspTrial(object=str(path), squeeze_force=1.08 * bound))
+    dropped = run_grasp_trial(GraspTrial(object=str(path), squeeze_force=0.90 * bound))
+    assert held.held and not dropped.held

@@ -1,0 +1,76 @@
+"""Collision geometry for a bare mesh: its convex hull, or convex pieces for a non-convex one.
+
+Drake's point contact and compliant hydroelastic contact take convex meshes
+(``<drake:declare_convex/>``); a non-convex object is simulated as a union of convex pieces, as
+Drake users do with CoACD (Wei et al. 2022, "Approximate convex decomposition for 3D meshes
+with collision-aware concavity and tree search"; `pip install coacd`). :func:`collision_pieces`
+chooses:
+
+* ``"hull"``: one piece, the convex hull (a convex mesh, or a non-watertight one whose volume
+  is unknown);
+* ``"decomposition"``: CoACD's pieces (concavity threshold :data:`CONCAVITY_THRESHOLD` of the
+  mesh's size, seed 0, so the pieces are the same on every machine);
+* ``"auto"`` (the default of :func:`drake_grasp.load_object`): the decomposition when the mesh
+  is watertight and its hull is more than :data:`CONVEX_VOLUME_RATIO` times its volume, else
+  the hull.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from drake_grasp.errors import GraspInputError
+
+#: Hull volume / mesh volume above which "auto" decomposes (a 2 % larger hull: not convex).
+CONVEX_VOLUME_RATIO = 1.02
+#: CoACD's concavity threshold (its default): a piece's surface may be this far (relative to
+#: the mesh's size) from the mesh's.
+CONCAVITY_THRESHOLD = 0.05
+#: Collision modes :func:`collision_pieces` accepts.
+COLLISION_MODES = ("auto", "hull", "decomposition")
+
+
+def collision_pieces(
+    vertices: np.ndarray, faces: np.ndarray, mode: str = "auto"
+) -> tuple[list[tuple[np.ndarray, np.ndarray]], str]:
+    """The convex pieces ``[(vertices, faces), ...]`` that stand for the mesh in contact, and
+    which rule made them (``"convex_hull"`` or ``"convex_decomposition"``)."""
+    import trimesh
+
+    if mode not in COLLISION_MODES:
+        raise GraspInputError(f"collision {mode!r}: expected one of {list(COLLISION_MODES)}")
+    mesh = trimesh.Trimesh(np.asarray(vertices, float), np.asarray(faces), process=False)
+    hull = mesh.convex_hull
+    if mode == "auto":
+        closed = mesh.is_watertight and mesh.is_winding_consistent and abs(mesh.volume) > 0.0
+        concave = closed and hull.volume > CONVEX_VOLUME_RATIO * abs(mesh.volume)
+        mode = "decomposition" if concave else "hull"
+    if mode == "hull":
+        return [(np.asarray(hull.vertices), np.asarray(hull.faces))], "convex_hull"
+    return _coacd_pieces(mesh), "convex_decomposition"
+
+
+def _coacd_pieces(mesh) -> list[tuple[np.ndarray, np.ndarray]]:
+    try:
+        import coacd
+    except ImportError as exc:  # pinned in pyproject.toml; a broken install is named
+        raise GraspInputError(f"convex decomposition needs the coacd package ({exc})") from exc
+    import trimesh
+
+    coacd.set_log_level("error")
+    parts = coacd.run_coacd(
+        coacd.Mesh(np.asarray(mesh.vertices, float), np.asarray(mesh.faces, np.int32)),
+        threshold=CONCAVITY_THRESHOLD,
+        seed=0,
+    )
+    pieces = []
+    for vertices, _ in parts:  # each part's own hull: convex by construction
+        hull = trimesh.Trimesh(np.asarray(vertices, float)).convex_hull
+        if hull.volume > 0.0:
+            pieces.append((np.asarray(hull.vertices), np.asarray(hull.faces)))
+    if not pieces:
+        raise GraspInputError("convex decomposition returned no piece with volume")
+    return pieces
+
+
+__all__ = ["COLLISION_MODES", "CONCAVITY_THRESHOLD", "CONVEX_VOLUME_RATIO", "collision_pieces"]
