@@ -43,7 +43,7 @@ class GraspObject:
         rest_pose: X_WO at rest on the table, [x, y, z, roll, pitch, yaw] [m, rad].
         grasp_yaw: the palm yaw [rad], about W's z relative to the rest pose, of the default
             (centred) parallel-jaw grasp.
-        friction_source: ``"model"`` (the file declares mu) or ``"default"``.
+        friction_source: ``"model"`` (the file declares mu), ``"default"`` or ``"override"``.
         mass_properties_from: ``"model"``, ``"mesh"`` or ``"convex_hull"``.
         inertia: I_O about the centre of mass [kg m^2] when the object came from a file.
         collision_from: the simulated collision geometry: ``"model"`` (the file's own),
@@ -103,4 +103,6 @@ class GraspObject:
             )
             if value is not None
         }
+        if "friction" in changes:
+            changes["friction_source"] = "override"
         return replace(self, **changes) if changes else self

@@ -570,3 +570,16 @@ def test_centring_on_a_curved_surface_accepts_a_few_degrees():
     # The moved normals are within 5 degrees of the old ones (here: they become exactly
     # antipodal, the ellipsoid's normals on its y axis).
     np.testing.assert_allclose(m, [[0, 1, 0], [0, -1, 0]], atol=1e-9)
+
+
+def test_the_summary_states_the_runs_object_facts_not_the_thesis_cubes():
+    """The Table 4.1 caption and the object section read the run's description (mu 0.5 here),
+    not the thesis' mu = 0.33, gamma = 0.2."""
+    from drake_grasp import load_object
+
+    obj = load_object("cube", friction=0.5, torsional_friction=0.01)
+    table41 = pd.DataFrame({"cone": ["exact"], "edges": [0], "mean": [1.0]})
+    text = summary_markdown(pd.DataFrame({"status": ["ok"]}), table41, "run", obj)
+    assert "mu = 0.5, gamma = 0.01" in text and "mu = 0.33" not in text
+    assert f"m g / (2 mu) = {2.0 * 9.81 / 1.0:.4g} N" in text
+    assert "mu 0.5 (override)" in text and "collision geometry: model" in text

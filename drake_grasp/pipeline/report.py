@@ -181,7 +181,7 @@ def _force_only_notes(ok: pd.DataFrame) -> list[str]:
     if count:
         lines.append(
             f"Force only: {count} ok grasp(s) whose initial contacts admit no forces under the "
-            "soft-finger model (one contact per finger, gamma = 0.2 m)."
+            "soft-finger model (one contact per finger, the object's gamma)."
         )
     if "force_only_points_status" in ok.columns:
         count = _count_infeasible(ok, "force_only_points_status")
@@ -221,12 +221,33 @@ def _force_only_notes(ok: pd.DataFrame) -> list[str]:
     return [*(f"- {line}" for line in lines), ""] if lines else []
 
 
+def object_lines(grasp_object) -> list[str]:
+    """The run's object as the description says it (where each fact came from)."""
+    obj = grasp_object
+    return [
+        "## Object",
+        "",
+        f"- `{obj.name}` from `{obj.model_url}` (body `{obj.body_name}`)",
+        f"- mass {obj.mass:g} kg (mass properties from {obj.mass_properties_from}), "
+        f"mu {obj.friction:g} ({obj.friction_source}), gamma {obj.torsional_friction:g} m",
+        f"- simulated collision geometry: {obj.collision_from.replace('_', ' ')}",
+        f"- two-finger bound m g / (2 mu) = {obj.two_finger_bound():.4g} N",
+        "",
+    ]
+
+
 def summary_markdown(
-    results: pd.DataFrame, table41: pd.DataFrame | None = None, title: str = "drake-grasp run"
+    results: pd.DataFrame,
+    table41: pd.DataFrame | None = None,
+    title: str = "drake-grasp run",
+    grasp_object=None,
 ) -> str:
-    """``summary.md``: status counts, Table 4.1 and 5.1 analogues, Fig. 5.4 in numbers, the
-    before/after residuals and quality metrics, slip and timings."""
+    """``summary.md``: the object's facts (when ``grasp_object`` is given), status counts,
+    Table 4.1 and 5.1 analogues, Fig. 5.4 in numbers, the before/after residuals and quality
+    metrics, slip and timings."""
     lines = [f"# {title}", ""]
+    if grasp_object is not None:
+        lines += object_lines(grasp_object)
     total = len(results)
     statuses = results["status"].value_counts() if "status" in results.columns else {}
     n_ok = int(statuses.get("ok", 0)) if total else 0
@@ -236,11 +257,16 @@ def summary_markdown(
             lines.append(f"- {count} x `{status}`")
     lines.append("")
     if table41 is not None and len(table41):
+        facts = (
+            ""
+            if grasp_object is None
+            else f", mu = {grasp_object.friction:g}, gamma = {grasp_object.torsional_friction:g}"
+        )
         lines += [
             "## Normal force against pyramid edges s (Table 4.1 analogue)",
             "",
-            "Optimal normal force per finger [N] (thesis objective 4.14/4.15, soft fingers,"
-            " mu = 0.33, gamma = 0.2); the last row is the exact cone.",
+            "Optimal normal force per finger [N] (thesis objective 4.14/4.15, soft fingers"
+            f"{facts}); the last row is the exact cone.",
             "",
             markdown_table(table41.drop(columns=["edges"], errors="ignore")),
             "",
@@ -419,13 +445,17 @@ def write_figures(
 
 
 def write_report(
-    results: pd.DataFrame, out_dir, table41: pd.DataFrame | None = None, title="drake-grasp run"
+    results: pd.DataFrame,
+    out_dir,
+    table41: pd.DataFrame | None = None,
+    title="drake-grasp run",
+    grasp_object=None,
 ) -> dict[str, Path]:
     """Write ``summary.md`` and ``figures/*.png`` into ``out_dir``; return their paths."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     summary = out_dir / "summary.md"
-    summary.write_text(summary_markdown(results, table41, title=title) + "\n")
+    summary.write_text(summary_markdown(results, table41, title, grasp_object) + "\n")
     figures = write_figures(results, out_dir / "figures", table41)
     return {"summary": summary, **{p.stem: p for p in figures}}
 

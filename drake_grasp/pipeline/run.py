@@ -378,10 +378,13 @@ def write_outputs(
     (out / "config.txt").write_text(
         "\n".join(f"{k} = {v!r}" for k, v in asdict(config).items()) + "\n"
     )
+    grasp_object = config.grasp_object()
     if report == "summary":
-        (out / "summary.md").write_text(summary_markdown(frame, table41, title=title) + "\n")
+        (out / "summary.md").write_text(
+            summary_markdown(frame, table41, title, grasp_object) + "\n"
+        )
         return
-    write_report(frame, out, table41, title=title)
+    write_report(frame, out, table41, title, grasp_object)
     if replay_dir is not None:
         _write_replay_index(out, replay_dir)
 
