@@ -1,0 +1,347 @@
+"""Allegro grasp trials: IK pre-grasp, close onto the contacts, apply the fingertip forces,
+lift, hold (docs/allegro.md).
+
+:func:`run_allegro_trial` takes an :class:`AllegroTrial` (the object, the contact fingers,
+the contact targets p_OC_i in the object frame O, and either given per-finger forces or the
+force optimiser's) and returns an :class:`AllegroTrialResult` whose fields mean what
+:class:`drake_grasp.sim.trial.TrialResult`'s of the same name mean.
+
+Phases (times in seconds of simulated time):
+
+1. ``settle``: the hand stands in its pre-grasp configuration (fingertip spheres
+   ``pregrasp_clearance`` outside the contacts along the normals, collision-free by at least
+   2 mm: IK with a minimum-distance constraint) while the object settles on the table.
+2. ``close``: the posture target moves (cubic) to the contact configuration (finger-only IK,
+   palm fixed: every sphere touching its contact point).
+3. ``squeeze``: the fingertip forces ramp from 0 to the command f_i (in W, the forces the
+   fingers apply to the object at rest).
+4. ``lift``: the palm rises ``lift_height`` (cubic, ``lift_duration``); ``hold``: it stays.
+
+Forces. ``force_mode="optimized"``: the force optimiser (point contact with friction, exact
+Lorentz cones, objective "l2") for the object's weight wrench ``G f = -w``, planned with the
+friction reduced to mu / (1 + margin) so the command lies strictly inside the true cones (the
+optimum with mu itself lies on their boundary). ``force_mode="squeeze"``: the initial grasp,
+normal forces only, in the internal-force pattern closest to equal forces (the projection of
+(1, ..., 1) on the null space of the normal forces' grasp matrix) scaled so that the largest
+is ``squeeze_force``; the weight is then carried by friction the fingertip impedance calls
+up. ``force_scale`` multiplies either command (the bracket: too little force drops).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+from pydrake.trajectories import PiecewisePolynomial
+
+from drake_grasp._validation import as_finite_array, as_nonnegative_float, as_positive_float, choose
+from drake_grasp.errors import GraspInputError
+from drake_grasp.mechanics.contact import Contact, ContactModel
+from drake_grasp.mechanics.grasp import Grasp
+from drake_grasp.sim.allegro_scene import DEFAULT_FINGERS, build_allegro_scene
+from drake_grasp.sim.fingertip_ik import (
+    contact_sphere_targets,
+    nominal_hand_posture,
+    palm_transform,
+    solve_fingertip_ik,
+    top_grasp_palm_guess,
+)
+
+
+@dataclass
+class AllegroTrial:
+    """One Allegro trial. ``contact_positions`` p_OC_i (n x 3, in O, one per finger of
+    ``fingers``, thumb first by default); ``contact_normals`` the object's outward normals
+    there (default: the object shape's normals). ``contact_forces`` optional per-finger
+    components [f_n, f_t1, f_t2] in each contact's frame (drake_grasp.Contact) to apply as
+    they are; None computes them (``force_mode``)."""
+
+    object: str = "cube"
+    mass: float | None = None
+    friction: float | None = None
+    fingers: tuple = DEFAULT_FINGERS
+    contact_positions: list | None = None
+    contact_normals: list | None = None
+    contact_forces: list | None = None
+    force_mode: str = "optimized"
+    margin: float = 0.15
+    squeeze_force: float = 8.0
+    force_scale: float = 1.0
+    pregrasp_clearance: float = 0.01
+    ik_tolerance: float = 1e-3
+    settle_duration: float = 0.1
+    close_duration: float = 0.4
+    squeeze_duration: float = 0.4
+    lift_height: float = 0.10
+    lift_duration: float = 1.5
+    hold_duration: float = 1.0
+    held_tolerance: float = 0.02
+    time_step: float = 1e-3
+    log_period: float = 0.02
+    controller_options: dict = field(default_factory=dict)
+
+    def grasp_object(self):
+        from drake_grasp.objects import load_object
+
+        return load_object(self.object, mass=self.mass, friction=self.friction)
+
+
+@dataclass
+class AllegroTrialResult:
+    """Outcome of :func:`run_allegro_trial` (names as in sim.trial.TrialResult).
+
+    ``normal_forces`` per finger (mean over the last 0.2 s, FingerContactSensor),
+    ``commanded_forces`` the commanded normal components, ``commanded_wrench_forces`` the
+    commanded f_i in W (n x 3); ``torque_limit_binding`` whether any joint torque was clipped
+    at its limit after the squeeze started, ``binding_joints`` which; ``ik_errors`` the
+    fingertip-centre errors [m] of the pre-grasp and contact IK."""
+
+    held: bool
+    slip: float
+    contacts: list
+    normal_forces: np.ndarray
+    commanded_forces: np.ndarray
+    commanded_wrench_forces: np.ndarray
+    torque_limit_binding: bool
+    binding_joints: list
+    real_time_rate: float
+    cpu_real_time_rate: float
+    wall_time_s: float
+    simulated_time_s: float
+    lift: float
+    status: str
+    logs: pd.DataFrame
+    ik_errors: dict = field(default_factory=dict)
+
+
+def allegro_contacts(grasp_object, positions, normals=None) -> list[Contact]:
+    """Point-with-friction contacts at ``positions`` (n x 3 in O), normals from the shape if
+    not given."""
+    p = as_finite_array(positions, "contact_positions")
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise GraspInputError(f"contact_positions must be n x 3, got shape {p.shape}")
+    n = grasp_object.shape.normal(p) if normals is None else normals
+    n = as_finite_array(n, "contact_normals", p.shape)
+    return [Contact(pi, ni, ContactModel.POINT_WITH_FRICTION) for pi, ni in zip(p, n)]
+
+
+def optimized_forces(grasp_object, contacts, margin: float = 0.15) -> np.ndarray:
+    """Per-contact components [f_n, f_t1, f_t2] (n x 3) for the weight wrench, planned with
+    mu / (1 + margin) (module docstring). Raises InfeasibleGraspError if none exist."""
+    from drake_grasp.force.optimizer import optimize_grasp_forces
+
+    mu = grasp_object.friction / (1.0 + as_nonnegative_float(margin, "margin"))
+    grasp = Grasp(contacts, mu, center_of_mass=grasp_object.center_of_mass)
+    solution = optimize_grasp_forces(grasp, grasp_object.weight_wrench(), objective="l2")
+    return np.array([np.asarray(f, dtype=float) for f in solution.forces])
+
+
+def squeeze_forces(grasp_object, contacts, squeeze_force: float) -> np.ndarray:
+    """Normal-only components (n x 3): the internal squeeze pattern closest to equal forces,
+    its largest force ``squeeze_force`` (GraspInputError if the contacts admit none)."""
+    grasp = Grasp(contacts, grasp_object.friction, center_of_mass=grasp_object.center_of_mass)
+    G_n = np.column_stack([c.wrench([1.0, 0.0, 0.0], grasp.center_of_mass) for c in contacts])
+    ones = np.ones(len(contacts))
+    pattern = ones - np.linalg.pinv(G_n) @ (G_n @ ones)
+    if np.any(pattern <= 1e-6 * np.abs(pattern).max(initial=1.0)) or np.allclose(pattern, 0):
+        raise GraspInputError(
+            f"the contacts admit no internal squeeze with every normal force > 0: {pattern}"
+        )
+    f_n = as_positive_float(squeeze_force, "squeeze_force") * pattern / pattern.max()
+    return np.column_stack([f_n, np.zeros((len(contacts), 2))])
+
+
+def _cubic(times, values):
+    return PiecewisePolynomial.CubicShapePreserving(
+        np.asarray(times, float), np.column_stack(values), zero_end_point_derivatives=True
+    )
+
+
+def run_allegro_trial(trial: AllegroTrial) -> AllegroTrialResult:
+    """Run one trial (module docstring); physics failures end it with a failure ``status``."""
+    wall_start = time.perf_counter()
+    choose(trial.force_mode, "force_mode", {"optimized", "squeeze"})
+    if trial.contact_positions is None:
+        raise GraspInputError("contact_positions is required (n x 3 in the object frame)")
+    grasp_object = trial.grasp_object()
+    contacts = allegro_contacts(grasp_object, trial.contact_positions, trial.contact_normals)
+    if len(contacts) != len(trial.fingers):
+        raise GraspInputError(
+            f"{len(contacts)} contact positions for {len(trial.fingers)} fingers {trial.fingers}"
+        )
+    if trial.contact_forces is not None:
+        components = as_finite_array(trial.contact_forces, "contact_forces", (len(contacts), 3))
+    elif trial.force_mode == "optimized":
+        components = optimized_forces(grasp_object, contacts, trial.margin)
+    else:
+        components = squeeze_forces(grasp_object, contacts, trial.squeeze_force)
+    components = components * as_nonnegative_float(trial.force_scale, "force_scale")
+
+    scene = build_allegro_scene(
+        grasp_object,
+        fingers=trial.fingers,
+        time_step=trial.time_step,
+        controller_options=trial.controller_options,
+    )
+    plant = scene.plant
+    from pydrake.systems.analysis import Simulator
+
+    simulator = Simulator(scene.diagram)
+    root = simulator.get_mutable_context()
+    scene.apply_parameters(root)
+    pctx = plant.GetMyMutableContextFromRoot(root)
+    X_WO = plant.EvalBodyPoseInWorld(pctx, scene.object_body)
+    R_WO = X_WO.rotation().matrix()
+    p_W = np.array([X_WO @ c.position for c in contacts])
+    n_W = np.array([R_WO @ c.normal for c in contacts])
+    f_W = np.array([R_WO @ (c.rotation @ f) for c, f in zip(contacts, components)])
+    radius = scene.fingers[0].tip_radius
+
+    thumb_first = p_W[0] if scene.fingers[0].name == "thumb" else p_W.mean(0)
+    axis = p_W[1:].mean(0) - thumb_first if len(p_W) > 1 else -n_W[0]
+    q = plant.GetPositions(pctx)
+    q[:6] = top_grasp_palm_guess(X_WO.translation(), axis)
+    q[scene.hand_q_indices] = nominal_hand_posture(scene.hand)
+    pre = solve_fingertip_ik(
+        scene,
+        root,
+        contact_sphere_targets(p_W, n_W, radius, trial.pregrasp_clearance),
+        q_guess=q,
+        tolerance=trial.ik_tolerance,
+        min_distance=0.002,
+    )
+    grasp = solve_fingertip_ik(
+        scene,
+        root,
+        contact_sphere_targets(p_W, n_W, radius),
+        q_guess=pre.q,
+        palm_positions=pre.q_palm,
+        tolerance=trial.ik_tolerance,
+    )
+    ik_errors = {"pregrasp": pre.tip_errors, "contact": grasp.tip_errors}
+    empty = np.full(len(contacts), np.nan)
+    if not (pre.success and grasp.success):
+        return AllegroTrialResult(
+            False, float("nan"), [], empty, empty, f_W, False, [], float("nan"),
+            float("nan"), time.perf_counter() - wall_start, 0.0, float("nan"),
+            f"ik failed: pregrasp {pre.tip_errors} contact {grasp.tip_errors} m",
+            pd.DataFrame(), ik_errors,
+        )  # fmt: skip
+
+    # Contact points fixed in the distal bodies: p_BC = X_WB(q_contact)^-1 (sphere centre - r n).
+    ik_ctx = plant.CreateDefaultContext()
+    plant.SetPositions(ik_ctx, grasp.q)
+    points_B = []
+    for finger, p, n in zip(scene.fingers, p_W, n_W):
+        X_WB = plant.EvalBodyPoseInWorld(ik_ctx, plant.GetBodyByName(finger.body))
+        points_B.append(X_WB.inverse() @ (p + 0.0 * n))
+    controller_ctx = scene.controller.GetMyMutableContextFromRoot(root)
+    scene.controller.set_contact_points(controller_ctx, points_B)
+
+    t_close = trial.settle_duration
+    t_squeeze = t_close + trial.close_duration
+    t_lift = t_squeeze + trial.squeeze_duration
+    t_hold = t_lift + trial.lift_duration
+    t_end = t_hold + trial.hold_duration
+    palm_up = pre.q_palm + np.array([0, 0, trial.lift_height, 0, 0, 0])
+    scene.palm_source.UpdateTrajectory(
+        _cubic([0.0, t_lift, t_hold, t_end], [pre.q_palm, pre.q_palm, palm_up, palm_up])
+    )
+    scene.posture_source.UpdateTrajectory(
+        _cubic(
+            [0.0, t_close, t_squeeze, t_end], [pre.q_hand, pre.q_hand, grasp.q_hand, grasp.q_hand]
+        )
+    )
+    f_flat = f_W.reshape(-1)
+    zero = np.zeros_like(f_flat)
+    scene.force_source.UpdateTrajectory(
+        PiecewisePolynomial.FirstOrderHold(
+            [0.0, t_squeeze, t_squeeze + 0.5 * trial.squeeze_duration, t_end],
+            np.column_stack([zero, zero, f_flat, f_flat]),
+        )
+    )
+    plant.SetPositions(pctx, pre.q)
+
+    return _simulate(trial, scene, simulator, root, contacts, f_W, components, ik_errors,
+                     (t_close, t_squeeze, t_lift, t_hold, t_end), wall_start)  # fmt: skip
+
+
+def _simulate(
+    trial, scene, simulator, root, contacts, f_W, components, ik_errors, times, wall_start
+):
+    plant, hand = scene.plant, scene.hand
+    pctx = plant.GetMyMutableContextFromRoot(root)
+    sensor_ctx = scene.sensor.GetMyContextFromRoot(root)
+    controller_ctx = scene.controller.GetMyContextFromRoot(root)
+    forces_port = scene.sensor.GetOutputPort("finger_normal_forces")
+    binding_port = scene.controller.GetOutputPort("torque_limit_binding")
+    t_close, t_squeeze, t_lift, t_hold, t_end = times
+    z0 = float(plant.EvalBodyPoseInWorld(pctx, scene.object_body).translation()[2])
+    rows, binding = [], np.zeros(len(hand.joint_names), dtype=bool)
+    status, sim_wall, sim_cpu, hold_start, hold_end, contacts_out = "ok", 0.0, 0.0, None, None, []
+
+    def p_MO():
+        q_palm = plant.GetPositions(pctx)[:6]
+        X_WO = plant.EvalBodyPoseInWorld(pctx, scene.object_body)
+        return palm_transform(q_palm).inverse() @ X_WO.translation()
+
+    simulator.Initialize()
+    t = 0.0
+    try:
+        while t < t_end - 1e-9:
+            t_next = min(t + trial.log_period, t_end)
+            wall, cpu = time.perf_counter(), time.process_time()
+            simulator.AdvanceTo(t_next)
+            sim_wall += time.perf_counter() - wall
+            sim_cpu += time.process_time() - cpu
+            t = t_next
+            state = plant.GetPositionsAndVelocities(pctx)
+            if not np.all(np.isfinite(state)):
+                raise RuntimeError(f"diverged: non-finite state at t={t:.3f} s")
+            forces = np.asarray(forces_port.Eval(sensor_ctx), dtype=float)
+            if t > t_squeeze:
+                binding |= np.asarray(binding_port.Eval(controller_ctx)) > 0.5
+            phase = ("settle", "close", "squeeze", "lift", "hold")[
+                int(np.searchsorted([t_close, t_squeeze, t_lift, t_hold], t - 1e-9))
+            ]
+            z = float(plant.EvalBodyPoseInWorld(pctx, scene.object_body).translation()[2])
+            rows.append({"time": t, "phase": phase, "object_z": z,
+                         **{f"normal_force_{i}": f for i, f in enumerate(forces)}})  # fmt: skip
+            if abs(t - t_lift) < 1e-9:
+                contacts_out = list(scene.sensor.GetOutputPort("finger_contacts").Eval(sensor_ctx))
+            if abs(t - t_hold) < 1e-9:
+                hold_start = p_MO()
+    except RuntimeError as exc:
+        status = f"simulator error at t={t:.3f} s: {exc}"
+    hold_end = p_MO() if status == "ok" else None
+    logs = pd.DataFrame(rows)
+    n = len(contacts)
+    cols = [f"normal_force_{i}" for i in range(n)]
+    normal = (logs[logs["time"] >= t - 0.2 + 1e-9][cols].mean().to_numpy() if len(logs)
+              else np.full(n, np.nan))  # fmt: skip
+    lift = float(logs["object_z"].iloc[-1] - z0) if len(logs) else float("nan")
+    held = bool(
+        status == "ok" and np.all(normal > 0.1) and lift >= trial.lift_height - trial.held_tolerance
+    )
+    slip = (float(np.linalg.norm(hold_end - hold_start))
+            if held and hold_start is not None else float("inf"))  # fmt: skip
+    return AllegroTrialResult(
+        held=held,
+        slip=slip,
+        contacts=contacts_out,
+        normal_forces=normal,
+        commanded_forces=components[:, 0].copy(),
+        commanded_wrench_forces=f_W,
+        torque_limit_binding=bool(binding.any()),
+        binding_joints=[name for name, b in zip(hand.joint_names, binding) if b],
+        real_time_rate=t / sim_wall if sim_wall > 0 else float("nan"),
+        cpu_real_time_rate=t / sim_cpu if sim_cpu > 0 else float("nan"),
+        wall_time_s=time.perf_counter() - wall_start,
+        simulated_time_s=t,
+        lift=lift,
+        status=status,
+        logs=logs,
+        ik_errors=ik_errors,
+    )
