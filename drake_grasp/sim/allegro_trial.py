@@ -10,7 +10,7 @@ Phases (times in seconds of simulated time):
 
 1. ``settle``: the hand stands in its pre-grasp configuration (fingertip spheres
    ``pregrasp_clearance`` outside the contacts along the normals, collision-free by at least
-   2 mm: IK with a minimum-distance constraint) while the object settles on the table.
+   1 mm: IK with a minimum-distance constraint) while the object settles on the table.
 2. ``close``: the posture target moves (cubic) to the contact configuration (finger-only IK,
    palm fixed: every sphere touching its contact point).
 3. ``squeeze``: the fingertip forces ramp from 0 to the command f_i (in W, the forces the
@@ -49,6 +49,9 @@ from drake_grasp.sim.fingertip_ik import (
     top_grasp_palm_guess,
 )
 
+#: Collision margin of the pre-grasp IK [m]: every unfiltered pair at least this far apart.
+PREGRASP_MIN_DISTANCE = 0.001
+
 
 @dataclass
 class AllegroTrial:
@@ -69,6 +72,10 @@ class AllegroTrial:
     margin: float = 0.15
     squeeze_force: float = 8.0
     force_scale: float = 1.0
+    #: Force along -n during the closing [N], so that every fingertip touches.
+    touch_force: float = 0.5
+    #: Re-optimise the forces with the contacts measured at the end of the closing.
+    replan: bool = True
     pregrasp_clearance: float = 0.01
     ik_tolerance: float = 1e-3
     settle_duration: float = 0.1
@@ -114,6 +121,7 @@ class AllegroTrialResult:
     status: str
     logs: pd.DataFrame
     ik_errors: dict = field(default_factory=dict)
+    replanned: bool = False
 
 
 def allegro_contacts(grasp_object, positions, normals=None) -> list[Contact]:
@@ -125,6 +133,32 @@ def allegro_contacts(grasp_object, positions, normals=None) -> list[Contact]:
     n = grasp_object.shape.normal(p) if normals is None else normals
     n = as_finite_array(n, "contact_normals", p.shape)
     return [Contact(pi, ni, ContactModel.POINT_WITH_FRICTION) for pi, ni in zip(p, n)]
+
+
+def pinch_contact_positions(grasp_object, spread: float = 0.012, angles: int = 12) -> np.ndarray:
+    """A stand-in three-contact pinch (3 x 3 in O, thumb first): the horizontal direction d
+    (in W at rest) across which the object is thinnest through its centre of mass (``angles``
+    candidates over 180 degrees, the first of equals from d = -y_W); the thumb where the ray
+    from the centre of mass along d leaves the object, the two fingers where the rays from it
+    +- ``spread`` along the horizontal a = z_W x d leave along -d."""
+    from drake_grasp.geometry.rays import exit_distance
+
+    shape, com = grasp_object.shape, np.asarray(grasp_object.center_of_mass, dtype=float)
+    R_OW = grasp_object.rest_rotation.T
+    best = None
+    for k in range(angles):
+        phi = -0.5 * np.pi + np.pi * k / angles
+        d_W = np.array([np.cos(phi), np.sin(phi), 0.0])
+        width = exit_distance(shape, com, R_OW @ d_W) + exit_distance(shape, com, -R_OW @ d_W)
+        if best is None or width < best[0] - 1e-9:
+            best = (width, d_W)
+    d_W = best[1]
+    a_W = np.cross([0.0, 0.0, 1.0], d_W)
+    d, a = R_OW @ d_W, R_OW @ a_W
+    spread = as_positive_float(spread, "spread")
+    thumb = com + exit_distance(shape, com, d) * d
+    fingers = [c + exit_distance(shape, c, -d) * -d for c in (com - spread * a, com + spread * a)]
+    return np.array([thumb, *fingers])
 
 
 def optimized_forces(grasp_object, contacts, margin: float = 0.15) -> np.ndarray:
@@ -139,18 +173,37 @@ def optimized_forces(grasp_object, contacts, margin: float = 0.15) -> np.ndarray
 
 
 def squeeze_forces(grasp_object, contacts, squeeze_force: float) -> np.ndarray:
-    """Normal-only components (n x 3): the internal squeeze pattern closest to equal forces,
-    its largest force ``squeeze_force`` (GraspInputError if the contacts admit none)."""
-    grasp = Grasp(contacts, grasp_object.friction, center_of_mass=grasp_object.center_of_mass)
-    G_n = np.column_stack([c.wrench([1.0, 0.0, 0.0], grasp.center_of_mass) for c in contacts])
-    ones = np.ones(len(contacts))
-    pattern = ones - np.linalg.pinv(G_n) @ (G_n @ ones)
-    if np.any(pattern <= 1e-6 * np.abs(pattern).max(initial=1.0)) or np.allclose(pattern, 0):
-        raise GraspInputError(
-            f"the contacts admit no internal squeeze with every normal force > 0: {pattern}"
-        )
+    """Normal-only components (n x 3) of the initial squeeze, for a thumb (contact 0) opposed
+    by the other fingers: equal finger forces lambda_f, the thumb's lambda_t balancing them
+    along the grip axis u (thumb contact to the fingers' centroid),
+    lambda_t |n_0 . u| = lambda_f sum_i |n_i . u| (for a thumb against two fingers on parallel
+    faces the exact internal force (1, 1/2, 1/2)); scaled so that the largest force is
+    ``squeeze_force``. GraspInputError unless every normal has a component along u."""
+    del grasp_object  # the pattern depends on the contacts only
+    p = np.array([c.position for c in contacts])
+    normals = np.array([c.normal for c in contacts])
+    u = p[1:].mean(axis=0) - p[0]
+    u /= max(np.linalg.norm(u), 1e-300)
+    along = np.abs(normals @ u)
+    if len(contacts) < 2 or np.any(along < 0.1):
+        raise GraspInputError(f"the contact normals do not oppose along the grip axis: {along}")
+    pattern = np.ones(len(contacts))
+    pattern[0] = along[1:].sum() / along[0]
     f_n = as_positive_float(squeeze_force, "squeeze_force") * pattern / pattern.max()
     return np.column_stack([f_n, np.zeros((len(contacts), 2))])
+
+
+def _set_forces(scene, touch, command, times) -> None:
+    """Forces: 0 until t_close, ramp to ``touch`` (W) by t_squeeze, ramp to ``command`` over
+    half the squeeze, then held."""
+    t_close, t_squeeze, squeeze_duration, t_end = times
+    zero = np.zeros_like(command)
+    scene.force_source.UpdateTrajectory(
+        PiecewisePolynomial.FirstOrderHold(
+            [0.0, t_close, t_squeeze, t_squeeze + 0.5 * squeeze_duration, t_end],
+            np.column_stack([zero, zero, touch, command, command]),
+        )
+    )
 
 
 def _cubic(times, values):
@@ -204,13 +257,17 @@ def run_allegro_trial(trial: AllegroTrial) -> AllegroTrialResult:
     q = plant.GetPositions(pctx)
     q[:6] = top_grasp_palm_guess(X_WO.translation(), axis)
     q[scene.hand_q_indices] = nominal_hand_posture(scene.hand)
+    pre_targets = contact_sphere_targets(p_W, n_W, radius, trial.pregrasp_clearance)
+    # Two stages: reach the targets, then from there add the collision constraint (SNOPT
+    # fails more often with the non-smooth distance constraint from the heuristic guess).
+    reach = solve_fingertip_ik(scene, root, pre_targets, q_guess=q, tolerance=trial.ik_tolerance)
     pre = solve_fingertip_ik(
         scene,
         root,
-        contact_sphere_targets(p_W, n_W, radius, trial.pregrasp_clearance),
-        q_guess=q,
+        pre_targets,
+        q_guess=reach.q,
         tolerance=trial.ik_tolerance,
-        min_distance=0.002,
+        min_distance=PREGRASP_MIN_DISTANCE,
     )
     grasp = solve_fingertip_ik(
         scene,
@@ -254,22 +311,32 @@ def run_allegro_trial(trial: AllegroTrial) -> AllegroTrialResult:
             [0.0, t_close, t_squeeze, t_end], [pre.q_hand, pre.q_hand, grasp.q_hand, grasp.q_hand]
         )
     )
-    f_flat = f_W.reshape(-1)
-    zero = np.zeros_like(f_flat)
-    scene.force_source.UpdateTrajectory(
-        PiecewisePolynomial.FirstOrderHold(
-            [0.0, t_squeeze, t_squeeze + 0.5 * trial.squeeze_duration, t_end],
-            np.column_stack([zero, zero, f_flat, f_flat]),
-        )
-    )
+    touch = (-trial.touch_force * n_W).reshape(-1)
+    _set_forces(scene, touch, f_W.reshape(-1), (t_close, t_squeeze, trial.squeeze_duration, t_end))
     plant.SetPositions(pctx, pre.q)
 
+    replan = None
+    if trial.force_mode == "optimized" and trial.contact_forces is None and trial.replan:
+
+        def replan(readings, f_old, components_old):
+            """Re-optimise with the measured contacts (positions, normals in O) once every
+            finger touches; keep the planned forces otherwise."""
+            if not all(r.in_contact for r in readings):
+                return f_old, components_old, False
+            measured = [r.to_contact(ContactModel.POINT_WITH_FRICTION) for r in readings]
+            new = optimized_forces(grasp_object, measured, trial.margin) * trial.force_scale
+            X = plant.EvalBodyPoseInWorld(pctx, scene.object_body).rotation().matrix()
+            f_new = np.array([X @ (c.rotation @ f) for c, f in zip(measured, new)])
+            _set_forces(scene, touch, f_new.reshape(-1),
+                        (t_close, t_squeeze, trial.squeeze_duration, t_end))  # fmt: skip
+            return f_new, new, True
+
     return _simulate(trial, scene, simulator, root, contacts, f_W, components, ik_errors,
-                     (t_close, t_squeeze, t_lift, t_hold, t_end), wall_start)  # fmt: skip
+                     (t_close, t_squeeze, t_lift, t_hold, t_end), wall_start, replan)  # fmt: skip
 
 
 def _simulate(
-    trial, scene, simulator, root, contacts, f_W, components, ik_errors, times, wall_start
+    trial, scene, simulator, root, contacts, f_W, components, ik_errors, times, wall_start, replan
 ):
     plant, hand = scene.plant, scene.hand
     pctx = plant.GetMyMutableContextFromRoot(root)
@@ -281,6 +348,7 @@ def _simulate(
     z0 = float(plant.EvalBodyPoseInWorld(pctx, scene.object_body).translation()[2])
     rows, binding = [], np.zeros(len(hand.joint_names), dtype=bool)
     status, sim_wall, sim_cpu, hold_start, hold_end, contacts_out = "ok", 0.0, 0.0, None, None, []
+    replanned = False
 
     def p_MO():
         q_palm = plant.GetPositions(pctx)[:6]
@@ -309,6 +377,10 @@ def _simulate(
             z = float(plant.EvalBodyPoseInWorld(pctx, scene.object_body).translation()[2])
             rows.append({"time": t, "phase": phase, "object_z": z,
                          **{f"normal_force_{i}": f for i, f in enumerate(forces)}})  # fmt: skip
+            if abs(t - t_squeeze) < 1e-9 and replan is not None:
+                f_W, components, replanned = replan(
+                    scene.sensor.GetOutputPort("finger_contacts").Eval(sensor_ctx), f_W, components
+                )
             if abs(t - t_lift) < 1e-9:
                 contacts_out = list(scene.sensor.GetOutputPort("finger_contacts").Eval(sensor_ctx))
             if abs(t - t_hold) < 1e-9:
@@ -344,4 +416,5 @@ def _simulate(
         status=status,
         logs=logs,
         ik_errors=ik_errors,
+        replanned=replanned,
     )

@@ -4,7 +4,7 @@ Given target positions p_WT_i for the fingertip sphere centres T_i of the contac
 :func:`solve_fingertip_ik` finds the palm joints (x, y, z, yaw, pitch, roll) and the 16 hand
 joints with
 
-    |p_WT_i(q) - p_WT_i,target| <= tolerance              (AddPointToPointDistanceConstraint)
+    |p_WT_i(q) - p_WT_i,target|_inf <= tolerance / (2 sqrt 3)      (AddPositionConstraint)
     q_lower <= q <= q_upper                                (the SDF's joint limits)
     signed distance >= min_distance for every unfiltered collision pair (optional; the
         object-table pair is filtered in the IK's own context, the hand's self-collisions are
@@ -14,7 +14,9 @@ joints with
 minimising |q_hand - q_nominal|^2 + w_palm |q_palm - q_palm,guess|^2 (a preferred posture:
 curled fingers, opposed thumb; the palm near the heuristic guess). A fixed palm
 (``palm_positions``) turns it into finger-only IK (the closing motion). Solved with Drake's
-default solver for the program (SNOPT in the pip wheels) from ``q_guess``.
+default solver for the program (SNOPT in the pip wheels) from ``q_guess``. (A box on the
+position, not AddPointToPointDistanceConstraint: that one bounds the squared distance, which
+SNOPT's 1e-6 feasibility tolerance lets reach 1 mm.)
 
 :func:`contact_sphere_targets` gives the sphere-centre targets of contacts: a sphere of
 radius r touching the surface at p with outward normal n has its centre at p + r n (plus a
@@ -43,7 +45,8 @@ NOMINAL_THUMB = (1.2, 0.5, 0.5, 0.4)
 @dataclass
 class FingertipIKResult:
     """An IK solution: full plant positions ``q``, palm (6,) and hand (16,) joints, the
-    fingertip-centre errors |p_WT_i - target_i| [m] per contact finger, and success."""
+    fingertip-centre errors |p_WT_i - target_i| [m] per contact finger, success (every error
+    within the tolerance), the solver's name and its own status."""
 
     q: np.ndarray
     q_palm: np.ndarray
@@ -51,6 +54,7 @@ class FingertipIKResult:
     tip_errors: np.ndarray
     success: bool
     solver: str
+    solver_success: bool = True
 
 
 def contact_sphere_targets(points_W, normals_W, radius: float, clearance: float = 0.0):
@@ -103,7 +107,8 @@ def solve_fingertip_ik(
     fingers' sphere centres at ``targets_W`` (n x 3, scene.fingers order). ``context`` is a
     root context of ``scene.diagram`` (its object pose is kept; it is not modified).
     ``q_guess`` is the full plant q to start from (default: the context's). The result says
-    whether the solver succeeded AND every tip is within ``tolerance``."""
+    whether every tip is within ``tolerance`` (measured by forward kinematics; the solver's
+    own status, which may report failure at a point within tolerance, is ``solver_success``)."""
     plant, fingers = scene.plant, scene.fingers
     targets = as_finite_array(targets_W, "targets_W", (len(fingers), 3))
     tol = as_positive_float(tolerance, "tolerance")
@@ -121,8 +126,9 @@ def solve_fingertip_ik(
     palm_q = np.arange(6)  # the carriage is added before the hand: its joints come first
     for finger, target in zip(fingers, targets):
         frame = plant.GetBodyByName(finger.body, scene.hand_instance).body_frame()
-        ik.AddPointToPointDistanceConstraint(
-            frame, np.asarray(finger.p_BT), plant.world_frame(), target, 0.0, 0.5 * tol
+        box = 0.5 * tol / np.sqrt(3.0)  # |error| <= tol / 2 inside the box
+        ik.AddPositionConstraint(
+            frame, np.asarray(finger.p_BT), plant.world_frame(), target - box, target + box
         )
     guess = q0.copy() if q_guess is None else as_finite_array(q_guess, "q_guess", q0.shape)
     if palm_positions is not None:
@@ -157,7 +163,8 @@ def solve_fingertip_ik(
         q_palm=q_sol[palm_q],
         q_hand=q_sol[hand_q],
         tip_errors=errors,
-        success=bool(result.is_success() and np.all(errors <= tol)),
+        success=bool(np.all(errors <= tol)),
+        solver_success=bool(result.is_success()),
         solver=result.get_solver_id().name(),
     )
 

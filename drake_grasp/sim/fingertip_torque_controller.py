@@ -7,6 +7,15 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 
+def _across(f) -> np.ndarray:
+    """I - u u^T with u = f / |f| (the identity for f = 0)."""
+    norm = float(np.linalg.norm(f))
+    if norm < 1e-9:
+        return np.eye(3)
+    u = f / norm
+    return np.eye(3) - np.outer(u, u)
+
+
 class FingertipTorqueController(LeafSystem):
     """Joint torques of a multi-finger hand that apply given fingertip forces.
 
@@ -29,12 +38,16 @@ class FingertipTorqueController(LeafSystem):
     by default the fingertip sphere centres). For every contact finger, with J_i = dp_WC_i/dv
     restricted to its four joints (``CalcJacobianTranslationalVelocity``)::
 
-        F_i   = f_i + K_c (p_WC_i(q_d) - p_WC_i(q)) - D_c J_i v_i        (fingertip impedance)
+        F_i   = f_i + P_i K_c (p_WC_i(q_d) - p_WC_i(q)) - D_c J_i v_i    (fingertip impedance)
         tau_i = J_i^T F_i + N_i (K_q (q_d,i - q_i) - D_q v_i),  N_i = I - J_i^T (J_i^T)^+
 
     (the posture term in the null space of J_i^T, as FRoGGeR's PickupController; p_WC_i(q_d)
-    uses the actual palm pose). A finger that makes no contact is a joint PD on q_d. Each
-    torque is clipped to the hand's limit |tau_j| <= tau_max,j (the SDF's effort);
+    uses the actual palm pose). P_i = I - u_i u_i^T, u_i = f_i / |f_i| (P_i = I when f_i = 0):
+    a hybrid force/position law, stiff only across the commanded force, so the force along
+    it is the commanded one (a posture a millimetre off the real surface does not change the
+    squeeze) while the impedance holds the fingertip against tangential drift. A finger that
+    makes no contact is a joint PD on q_d. Each torque is clipped to the hand's limit
+    |tau_j| <= tau_max,j (the SDF's effort);
     ``torque_limit_binding`` is 1 for a joint whose unclipped torque exceeded its limit, else
     0. ``actuation`` is in the plant's actuator order of the hand instance;
     ``fingertip_positions`` is p_WC_i(q) stacked (3 per contact finger).
@@ -119,7 +132,7 @@ class FingertipTorqueController(LeafSystem):
         posture = kq * (q_d - q) - dq * v
         tau[self._free_cols] = posture[self._free_cols]
         for cols, (J, p, p_d), f in zip(self._finger_cols, per_finger, forces):
-            F = f + kc * (p_d - p) - dc * (J @ v[cols])
+            F = f + _across(f) @ (kc * (p_d - p)) - dc * (J @ v[cols])
             N = np.eye(len(cols)) - J.T @ np.linalg.pinv(J.T)
             tau[cols] = J.T @ F + N @ posture[cols]
         return tau

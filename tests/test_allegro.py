@@ -1,0 +1,196 @@
+"""The Allegro hand: limits from the SDF, fingertip IK, the J^T f torque system, grasp trials."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from drake_grasp.errors import GraspInputError
+from drake_grasp.mechanics.wrenches import GRAVITY
+
+SOUP_CAN = "package://drake_models/ycb/005_tomato_soup_can.sdf"
+#: Thumb on the cube's -y face centre, index and middle on the +y face 12 mm either side.
+CUBE_PINCH = [[0.0, -0.025, 0.0], [-0.012, 0.025, 0.0], [0.012, 0.025, 0.0]]
+
+
+@pytest.fixture(scope="module")
+def hand():
+    import os
+
+    from drake_grasp.hands.allegro import AllegroHand
+
+    if not os.environ.get("DRAKE_MODELS_PATH"):
+        pytest.skip("no drake_models folder (set DRAKE_MODELS_PATH)")
+
+    return AllegroHand.from_model()
+
+
+@pytest.fixture(scope="module")
+def cube_scene(hand):
+    from drake_grasp.objects import load_object
+    from drake_grasp.sim.allegro_scene import build_allegro_scene
+
+    return build_allegro_scene(load_object("cube", mass=0.3), hand)
+
+
+def test_limits_and_tips_come_from_the_sdf(hand):
+    # The SDF: <effort>0.7</effort> on all 16 joints, 12 mm tip spheres 26.7 mm (fingers) and
+    # 42.3 mm (thumb) along the distal link's z, joint_12 limited to [0.263, 1.396].
+    assert len(hand.joint_names) == 16
+    assert np.all(hand.torque_limits == 0.7)
+    assert {f.tip_radius for f in hand.fingers} == {0.012}
+    assert hand.finger("index").p_BT == (0.0, 0.0, 0.0267)
+    assert hand.finger("thumb").p_BT == (0.0, 0.0, 0.0423)
+    k = hand.joint_names.index("joint_12")
+    assert (hand.lower[k], hand.upper[k]) == (0.263, 1.396)
+    with pytest.raises(GraspInputError, match="pinky"):
+        hand.select(["thumb", "pinky"])
+
+
+def _tip_positions(scene, plant_context):
+    plant = scene.plant
+    return np.array(
+        [
+            plant.CalcPointsPositions(
+                plant_context,
+                plant.GetBodyByName(f.body).body_frame(),
+                np.asarray(f.p_BT),
+                plant.world_frame(),
+            )[:, 0]
+            for f in scene.fingers
+        ]
+    )
+
+
+def test_fingertip_ik_reaches_a_reachable_configuration_within_1_mm(cube_scene):
+    from drake_grasp.sim.fingertip_ik import nominal_hand_posture, solve_fingertip_ik
+
+    scene = cube_scene
+    root = scene.diagram.CreateDefaultContext()
+    ctx = scene.plant.GetMyMutableContextFromRoot(root)
+    q_true = scene.plant.GetPositions(ctx)
+    q_true[:6] = [0.0, -0.14, 0.13, 1.5, 0.1, -0.05]
+    rng = np.random.default_rng(3)
+    nominal = nominal_hand_posture(scene.hand)
+    q_hand = np.clip(nominal + rng.uniform(-0.2, 0.2, 16), scene.hand.lower, scene.hand.upper)
+    q_true[scene.hand_q_indices] = q_hand
+    scene.plant.SetPositions(ctx, q_true)
+    targets = _tip_positions(scene, ctx)
+    guess = q_true.copy()
+    guess[:6] += [0.02, -0.02, 0.02, 0.1, 0.0, 0.0]
+    guess[scene.hand_q_indices] = nominal
+    result = solve_fingertip_ik(scene, root, targets, q_guess=guess, tolerance=1e-3)
+    assert result.success
+    check = scene.plant.CreateDefaultContext()
+    scene.plant.SetPositions(check, result.q)
+    errors = np.linalg.norm(_tip_positions(scene, check) - targets, axis=1)
+    assert np.all(errors <= 1e-3), errors
+    assert np.all(result.q_hand >= scene.hand.lower - 1e-9)
+    assert np.all(result.q_hand <= scene.hand.upper + 1e-9)
+
+
+def _controller_torques(scene, q, forces):
+    """(tau in hand joint order, binding) of the controller alone at q, v = 0, posture = q."""
+    controller = scene.controller
+    context = controller.CreateDefaultContext()
+    x = np.concatenate([q, np.zeros(scene.plant.num_velocities())])
+    controller.GetInputPort("state").FixValue(context, x)
+    controller.GetInputPort("posture").FixValue(context, q[scene.hand_q_indices])
+    controller.GetInputPort("fingertip_forces").FixValue(context, np.asarray(forces).reshape(-1))
+    u = controller.GetOutputPort("actuation").Eval(context)
+    binding = controller.GetOutputPort("torque_limit_binding").Eval(context)
+    plant, instance = scene.plant, scene.hand_instance
+    actuated = [
+        plant.get_joint_actuator(i).joint().name() for i in plant.GetJointActuatorIndices(instance)
+    ]
+    order = [actuated.index(n) for n in scene.hand.joint_names]
+    return np.asarray(u)[order], np.asarray(binding)
+
+
+def _numerical_jacobian_torques(scene, q, forces, h=1e-6):
+    """J^T f with J from central differences of the fingertip points over the hand joints."""
+    plant = scene.plant
+    ctx = plant.CreateDefaultContext()
+    tau = np.zeros(16)
+    for k, index in enumerate(scene.hand_q_indices):
+        tips = []
+        for sign in (1.0, -1.0):
+            qk = q.copy()
+            qk[index] += sign * h
+            plant.SetPositions(ctx, qk)
+            tips.append(_tip_positions(scene, ctx))
+        dp = (tips[0] - tips[1]) / (2 * h)  # (n_fingers, 3): column k of every J_i
+        tau[k] = float(np.sum(dp * np.asarray(forces)))
+    return tau
+
+
+def test_torque_system_alone_is_j_transpose_f_and_clips_at_the_limit(cube_scene):
+    scene = cube_scene
+    q = scene.plant.GetPositions(scene.plant.CreateDefaultContext())
+    q[:6] = [0.01, -0.12, 0.13, 1.4, 0.05, 0.1]
+    rng = np.random.default_rng(7)
+    q[scene.hand_q_indices] = rng.uniform(scene.hand.lower, scene.hand.upper)
+    forces = np.array([[0.5, -1.0, 0.8], [-0.7, 0.4, 1.1], [0.3, 0.9, -0.6]])  # W, N
+    tau, binding = _controller_torques(scene, q, forces)
+    expected = _numerical_jacobian_torques(scene, q, forces)
+    assert np.max(np.abs(expected)) < 0.7  # small forces: no clipping
+    np.testing.assert_allclose(tau, expected, atol=1e-7)
+    ring = [scene.hand.joint_names.index(j) for j in scene.hand.finger("ring").joints]
+    np.testing.assert_array_equal(tau[ring], 0.0)  # no contact, posture error 0
+    assert not binding.any()
+
+    big = 40.0 * forces
+    tau, binding = _controller_torques(scene, q, big)
+    expected = 40.0 * expected
+    over = np.abs(expected) > 0.7
+    assert over.any() and not over.all()
+    np.testing.assert_array_equal(binding > 0.5, over)
+    np.testing.assert_allclose(tau[over], 0.7 * np.sign(expected[over]), atol=1e-12)
+    np.testing.assert_allclose(tau[~over], expected[~over], atol=1e-6)
+
+
+def test_allegro_holds_the_cube_with_optimised_forces_and_drops_below_the_bound(hand):
+    from drake_grasp.sim.allegro_trial import AllegroTrial, run_allegro_trial
+
+    # Thumb against two fingers on parallel faces, weight through the centre: the thumb's
+    # friction carries m g / 2, so f_thumb >= m g / (2 mu) = 4.459 N (fingers half each).
+    bound = 0.3 * GRAVITY / (2 * 0.33)
+    trial = dict(object="cube", mass=0.3, contact_positions=CUBE_PINCH, margin=0.15)
+    optimised = run_allegro_trial(AllegroTrial(**trial))
+    assert optimised.status == "ok"
+    np.testing.assert_allclose(
+        optimised.commanded_forces, 1.15 * bound * np.array([1.0, 0.5, 0.5]), rtol=1e-3
+    )
+    assert optimised.held and optimised.slip < 1e-3 and optimised.lift > 0.08
+    assert not optimised.torque_limit_binding
+    np.testing.assert_allclose(optimised.normal_forces, optimised.commanded_forces, rtol=0.1)
+
+    squeeze = run_allegro_trial(AllegroTrial(**{**trial, "force_mode": "squeeze"}))
+    np.testing.assert_allclose(squeeze.commanded_forces, [8.0, 4.0, 4.0], rtol=1e-9)
+    assert squeeze.held
+    assert optimised.commanded_forces.sum() <= squeeze.commanded_forces.sum()
+
+    # 0.8 x (1.15 f*) = 0.92 of the bound: friction cannot carry the weight.
+    weak = run_allegro_trial(AllegroTrial(**trial, force_scale=0.8))
+    assert weak.commanded_forces[0] < bound
+    assert not weak.held
+
+
+def test_allegro_holds_the_soup_can(hand):
+    from drake_grasp.objects import load_object
+    from drake_grasp.sim.allegro_trial import (
+        AllegroTrial,
+        pinch_contact_positions,
+        run_allegro_trial,
+    )
+
+    can = load_object(SOUP_CAN)
+    positions = pinch_contact_positions(can).tolist()
+    result = run_allegro_trial(
+        AllegroTrial(object=SOUP_CAN, contact_positions=positions, margin=1.0)
+    )
+    assert result.status == "ok"
+    assert result.held and result.lift > 0.08, (result.lift, result.normal_forces)
+    assert not result.torque_limit_binding
+    # The can lies on its side; the thumb carries about half its weight by friction.
+    assert result.commanded_forces[0] >= can.mass * GRAVITY / (2 * can.friction)
