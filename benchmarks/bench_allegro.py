@@ -1,0 +1,109 @@
+"""The Allegro hand (issue 12, deliverables 2 and 5): per object, the initial squeeze and the
+optimised forces through close / lift / hold, and a bracket below the optimum.
+
+Objects: the thesis cube at 0.3 kg (mu 0.33) and the YCB tomato soup can (0.349 kg, mu 0.5,
+lying on its side), both pinched by thumb + index + middle at the stand-in contacts of
+:func:`drake_grasp.sim.allegro_trial.pinch_contact_positions`. For each: the initial squeeze
+(normal forces only, largest ``--squeeze`` N), the optimised forces (point contact with
+friction, planned with mu / (1 + margin)), and the optimised forces scaled by 0.8 (the
+bracket: below what friction needs). Columns: held, the sum of the commanded normal forces
+(before = squeeze, after = optimised) and their ratio, the measured normal forces, CPU
+seconds per grasp (IK + simulation, building the scene included) as a ratio to the
+parallel-jaw default trial measured in the same run, the simulation's real-time rate, and
+whether a joint torque limit (0.7 N m) bound.
+
+Usage: ``python benchmarks/bench_allegro.py [--no-write]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+import time
+
+from results_md import write_section
+
+SECTION = "## allegro"
+SOUP_CAN = "package://drake_models/ycb/005_tomato_soup_can.sdf"
+#: Planning margin per object: the cube's contacts are where the planner thinks they are;
+#: the can's visual mesh (the planner's shape) differs from its collision cylinder by about
+#: 7 degrees in the normals and the lying can rolls while the fingers close.
+OBJECTS = [("cube", 0.3, 0.15), (SOUP_CAN, None, 1.0)]
+
+
+def timed(trial):
+    from drake_grasp.sim.allegro_trial import run_allegro_trial
+
+    cpu = time.process_time()
+    result = run_allegro_trial(trial)
+    return result, time.process_time() - cpu
+
+
+def main() -> int:
+    from drake_grasp.objects import load_object
+    from drake_grasp.sim.allegro_trial import AllegroTrial, pinch_contact_positions
+    from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
+
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--squeeze", type=float, default=8.0)
+    parser.add_argument("--no-write", action="store_true")
+    args = parser.parse_args()
+    load = os.getloadavg()[0]
+    now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    cpu = time.process_time()
+    run_grasp_trial(GraspTrial())
+    base = time.process_time() - cpu
+
+    rows = []
+    for name, mass, margin in OBJECTS:
+        grasp_object = load_object(name, mass=mass)
+        positions = pinch_contact_positions(grasp_object).tolist()
+        common = dict(object=name, mass=mass, contact_positions=positions, margin=margin)
+        squeeze = dict(force_mode="squeeze", squeeze_force=args.squeeze)
+        runs = [
+            ("initial squeeze", AllegroTrial(**common, **squeeze)),
+            ("optimised", AllegroTrial(**common)),
+            ("optimised x 0.8", AllegroTrial(**common, force_scale=0.8)),
+        ]  # fmt: skip
+        results = [(label, *timed(trial)) for label, trial in runs]
+        squeeze_sum = results[0][1].commanded_forces.sum()
+        for label, result, seconds in results:
+            total = result.commanded_forces.sum()
+            rows.append(
+                f"| {grasp_object.name} | {label} | {'yes' if result.held else 'no'} | "
+                f"{total:.2f} | {total / squeeze_sum:.2f} | "
+                f"{' / '.join(f'{f:.2f}' for f in result.commanded_forces)} | "
+                f"{' / '.join(f'{f:.2f}' for f in result.normal_forces)} | "
+                f"{result.lift * 1e3:.1f} | {seconds:.2f} | {seconds / base:.2f} | "
+                f"{result.real_time_rate:.2f} | {'yes' if result.torque_limit_binding else 'no'} |"
+            )
+            print(rows[-1], flush=True)
+    text = "\n".join(
+        [
+            SECTION,
+            "",
+            f"Measured {now}, `python benchmarks/bench_allegro.py` (load average {load:.1f} on "
+            "2 shared cores). Thumb + index + middle pinch at the stand-in contacts, palm "
+            "down; close 0.4 s, squeeze 0.4 s, lift 0.1 m in 1.5 s, hold 1.0 s, SAP at 1 ms. "
+            "Forces are the commanded normal components [N] (thumb / index / middle); "
+            "'ratio' is the sum over the initial squeeze's sum; measured is the sensor's "
+            "mean over the last 0.2 s. CPU per grasp includes building the scene and both IK "
+            f"solves; the baseline is the parallel-jaw default trial, {base:.2f} s CPU in this "
+            "run. Planning margin: cube 0.15, soup can 1.0 (mu / 2; with 0.15 or 0.5 the can "
+            "drops, see docs/allegro.md).",
+            "",
+            "| object | forces | held | sum f_n [N] | ratio | commanded [N] | measured [N] | "
+            "lift [mm] | CPU [s] | CPU / parallel jaw | real-time rate | torque limit binds |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|",
+            *rows,
+        ]
+    )
+    if not args.no_write:
+        write_section(SECTION, text)
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
