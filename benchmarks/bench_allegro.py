@@ -5,8 +5,11 @@ Objects: the thesis cube at 0.3 kg (mu 0.33) and the YCB tomato soup can (0.349 
 lying on its side), both pinched by thumb + index + middle at the stand-in contacts of
 :func:`drake_grasp.sim.allegro_trial.pinch_contact_positions`. For each: the initial squeeze
 (normal forces only, largest ``--squeeze`` N), the optimised forces (point contact with
-friction, planned with mu / (1 + margin)), and the optimised forces scaled by 0.8 (the
-bracket: below what friction needs). Columns: held, the sum of the commanded normal forces
+friction, planned with mu / (1 + 0.15), re-planned from the contacts measured at the end of
+the closing), and the optimised forces scaled down (the
+bracket: scaled so that the thumb's force is 0.92 of f* = m g / (2 mu), the least with which
+its friction carries the half of the weight a thumb opposed to two fingers at the same height
+carries). Columns: held, the sum of the commanded normal forces
 (before = squeeze, after = optimised) and their ratio, the measured normal forces, CPU
 seconds per grasp (IK + simulation, building the scene included) as a ratio to the
 parallel-jaw default trial measured in the same run, the simulation's real-time rate, and
@@ -26,10 +29,9 @@ from results_md import write_section
 
 SECTION = "## allegro"
 SOUP_CAN = "package://drake_models/ycb/005_tomato_soup_can.sdf"
-#: Planning margin per object: the cube's contacts are where the planner thinks they are;
-#: the can's visual mesh (the planner's shape) differs from its collision cylinder by about
-#: 7 degrees in the normals and the lying can rolls while the fingers close.
-OBJECTS = [("cube", 0.3, 0.15), (SOUP_CAN, None, 1.0)]
+OBJECTS = [("cube", 0.3), (SOUP_CAN, None)]
+MARGIN = 0.15
+G = 9.81
 
 
 def timed(trial):
@@ -56,17 +58,23 @@ def main() -> int:
     base = time.process_time() - cpu
 
     rows = []
-    for name, mass, margin in OBJECTS:
+    for name, mass in OBJECTS:
         grasp_object = load_object(name, mass=mass)
+        bound = grasp_object.mass * G / (2 * grasp_object.friction)
         positions = pinch_contact_positions(grasp_object).tolist()
-        common = dict(object=name, mass=mass, contact_positions=positions, margin=margin)
+        common = dict(object=name, mass=mass, contact_positions=positions, margin=MARGIN)
         squeeze = dict(force_mode="squeeze", squeeze_force=args.squeeze)
-        runs = [
-            ("initial squeeze", AllegroTrial(**common, **squeeze)),
-            ("optimised", AllegroTrial(**common)),
-            ("optimised x 0.8", AllegroTrial(**common, force_scale=0.8)),
-        ]  # fmt: skip
-        results = [(label, *timed(trial)) for label, trial in runs]
+        results = [
+            ("initial squeeze", *timed(AllegroTrial(**common, **squeeze))),
+            ("optimised", *timed(AllegroTrial(**common))),
+        ]
+        scale = 0.92 * bound / results[1][1].commanded_forces[0]
+        results.append(
+            (
+                f"optimised x {scale:.2f} (thumb 0.92 f*)",
+                *timed(AllegroTrial(**common, force_scale=scale)),
+            )
+        )
         squeeze_sum = results[0][1].commanded_forces.sum()
         for label, result, seconds in results:
             total = result.commanded_forces.sum()
@@ -90,8 +98,9 @@ def main() -> int:
             "'ratio' is the sum over the initial squeeze's sum; measured is the sensor's "
             "mean over the last 0.2 s. CPU per grasp includes building the scene and both IK "
             f"solves; the baseline is the parallel-jaw default trial, {base:.2f} s CPU in this "
-            "run. Planning margin: cube 0.15, soup can 1.0 (mu / 2; with 0.15 or 0.5 the can "
-            "drops, see docs/allegro.md).",
+            "run. Planning margin 0.15 (mu / 1.15), forces re-planned from the measured "
+            "contacts at the end of the closing. f* = m g / (2 mu) is the thumb's least "
+            "normal force (cube 4.46 N, soup can 3.42 N).",
             "",
             "| object | forces | held | sum f_n [N] | ratio | commanded [N] | measured [N] | "
             "lift [mm] | CPU [s] | CPU / parallel jaw | real-time rate | torque limit binds |",

@@ -11,8 +11,11 @@ Phases (times in seconds of simulated time):
 1. ``settle``: the hand stands in its pre-grasp configuration (fingertip spheres
    ``pregrasp_clearance`` outside the contacts along the normals, collision-free by at least
    1 mm: IK with a minimum-distance constraint) while the object settles on the table.
-2. ``close``: the posture target moves (cubic) to the contact configuration (finger-only IK,
-   palm fixed: every sphere touching its contact point).
+2. ``close``: the posture target moves (cubic, in 70 % of ``close_duration``) to the contact
+   configuration (finger-only IK, palm fixed: every sphere touching its contact point) while
+   a ``touch_force`` along -n ramps up, so that every fingertip meets the surface; at the end
+   of the closing the forces are re-optimised with the measured contacts if every finger
+   touches (``replan``).
 3. ``squeeze``: the fingertip forces ramp from 0 to the command f_i (in W, the forces the
    fingers apply to the object at rest).
 4. ``lift``: the palm rises ``lift_height`` (cubic, ``lift_duration``); ``hold``: it stays.
@@ -299,6 +302,7 @@ def run_allegro_trial(trial: AllegroTrial) -> AllegroTrialResult:
 
     t_close = trial.settle_duration
     t_squeeze = t_close + trial.close_duration
+    t_reach = t_close + 0.7 * trial.close_duration  # then 30 % of the closing to touch
     t_lift = t_squeeze + trial.squeeze_duration
     t_hold = t_lift + trial.lift_duration
     t_end = t_hold + trial.hold_duration
@@ -307,9 +311,7 @@ def run_allegro_trial(trial: AllegroTrial) -> AllegroTrialResult:
         _cubic([0.0, t_lift, t_hold, t_end], [pre.q_palm, pre.q_palm, palm_up, palm_up])
     )
     scene.posture_source.UpdateTrajectory(
-        _cubic(
-            [0.0, t_close, t_squeeze, t_end], [pre.q_hand, pre.q_hand, grasp.q_hand, grasp.q_hand]
-        )
+        _cubic([0.0, t_close, t_reach, t_end], [pre.q_hand, pre.q_hand, grasp.q_hand, grasp.q_hand])
     )
     touch = (-trial.touch_force * n_W).reshape(-1)
     _set_forces(scene, touch, f_W.reshape(-1), (t_close, t_squeeze, trial.squeeze_duration, t_end))
