@@ -6,14 +6,16 @@ import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+_EYE3 = np.eye(3)
+
 
 def _across(f) -> np.ndarray:
     """I - u u^T with u = f / |f| (the identity for f = 0)."""
-    norm = float(np.linalg.norm(f))
+    norm = float(np.sqrt(f @ f))
     if norm < 1e-9:
-        return np.eye(3)
+        return _EYE3
     u = f / norm
-    return np.eye(3) - np.outer(u, u)
+    return _EYE3 - np.outer(u, u)
 
 
 class FingertipTorqueController(LeafSystem):
@@ -78,6 +80,7 @@ class FingertipTorqueController(LeafSystem):
         self._limits = np.asarray(hand.torque_limits, dtype=float)
         names = list(hand.joint_names)
         self._finger_cols = [np.array([names.index(j) for j in f.joints]) for f in fingers]
+        self._eyes = [np.eye(len(cols)) for cols in self._finger_cols]
         used = set(np.concatenate(self._finger_cols).tolist())
         self._free_cols = np.array([k for k in range(len(names)) if k not in used], dtype=int)
         self._frames = [plant.GetBodyByName(f.body, instance).body_frame() for f in fingers]
@@ -131,9 +134,11 @@ class FingertipTorqueController(LeafSystem):
         tau = np.zeros(len(q))
         posture = kq * (q_d - q) - dq * v
         tau[self._free_cols] = posture[self._free_cols]
-        for cols, (J, p, p_d), f in zip(self._finger_cols, per_finger, forces):
+        for cols, eye, (J, p, p_d), f in zip(self._finger_cols, self._eyes, per_finger, forces):
             F = f + _across(f) @ (kc * (p_d - p)) - dc * (J @ v[cols])
-            N = np.eye(len(cols)) - J.T @ np.linalg.pinv(J.T)
+            # (J^T)^+ = (J J^T)^-1 J for J of full row rank (a 1e-12 regulariser near
+            # singular configurations); a 3 x 3 solve, not an SVD.
+            N = eye - J.T @ np.linalg.solve(J @ J.T + 1e-12 * _EYE3, J)
             tau[cols] = J.T @ F + N @ posture[cols]
         return tau
 
