@@ -9,11 +9,12 @@ friction, planned with mu / (1 + 0.15), re-planned from the contacts measured at
 the closing), and the optimised forces scaled down (the
 bracket: scaled so that the thumb's force is 0.92 of f* = m g / (2 mu), the least with which
 its friction carries the half of the weight a thumb opposed to two fingers at the same height
-carries). Columns: held, the sum of the commanded normal forces
-(before = squeeze, after = optimised) and their ratio, the measured normal forces, CPU
-seconds per grasp (IK + simulation, building the scene included) as a ratio to the
-parallel-jaw default trial measured in the same run, the simulation's real-time rate, and
-whether a joint torque limit (0.7 N m) bound.
+carries), and a squeeze of ``--strong`` N (20 N: beyond what the 0.7 N m joints give, so the
+torque limits bind and the fingers apply less than commanded). Columns: held, the sum of the
+commanded normal forces (before = squeeze, after = optimised) and their ratio, the measured
+normal forces, CPU seconds per grasp (IK + simulation, building the scene included) as a ratio
+to the parallel-jaw default trial measured in the same run, the simulation's real-time rate,
+and whether a joint torque limit (0.7 N m) bound.
 
 Usage: ``python benchmarks/bench_allegro.py [--no-write]``.
 """
@@ -49,6 +50,7 @@ def main() -> int:
 
     parser = argparse.ArgumentParser()
     parser.add_argument("--squeeze", type=float, default=8.0)
+    parser.add_argument("--strong", type=float, default=20.0)
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args()
     load = os.getloadavg()[0]
@@ -75,6 +77,8 @@ def main() -> int:
                 *timed(AllegroTrial(**common, force_scale=scale)),
             )
         )
+        strong = dict(force_mode="squeeze", squeeze_force=args.strong)
+        results.append((f"squeeze {args.strong:g} N", *timed(AllegroTrial(**common, **strong))))
         squeeze_sum = results[0][1].commanded_forces.sum()
         for label, result, seconds in results:
             total = result.commanded_forces.sum()
