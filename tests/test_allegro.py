@@ -194,3 +194,20 @@ def test_allegro_holds_the_soup_can(hand):
     assert not result.torque_limit_binding
     # The can lies on its side; the thumb carries about half its weight by friction.
     assert result.commanded_forces[0] >= can.mass * GRAVITY / (2 * can.friction)
+
+
+def test_bad_trial_input_is_a_typed_error_naming_the_value(hand):
+    from drake_grasp.sim.allegro_trial import AllegroTrial, run_allegro_trial
+
+    with pytest.raises(GraspInputError, match="contact_positions is required"):
+        run_allegro_trial(AllegroTrial())
+    with pytest.raises(GraspInputError, match="2 contact positions for 3 fingers"):
+        run_allegro_trial(AllegroTrial(contact_positions=CUBE_PINCH[:2]))
+    with pytest.raises(GraspInputError, match="force_mode"):
+        run_allegro_trial(AllegroTrial(contact_positions=CUBE_PINCH, force_mode="grip"))
+    with pytest.raises(GraspInputError, match="margin"):
+        run_allegro_trial(AllegroTrial(contact_positions=CUBE_PINCH, margin=-0.1))
+    with pytest.raises(GraspInputError, match="pinky"):
+        run_allegro_trial(
+            AllegroTrial(contact_positions=CUBE_PINCH, fingers=("thumb", "index", "pinky"))
+        )

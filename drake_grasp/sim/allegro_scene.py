@@ -110,9 +110,7 @@ def add_allegro_models(plant: MultibodyPlant, scene_graph, grasp_object, hand: A
     finalized); weld the hand to the carriage, set friction, filter hand self-collisions.
     Returns (carriage, hand_instance, object_body)."""
     parser = configure_parser(Parser(plant))
-    parser.SetAutoRenaming(True)
-    (table,) = parser.AddModels(url=TABLE_URL)
-    del table
+    parser.AddModels(url=TABLE_URL)
     (object_instance,) = parser.AddModels(url=grasp_object.model_url)
     object_body = plant.GetBodyByName(grasp_object.body_name, object_instance)
     plant.SetDefaultFloatingBaseBodyPose(object_body, object_pose_transform(grasp_object.rest_pose))
@@ -194,7 +192,7 @@ def build_allegro_scene(
         "force_trajectory", TrajectorySource(PiecewisePolynomial(np.zeros((3 * len(selected), 1))))
     )
     builder.Connect(force_source.get_output_port(), controller.GetInputPort("fingertip_forces"))
-    finger_groups = []
+    finger_groups = []  # all four links of a finger (joint_k moves link_k)
     for finger in selected:
         finger_groups.append(
             [

@@ -92,6 +92,24 @@ class AllegroTrial:
     log_period: float = 0.02
     controller_options: dict = field(default_factory=dict)
 
+    def validated(self) -> AllegroTrial:
+        """Return self after checking every field (GraspInputError names the bad value)."""
+        choose(self.force_mode, "force_mode", {"optimized", "squeeze"})
+        if self.contact_positions is None:
+            raise GraspInputError("contact_positions is required (n x 3 in the object frame)")
+        if len(self.contact_positions) != len(self.fingers):
+            raise GraspInputError(
+                f"{len(self.contact_positions)} contact positions for {len(self.fingers)} "
+                f"fingers {tuple(self.fingers)}"
+            )
+        for name in ("margin", "force_scale", "pregrasp_clearance", "touch_force",
+                     "settle_duration", "hold_duration", "held_tolerance"):  # fmt: skip
+            as_nonnegative_float(getattr(self, name), name)
+        for name in ("squeeze_force", "ik_tolerance", "close_duration", "squeeze_duration",
+                     "lift_height", "lift_duration", "time_step", "log_period"):  # fmt: skip
+            as_positive_float(getattr(self, name), name)
+        return self
+
     def grasp_object(self):
         from drake_grasp.objects import load_object
 
@@ -218,22 +236,15 @@ def _cubic(times, values):
 def run_allegro_trial(trial: AllegroTrial) -> AllegroTrialResult:
     """Run one trial (module docstring); physics failures end it with a failure ``status``."""
     wall_start = time.perf_counter()
-    choose(trial.force_mode, "force_mode", {"optimized", "squeeze"})
-    if trial.contact_positions is None:
-        raise GraspInputError("contact_positions is required (n x 3 in the object frame)")
-    grasp_object = trial.grasp_object()
+    grasp_object = trial.validated().grasp_object()
     contacts = allegro_contacts(grasp_object, trial.contact_positions, trial.contact_normals)
-    if len(contacts) != len(trial.fingers):
-        raise GraspInputError(
-            f"{len(contacts)} contact positions for {len(trial.fingers)} fingers {trial.fingers}"
-        )
     if trial.contact_forces is not None:
         components = as_finite_array(trial.contact_forces, "contact_forces", (len(contacts), 3))
     elif trial.force_mode == "optimized":
         components = optimized_forces(grasp_object, contacts, trial.margin)
     else:
         components = squeeze_forces(grasp_object, contacts, trial.squeeze_force)
-    components = components * as_nonnegative_float(trial.force_scale, "force_scale")
+    components = components * trial.force_scale
 
     scene = build_allegro_scene(
         grasp_object,
@@ -281,22 +292,34 @@ def run_allegro_trial(trial: AllegroTrial) -> AllegroTrialResult:
         tolerance=trial.ik_tolerance,
     )
     ik_errors = {"pregrasp": pre.tip_errors, "contact": grasp.tip_errors}
-    empty = np.full(len(contacts), np.nan)
     if not (pre.success and grasp.success):
+        empty = np.full(len(contacts), np.nan)
         return AllegroTrialResult(
-            False, float("nan"), [], empty, empty, f_W, False, [], float("nan"),
-            float("nan"), time.perf_counter() - wall_start, 0.0, float("nan"),
-            f"ik failed: pregrasp {pre.tip_errors} contact {grasp.tip_errors} m",
-            pd.DataFrame(), ik_errors,
-        )  # fmt: skip
+            held=False,
+            slip=float("nan"),
+            contacts=[],
+            normal_forces=empty,
+            commanded_forces=components[:, 0].copy(),
+            commanded_wrench_forces=f_W,
+            torque_limit_binding=False,
+            binding_joints=[],
+            real_time_rate=float("nan"),
+            cpu_real_time_rate=float("nan"),
+            wall_time_s=time.perf_counter() - wall_start,
+            simulated_time_s=0.0,
+            lift=float("nan"),
+            status=f"ik failed: pregrasp {pre.tip_errors} contact {grasp.tip_errors} m",
+            logs=pd.DataFrame(),
+            ik_errors=ik_errors,
+        )
 
-    # Contact points fixed in the distal bodies: p_BC = X_WB(q_contact)^-1 (sphere centre - r n).
+    # The contact points, fixed in the distal bodies: p_BC = X_WB(q_contact)^-1 p_WC.
     ik_ctx = plant.CreateDefaultContext()
     plant.SetPositions(ik_ctx, grasp.q)
-    points_B = []
-    for finger, p, n in zip(scene.fingers, p_W, n_W):
-        X_WB = plant.EvalBodyPoseInWorld(ik_ctx, plant.GetBodyByName(finger.body))
-        points_B.append(X_WB.inverse() @ (p + 0.0 * n))
+    points_B = [
+        plant.EvalBodyPoseInWorld(ik_ctx, plant.GetBodyByName(finger.body)).inverse() @ p
+        for finger, p in zip(scene.fingers, p_W)
+    ]
     controller_ctx = scene.controller.GetMyMutableContextFromRoot(root)
     scene.controller.set_contact_points(controller_ctx, points_B)
 
