@@ -116,7 +116,8 @@ class LinkFacts:
 
 @dataclass(frozen=True)
 class JointFacts:
-    """An SDF joint's type, parent, child, axis limits [lower, upper] and effort limit."""
+    """An SDF joint's type, parent, child, axis limits [lower, upper], effort limit and axis
+    (``<axis><xyz>``, unit, with the frame it is ``expressed_in``; "" = the joint frame)."""
 
     type: str
     parent: str
@@ -124,6 +125,8 @@ class JointFacts:
     lower: float
     upper: float
     effort: float
+    axis: tuple[float, float, float] | None = None
+    axis_frame: str = ""
 
 
 @dataclass(frozen=True)
@@ -261,6 +264,12 @@ def _read_sdf_cached(path: str, mtime: float) -> ModelFacts:
     joints = {}
     for joint in model.findall("joint"):
         limit = joint.find("axis/limit")
+        xyz = joint.find("axis/xyz")
+        axis = None
+        if xyz is not None:
+            where = f"{path} joint {joint.get('name')!r} axis"
+            values = _numbers(xyz.text, 3, where)
+            axis = tuple(float(v) for v in values / max(float(np.linalg.norm(values)), 1e-300))
         joints[joint.get("name", "")] = JointFacts(
             type=joint.get("type", ""),
             parent=(joint.findtext("parent") or "").strip(),
@@ -268,6 +277,8 @@ def _read_sdf_cached(path: str, mtime: float) -> ModelFacts:
             lower=_float(limit, "lower", -np.inf),
             upper=_float(limit, "upper", np.inf),
             effort=_float(limit, "effort", np.inf),
+            axis=axis,
+            axis_frame="" if xyz is None else xyz.get("expressed_in", ""),
         )
     return ModelFacts(Path(path), model.get("name", ""), links, joints)
 

@@ -10,42 +10,36 @@ midpoint. Limits (finger travel, force) are the SDF's joint limits.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
-import numpy as np
-
-from drake_grasp._validation import as_finite_array, as_nonnegative_float
+from drake_grasp._validation import as_finite_array
 from drake_grasp.errors import GraspInputError
+from drake_grasp.hands.radial import RadialHand
 from drake_grasp.mechanics.contact import ContactModel
 
 MODEL_URL = "package://drake_grasp/parallel_jaw_gripper.sdf"
 
 
 @dataclass(frozen=True)
-class ParallelJawHand:
-    """A two-finger parallel jaw.
+class ParallelJawHand(RadialHand):
+    """A two-finger parallel jaw: the radial hand with two fingers at 180 degrees whose pads
+    close along the contact normals.
 
-    Attributes:
-        model_url: the SDF the scene loads.
-        palm_joints: the palm's joints in the order of the palm pose [x, y, z, yaw].
-        finger_joints, finger_bodies: per finger (left = +P_y first), its prismatic joint and
-            its body (whose collision geometry are the pads).
-        finger_length: |p_PF| [m], palm origin to pad-face midpoint along -P_z.
+    Attributes (besides :class:`~drake_grasp.hands.radial.RadialHand`'s):
+        finger_joints, finger_bodies: left (+P_y) first.
         finger_travel: the joints' upper limit [m] (pad offset 0 .. travel per finger).
-        max_force: the finger actuators' effort limit [N]: the largest squeeze.
-        contact_model: the model the force optimiser uses for a finger (the thesis' soft
-            finger: a pad of 2 x 2 spheres transmits a torsional moment).
+        contact_model: the thesis' soft finger: a pad of 2 x 2 spheres transmits a
+            torsional moment.
     """
 
-    model_url: str
-    palm_joints: tuple[str, ...]
-    finger_joints: tuple[str, ...]
-    finger_bodies: tuple[str, ...]
-    finger_length: float
-    finger_travel: float
-    max_force: float
     contact_model: ContactModel = ContactModel.SOFT_FINGER
     name: str = "parallel_jaw"
+    opening_axes: tuple[tuple[float, float, float], ...] = ((0.0, 1.0, 0.0), (0.0, -1.0, 0.0))
+    finger_labels: tuple[str, ...] = ("left", "right")
+
+    #: The pads close along the contact normals: the squeeze is the largest normal force.
+    squeeze_along_closing_lines = False
 
     @classmethod
     def from_model(cls, model_url: str = MODEL_URL) -> ParallelJawHand:
@@ -69,30 +63,16 @@ class ParallelJawHand:
             finger_length=length.pop(),
             finger_travel=travel.pop(),
             max_force=effort.pop(),
+            opening_axes=tuple(tuple(float(v) for v in j.axis) for j in joints),
         )
 
-    @property
-    def num_fingers(self) -> int:
-        return len(self.finger_joints)
-
-    @property
-    def p_PF(self) -> tuple[float, float, float]:
-        """The pad-face midpoint F in the palm frame P [m]."""
-        return (0.0, 0.0, -self.finger_length)
-
-    def check_squeeze(self, force: float, name: str = "squeeze_force") -> float:
-        """``force`` [N per finger] if the fingers can apply it, else GraspInputError naming
-        the limit (a squeeze is never clipped silently)."""
-        value = as_nonnegative_float(force, name)
-        if value > self.max_force:
-            raise GraspInputError(
-                f"{name} {value:g} N exceeds the {self.name} finger force limit "
-                f"{self.max_force:g} N"
-            )
-        return value
-
-    def palm_pose_for_midpoint(self, p_WF, yaw: float) -> np.ndarray:
-        """Palm joint coordinates [x, y, z, yaw] that put F at ``p_WF``: the palm only yaws
-        about the vertical, so p_WP = p_WF + (0, 0, finger_length)."""
-        p = as_finite_array(p_WF, "p_WF", (3,))
-        return np.array([p[0], p[1], p[2] + self.finger_length, float(yaw)])
+    def grasp_centre_for_targets(self, X_WO, targets_O, reference_yaw: float = 0.0):
+        """The pad midpoint (in W) and yaw that close the pads on two targets (in O): the
+        midpoint of T1 and T2 and the yaw of T1 - T2 in the horizontal plane (exact for two
+        targets at the same height; the residual is the RMS distance of the targets from the
+        horizontal closing line through the midpoint, half their height difference)."""
+        targets = as_finite_array(targets_O, "contact_targets", (2, 3))
+        p_OF = 0.5 * (targets[0] + targets[1])
+        d_W = X_WO.rotation() @ (targets[0] - targets[1])
+        yaw = math.atan2(d_W[1], d_W[0]) - math.pi / 2
+        return X_WO @ p_OF, yaw, 0.5 * abs(float(d_W[2]))

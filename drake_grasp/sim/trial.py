@@ -66,10 +66,13 @@ class Disturbance:
 class GraspTrial:
     """One grasp trial (readable from YAML with ``pydrake.common.yaml.yaml_load_typed``).
 
-    ``initial_gripper_pose`` is [x, y, z, yaw] of the pad midpoint F in the object's frame at
-    rest (yaw about O's z; [0, 0, 0, 0] = centred, closing along O's y). ``contact_targets``
-    (n x 3 in O, n = 2) is an alternative: the gripper is put so that its pads close on the two
-    targets (midpoint, yaw of T1 - T2 in the horizontal plane; see ParallelJawGeometry).
+    ``initial_gripper_pose`` is [x, y, z, yaw] of the grasp centre F (the pad midpoint) in the
+    object's frame at rest (yaw about O's z; [0, 0, 0, 0] = centred, finger 0 closing along
+    -O_y). ``contact_targets`` (n x 3 in O, one per finger) is an alternative: the gripper is
+    put so that its fingers close on the targets (the hand's
+    ``grasp_centre_for_targets``: for the parallel jaw the midpoint and the yaw of T1 - T2 in
+    the horizontal plane; for a radial hand the least-squares palm pose whose closing lines
+    pass nearest the targets, its RMS distance in ``TrialResult.target_residual``).
     ``squeeze_force`` [N per finger] is the command while closing and, unless the force
     controller is on, for the rest of the trial; above the hand's force limit it is refused
     (GraspInputError), never clipped. ``object`` and ``hand`` name the descriptions
@@ -117,13 +120,18 @@ class GraspTrial:
         from drake_grasp.hands import load_hand
 
         self.grasp_object()
-        load_hand(self.hand).check_squeeze(self.squeeze_force)
+        hand = load_hand(self.hand)
+        hand.check_squeeze(self.squeeze_force)
         if self.initial_gripper_pose is not None and self.contact_targets is not None:
             raise GraspInputError("give initial_gripper_pose or contact_targets, not both")
         if self.initial_gripper_pose is not None:
             as_finite_array(self.initial_gripper_pose, "initial_gripper_pose", shape=(4,))
         if self.contact_targets is not None:
-            as_finite_array(self.contact_targets, "contact_targets", shape=(2, 3))
+            as_finite_array(self.contact_targets, "contact_targets", shape=(hand.num_fingers, 3))
+        if self.use_residual_controller and hand.squeeze_along_closing_lines:
+            raise GraspInputError(
+                f"use_residual_controller drives a parallel jaw; the {hand.name} has none"
+            )
         for name in (
             "squeeze_force",
             "lift_height",
@@ -201,6 +209,8 @@ class TrialResult:
     #: Simulated seconds per CPU second of this process in the simulation loop (less sensitive
     #: than ``real_time_rate`` to other processes on a shared machine).
     cpu_real_time_rate: float = float("nan")
+    #: RMS distance [m] of ``contact_targets`` from the fingers' closing lines (0 without).
+    target_residual: float = 0.0
 
     def summary(self) -> dict:
         """Plain-number summary (JSON-serialisable)."""
@@ -257,9 +267,12 @@ class _TrialRunner:
     def p_MO_and_R(self):
         plant, ctx = self.scene.plant, self.plant_context
         X_WO = plant.EvalBodyPoseInWorld(ctx, self.scene.object_body)
-        X_WL, X_WR = (plant.EvalBodyPoseInWorld(ctx, b) for b in self.scene.finger_bodies)
-        p_WM = 0.5 * (X_WL.translation() + X_WR.translation())
-        R_WM = X_WL.rotation()
+        poses = [plant.EvalBodyPoseInWorld(ctx, b) for b in self.scene.finger_bodies]
+        if len(poses) == 2:
+            p_WM = 0.5 * (poses[0].translation() + poses[1].translation())
+        else:
+            p_WM = sum(X.translation() for X in poses) / len(poses)
+        R_WM = poses[0].rotation()
         return R_WM.inverse() @ (X_WO.translation() - p_WM), (R_WM.inverse() @ X_WO.rotation())
 
     def finger_contacts(self) -> list:
@@ -286,11 +299,16 @@ class _TrialRunner:
                 f"at t={ctx.get_time():.3f} s"
             )
         q = self.palm_q()
-        left, right = (q[i] for i in self.scene.finger_positions)
         forces = self.normal_forces()
         cmd = self.commanded()
         p_MO, _ = self.p_MO_and_R()
         p = X_WO.translation()
+        fingers = {}
+        for label, i in zip(self.scene.hand.finger_labels, self.scene.finger_positions):
+            fingers[f"{label}_opening"] = q[i]
+        for suffix, values in (("normal_force", forces), ("command", cmd)):
+            for label, value in zip(self.scene.hand.finger_labels, values):
+                fingers[f"{label}_{suffix}"] = value
         self.rows.append(
             {
                 "time": ctx.get_time(),
@@ -304,12 +322,7 @@ class _TrialRunner:
                 "palm_y": q[1],
                 "palm_z": q[2],
                 "palm_yaw": q[3],
-                "left_opening": left,
-                "right_opening": right,
-                "left_normal_force": forces[0],
-                "right_normal_force": forces[1],
-                "left_command": cmd[0],
-                "right_command": cmd[1],
+                **fingers,
                 "p_MO_x": p_MO[0],
                 "p_MO_y": p_MO[1],
                 "p_MO_z": p_MO[2],
@@ -357,20 +370,27 @@ class _TrialRunner:
 
 
 def _initial_pad_pose(trial: GraspTrial, X_WO, grasp_object) -> tuple[np.ndarray, float]:
-    """(p_WF, yaw) of the pad midpoint F for the trial's initial grasp."""
+    """(p_WF, yaw) of the grasp centre F (the pad midpoint) for the trial's initial grasp."""
+    from drake_grasp.hands import load_hand
+
+    p_WF, yaw, _ = _initial_grasp_centre(trial, X_WO, grasp_object, load_hand(trial.hand))
+    return p_WF, yaw
+
+
+def _initial_grasp_centre(trial: GraspTrial, X_WO, grasp_object, hand):
+    """(p_WF, yaw, residual) of the grasp centre F for the trial's initial grasp (the
+    residual of the contact-target fit, 0 for a pose)."""
     if trial.contact_targets is not None:
         targets = np.asarray(trial.contact_targets, dtype=float)
-        p_OF = 0.5 * (targets[0] + targets[1])
-        d_W = X_WO.rotation() @ (targets[0] - targets[1])
-        yaw = math.atan2(d_W[1], d_W[0]) - math.pi / 2
-        return X_WO @ p_OF, yaw
+        yaw_O = heading(X_WO.rotation().matrix(), grasp_object.rest_rotation)
+        return hand.grasp_centre_for_targets(X_WO, targets, yaw_O + grasp_object.grasp_yaw)
     pose = (
         np.zeros(4)
         if trial.initial_gripper_pose is None
         else np.asarray(trial.initial_gripper_pose, float)
     )
     yaw_O = heading(X_WO.rotation().matrix(), grasp_object.rest_rotation)
-    return X_WO @ pose[:3], yaw_O + grasp_object.grasp_yaw + pose[3]
+    return X_WO @ pose[:3], yaw_O + grasp_object.grasp_yaw + pose[3], 0.0
 
 
 #: Scenes built in this process, by configuration: a trial without controllers or Meshcat
@@ -439,16 +459,17 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
                 max_force=hand.max_force,
                 initial_force=trial.squeeze_force,
                 center_of_mass=grasp_object.center_of_mass,
+                model=hand.contact_model,
             )
 
     X_WO = object_pose_transform(scene_config.rest_pose())
-    p_WF, yaw = _initial_pad_pose(trial, X_WO, grasp_object)
-    half_width = _closing_half_width(grasp_object, X_WO, p_WF, yaw)
+    p_WF, yaw, target_residual = _initial_grasp_centre(trial, X_WO, grasp_object, hand)
+    half_width = _closing_half_width(grasp_object, X_WO, p_WF, hand.closing_directions_W(yaw))
     if half_width >= hand.finger_travel:
         raise GraspInputError(
             f"the {hand.name} cannot open for this grasp: the object is "
-            f"{2 * half_width:.4f} m wide along the closing axis, the fingers open to "
-            f"{2 * hand.finger_travel:.4f} m"
+            f"{half_width:.4f} m from the grasp centre along a closing line, the fingers "
+            f"open to {hand.finger_travel:.4f} m"
         )
     residual_factory = None
     if trial.use_residual_controller:
@@ -532,15 +553,16 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
         slip_angle = float((hold_start[1].inverse() @ hold_end[1]).ToAngleAxis().angle())
     elif dropped:
         slip = float("inf")
-    normal_forces = commanded = np.full(2, np.nan)
+    normal_forces = commanded = np.full(hand.num_fingers, np.nan)
+    force_columns = [f"{label}_normal_force" for label in hand.finger_labels]
     if len(logs):
         last = logs[logs["time"] >= logs["time"].iloc[-1] - 0.2 + 1e-9]
-        normal_forces = last[["left_normal_force", "right_normal_force"]].mean().to_numpy()
-        commanded = last[["left_command", "right_command"]].mean().to_numpy()
-        peak = logs[["left_normal_force", "right_normal_force"]].max().to_numpy()
+        normal_forces = last[force_columns].mean().to_numpy()
+        commanded = last[[f"{label}_command" for label in hand.finger_labels]].mean().to_numpy()
+        peak = logs[force_columns].max().to_numpy()
         lift = float(logs["object_z"].iloc[-1] - runner.z0)
     else:
-        peak, lift = np.full(2, np.nan), float("nan")
+        peak, lift = np.full(hand.num_fingers, np.nan), float("nan")
     held = bool(
         status == "ok"
         and not dropped
@@ -565,6 +587,7 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
         slip_angle=slip_angle,
         simulated_time_s=sim_time,
         cpu_real_time_rate=sim_time / runner.sim_cpu if runner.sim_cpu > 0 else float("nan"),
+        target_residual=float(target_residual),
     )
 
 
@@ -590,17 +613,16 @@ def _closing_axis_W(yaw: float) -> np.ndarray:
     return np.array([-math.sin(yaw), math.cos(yaw), 0.0])
 
 
-def _closing_half_width(grasp_object, X_WO, p_WF, yaw: float) -> float:
-    """How far each pad is from the pad midpoint when it first touches: the larger of the two
-    distances at which the closing line through p_WF leaves the object's shape (the midpoint
-    clipped into the object)."""
+def _closing_half_width(grasp_object, X_WO, p_WF, closing_W) -> float:
+    """How far the fingertips are from the grasp centre when they first touch: the largest
+    distance at which a finger's line through p_WF, outward (against its closing direction
+    ``closing_W`` (n, 3)), leaves the object's shape (the centre clipped into the object)."""
     X_OW = X_WO.inverse()
     c = X_OW @ np.asarray(p_WF, dtype=float)
-    a = X_OW.rotation() @ _closing_axis_W(yaw)
     shape = grasp_object.shape
     if float(shape.signed_distance(c)) >= 0.0:
         c = np.asarray(grasp_object.center_of_mass, dtype=float)
-    return max(exit_distance(shape, c, a), exit_distance(shape, c, -a))
+    return max(exit_distance(shape, c, X_OW.rotation() @ -d) for d in closing_W)
 
 
 def _expected_contacts(trial: GraspTrial, X_WO, p_WF, yaw: float, half: float) -> np.ndarray:

@@ -1,0 +1,233 @@
+"""Radial hands: n force-controlled prismatic fingers closing towards a common palm axis.
+
+Frames: P the palm (z up, the fingers hang along -P_z), F the grasp centre on the palm axis
+at fingertip height, ``p_PF = (0, 0, -finger_length)``. Finger i moves along its opening axis
+``u_i`` (a horizontal unit vector in P, read from the SDF joint axis); its joint coordinate q_i
+is the distance of its fingertip's innermost point from the palm axis, and it closes along
+``-u_i``. The palm's joints are ``[x, y, z, yaw]`` of P in W, position-controlled by the model's
+PD gains, shared with the parallel jaw (a parallel jaw is the radial hand with two fingers at
+180 degrees, :class:`~drake_grasp.hands.parallel_jaw.ParallelJawHand`). Limits (travel, force)
+are the SDF's joint limits.
+
+What the scene, the trial and the pipeline ask of a hand (the interface another hand, e.g. an
+Allegro hand, implements):
+
+* ``name``, ``model_url``, ``palm_joints``, ``finger_joints``, ``finger_bodies``,
+  ``finger_labels`` (log column prefixes), ``num_fingers``, ``max_force``, ``finger_travel``,
+  ``contact_model`` (the force optimiser's model of one fingertip);
+* :meth:`check_squeeze` (a squeeze above the limit is an error, never clipped);
+* :meth:`closing_directions_W` (the fingers' closing directions in W for a palm yaw),
+  :meth:`palm_pose_for_midpoint` (palm joint values that put F at a point) and
+  :meth:`grasp_centre_for_targets` (where F and the yaw go so that the fingers close on given
+  contact targets, with the fit's residual);
+* ``squeeze_along_closing_lines``: True when the fingers push along fixed closing lines (the
+  pipeline then sizes the squeeze with
+  :func:`drake_grasp.force.closing_lines.closing_line_squeeze`), False when the fingers
+  close along the contact normals (the parallel jaw: the squeeze is the largest optimised
+  normal force);
+* ``yaw_period``: the palm yaw after which the hand looks the same (2 pi / n).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from drake_grasp._validation import as_finite_array, as_nonnegative_float
+from drake_grasp.errors import GraspInputError
+from drake_grasp.mechanics.contact import ContactModel
+
+THREE_FINGER_URL = "package://drake_grasp/three_finger_gripper.sdf"
+
+
+def _rz(yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+@dataclass(frozen=True)
+class RadialHand:
+    """n prismatic fingers closing radially towards the palm axis (module docstring).
+
+    Attributes:
+        model_url: the SDF the scene loads.
+        palm_joints: the palm's joints in the order of the palm pose [x, y, z, yaw].
+        finger_joints, finger_bodies: per finger, its prismatic joint and its body (whose
+            collision geometry is the fingertip).
+        finger_length: |p_PF| [m], palm origin to the fingertips' height along -P_z.
+        finger_travel: the joints' upper limit [m] (fingertip 0 .. travel from the axis).
+        max_force: the finger actuators' effort limit [N]: the largest squeeze.
+        contact_model: the force optimiser's model of one fingertip (point contact with
+            friction: a single sphere transmits no torsional moment).
+        name: the hand's name (:data:`drake_grasp.hands.HANDS`).
+        opening_axes: per finger, its opening direction u_i in P (unit, horizontal).
+        finger_labels: per finger, the prefix of its log columns.
+        fingertip_radius: radius of the fingertip spheres [m] (0: flat pads).
+    """
+
+    model_url: str
+    palm_joints: tuple[str, ...]
+    finger_joints: tuple[str, ...]
+    finger_bodies: tuple[str, ...]
+    finger_length: float
+    finger_travel: float
+    max_force: float
+    contact_model: ContactModel = ContactModel.POINT_WITH_FRICTION
+    name: str = "three_finger"
+    opening_axes: tuple[tuple[float, float, float], ...] = ()
+    finger_labels: tuple[str, ...] = ()
+    fingertip_radius: float = 0.0
+
+    #: The fingers push along fixed closing lines (see the module docstring).
+    squeeze_along_closing_lines = True
+
+    @classmethod
+    def from_model(cls, model_url: str = THREE_FINGER_URL, name: str = "three_finger"):
+        """Read the fingers (joints ``finger_<i>_joint``, bodies ``finger_<i>``), their axes,
+        length, travel, force limit and fingertip radius from the model file."""
+        from drake_grasp.model_files import read_sdf
+
+        facts = read_sdf(model_url)
+        indices = sorted(
+            int(m.group(1))
+            for m in (re.fullmatch(r"finger_(\d+)_joint", j) for j in facts.joints)
+            if m
+        )
+        if len(indices) < 2:
+            raise GraspInputError(f"{model_url}: expected joints finger_<i>_joint, found none")
+        joints = tuple(f"finger_{i}_joint" for i in indices)
+        bodies = tuple(f"finger_{i}" for i in indices)
+        facts_j = [facts.joint(j) for j in joints]
+        for joint, fact in zip(joints, facts_j):
+            if fact.type != "prismatic" or fact.axis is None or fact.axis_frame != "palm":
+                raise GraspInputError(
+                    f"{model_url}: {joint} must be prismatic with its axis expressed in palm"
+                )
+            if abs(fact.axis[2]) > 1e-9:
+                raise GraspInputError(f"{model_url}: {joint} must open horizontally")
+        travel = {j.upper for j in facts_j}
+        effort = {j.effort for j in facts_j}
+        length = {-float(facts.link(b).pose[2]) for b in bodies}
+        radii = {
+            float(g.radius) for b in bodies for g in facts.link(b).collisions if g.kind == "sphere"
+        }
+        if len(travel) != 1 or len(effort) != 1 or len(length) != 1 or len(radii) > 1:
+            raise GraspInputError(f"{model_url}: the fingers must be alike")
+        return cls(
+            model_url=model_url,
+            palm_joints=("palm_x", "palm_y", "palm_z", "palm_yaw"),
+            finger_joints=joints,
+            finger_bodies=bodies,
+            finger_length=length.pop(),
+            finger_travel=travel.pop(),
+            max_force=effort.pop(),
+            name=name,
+            opening_axes=tuple(tuple(float(v) for v in j.axis) for j in facts_j),
+            finger_labels=tuple(f"finger{i}" for i in indices),
+            fingertip_radius=radii.pop() if radii else 0.0,
+        )
+
+    # -- geometry ---------------------------------------------------------------------------
+    @property
+    def num_fingers(self) -> int:
+        return len(self.finger_joints)
+
+    @property
+    def p_PF(self) -> tuple[float, float, float]:
+        """The grasp centre F in the palm frame P [m]."""
+        return (0.0, 0.0, -self.finger_length)
+
+    @property
+    def yaw_period(self) -> float:
+        """Palm yaw [rad] after which the fingers are where they were (2 pi / n)."""
+        return 2.0 * math.pi / self.num_fingers
+
+    def opening_axes_P(self) -> np.ndarray:
+        """(n, 3) opening directions u_i in P."""
+        return np.array(self.opening_axes, dtype=float)
+
+    def closing_directions_W(self, yaw: float) -> np.ndarray:
+        """(n, 3) closing directions -R_z(yaw) u_i in W of a palm yawed by ``yaw``."""
+        return -(self.opening_axes_P() @ _rz(float(yaw)).T)
+
+    def check_squeeze(self, force: float, name: str = "squeeze_force") -> float:
+        """``force`` [N per finger] if the fingers can apply it, else GraspInputError naming
+        the limit (a squeeze is never clipped silently)."""
+        value = as_nonnegative_float(force, name)
+        if value > self.max_force:
+            raise GraspInputError(
+                f"{name} {value:g} N exceeds the {self.name} finger force limit "
+                f"{self.max_force:g} N"
+            )
+        return value
+
+    def palm_pose_for_midpoint(self, p_WF, yaw: float) -> np.ndarray:
+        """Palm joint coordinates [x, y, z, yaw] that put F at ``p_WF``: the palm only yaws
+        about the vertical, so p_WP = p_WF + (0, 0, finger_length)."""
+        p = as_finite_array(p_WF, "p_WF", (3,))
+        return np.array([p[0], p[1], p[2] + self.finger_length, float(yaw)])
+
+    def _centre_for_yaw(self, targets: np.ndarray, yaw: float) -> tuple[np.ndarray, float]:
+        """Least-squares F for a fixed yaw: the closing line of finger i is
+        ``F + s a_i`` (a_i horizontal); its distance to target T_i has a vertical part
+        T_iz - F_z and a horizontal part b_i . (T_i - F), b_i = e_z x a_i. Both are linear in
+        F: F_z is the targets' mean height, (F_x, F_y) solves min sum (b_i . (T_i - F))^2.
+        Returns (F, sum of squared distances)."""
+        a = self.closing_directions_W(yaw)
+        b = np.cross([0.0, 0.0, 1.0], a)[:, :2]
+        rhs = np.einsum("ij,ij->i", b, targets[:, :2])
+        xy, *_ = np.linalg.lstsq(b, rhs, rcond=None)
+        centre = np.array([xy[0], xy[1], float(np.mean(targets[:, 2]))])
+        horizontal = rhs - b @ xy
+        vertical = targets[:, 2] - centre[2]
+        return centre, float(np.sum(horizontal**2) + np.sum(vertical**2))
+
+    def grasp_centre_for_targets(self, X_WO, targets_O, reference_yaw: float = 0.0):
+        """Where to put F (in W) and the palm yaw so that finger i closes on target i (in O;
+        ``X_WO`` the object's pose, a RigidTransform).
+
+        The yaw is chosen from a grid of 0.25 degree over one ``yaw_period`` around
+        ``reference_yaw`` and refined by golden-section search; for each yaw the centre is
+        the linear least-squares fit of :meth:`_centre_for_yaw`. Yaws that put a target
+        behind its finger (on the far side of the axis) are excluded.
+
+        Returns ``(p_WF, yaw, residual)``: the residual is the RMS distance [m] of the
+        targets from their fingers' closing lines (0 when they are reachable exactly).
+        """
+        targets_O = as_finite_array(targets_O, "contact_targets", (self.num_fingers, 3))
+        targets = np.array([X_WO @ t for t in targets_O])
+
+        def cost(yaw):
+            centre, sq = self._centre_for_yaw(targets, yaw)
+            ahead = np.einsum("ij,ij->i", -self.closing_directions_W(yaw), targets - centre)
+            return sq + (0.0 if np.all(ahead > 0.0) else 1e3 + float(np.sum(ahead < 0)))
+
+        period = self.yaw_period
+        grid = reference_yaw + np.linspace(-0.5 * period, 0.5 * period, 1441)
+        costs = np.array([cost(y) for y in grid])
+        best = int(np.argmin(costs))
+        step = grid[1] - grid[0]
+        low, high = grid[best] - step, grid[best] + step
+        ratio = 0.5 * (math.sqrt(5.0) - 1.0)
+        for _ in range(40):
+            y1, y2 = high - ratio * (high - low), low + ratio * (high - low)
+            if cost(y1) < cost(y2):
+                high = y2
+            else:
+                low = y1
+        yaw = 0.5 * (low + high)
+        if cost(yaw) > costs[best]:
+            yaw = float(grid[best])
+        centre, sq = self._centre_for_yaw(targets, yaw)
+        if cost(yaw) >= 1e3:
+            raise GraspInputError(
+                f"the {self.name} cannot close on the targets {targets.tolist()}: "
+                "no palm yaw puts every target in front of its finger"
+            )
+        return centre, float(yaw), math.sqrt(sq / self.num_fingers)
+
+
+__all__ = ["THREE_FINGER_URL", "RadialHand"]
