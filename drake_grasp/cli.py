@@ -42,6 +42,13 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def _hand_names() -> str:
+    """The registered hands (drake_grasp.hands.HANDS), for --hand's help."""
+    from drake_grasp.hands import HANDS
+
+    return ", ".join(HANDS)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="drake-grasp",
@@ -76,7 +83,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="a local copy of Drake's drake_models package (sets DRAKE_MODELS_PATH)",
     )
-    run.add_argument("--hand", default="parallel_jaw", help="hand name (parallel_jaw)")
+    run.add_argument("--hand", default="parallel_jaw", help=f"hand name ({_hand_names()})")
     run.add_argument(
         "--friction", type=_positive_float, default=None, help="mu (default: the object's)"
     )
@@ -155,7 +162,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     trial.add_argument("--config", help="YAML file of GraspTrial fields (yaml_load_typed)")
     trial.add_argument("--object", default=None, help="object name (cube, hexagonal_prism)")
-    trial.add_argument("--hand", default=None, help="hand name (parallel_jaw)")
+    trial.add_argument("--hand", default=None, help=f"hand name ({_hand_names()})")
     trial.add_argument("--friction", type=_positive_float, default=None, help="mu override")
     trial.add_argument("--mass", type=_positive_float, default=None, help="kg override")
     trial.add_argument("--squeeze", type=_positive_float, default=None, help="N per finger")

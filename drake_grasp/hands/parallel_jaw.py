@@ -40,6 +40,8 @@ class ParallelJawHand(RadialHand):
 
     #: The pads close along the contact normals: the squeeze is the largest normal force.
     squeeze_along_closing_lines = False
+    #: The stand-in's yaw spread (about the thesis' learned grasps' spread).
+    standin_max_yaw_deg = 12.0
 
     @classmethod
     def from_model(cls, model_url: str = MODEL_URL) -> ParallelJawHand:

@@ -25,7 +25,10 @@ Allegro hand, implements):
   :func:`drake_grasp.force.closing_lines.closing_line_squeeze`), False when the fingers
   close along the contact normals (the parallel jaw: the squeeze is the largest optimised
   normal force);
-* ``yaw_period``: the palm yaw after which the hand looks the same (2 pi / n).
+* ``yaw_period``: the palm yaw after which the hand looks the same (2 pi / n);
+  ``standin_max_yaw_deg``: the stand-in sampler's yaw spread;
+* for a radial hand, ``opening_axes_P()`` and ``fingertip_radius`` (the palm-pose search,
+  :mod:`drake_grasp.position.palm_pose`).
 """
 
 from __future__ import annotations
@@ -145,6 +148,13 @@ class RadialHand:
         """Palm yaw [rad] after which the fingers are where they were (2 pi / n)."""
         return 2.0 * math.pi / self.num_fingers
 
+    @property
+    def standin_max_yaw_deg(self) -> float:
+        """The stand-in sampler's palm yaw spread [deg]: half a yaw period either side, i.e.
+        uniform over every distinct placement of the fingers (the stand-in knows nothing of
+        where three fingers can hold)."""
+        return math.degrees(0.5 * self.yaw_period)
+
     def opening_axes_P(self) -> np.ndarray:
         """(n, 3) opening directions u_i in P."""
         return np.array(self.opening_axes, dtype=float)
@@ -189,7 +199,7 @@ class RadialHand:
         """Where to put F (in W) and the palm yaw so that finger i closes on target i (in O;
         ``X_WO`` the object's pose, a RigidTransform).
 
-        The yaw is chosen from a grid of 0.25 degree over one ``yaw_period`` around
+        The yaw is chosen from a grid of 0.25 degree over a whole turn from
         ``reference_yaw`` and refined by golden-section search; for each yaw the centre is
         the linear least-squares fit of :meth:`_centre_for_yaw`. Yaws that put a target
         behind its finger (on the far side of the axis) are excluded.
@@ -205,8 +215,8 @@ class RadialHand:
             ahead = np.einsum("ij,ij->i", -self.closing_directions_W(yaw), targets - centre)
             return sq + (0.0 if np.all(ahead > 0.0) else 1e3 + float(np.sum(ahead < 0)))
 
-        period = self.yaw_period
-        grid = reference_yaw + np.linspace(-0.5 * period, 0.5 * period, 1441)
+        # The whole turn: finger i is tied to target i, so the yaw is not periodic here.
+        grid = reference_yaw + np.linspace(-math.pi, math.pi, 1441)
         costs = np.array([cost(y) for y in grid])
         best = int(np.argmin(costs))
         step = grid[1] - grid[0]

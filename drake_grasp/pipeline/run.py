@@ -71,7 +71,12 @@ def build_jobs(config: PipelineConfig) -> list[GraspJob]:
 
         poses = policy_initial_poses(config.policy, config.grasps, config.seed, obj, config.hand)
     else:
-        poses = sample_initial_poses(config.grasps, config.seed, half_extent=_half_extent(obj))
+        poses = sample_initial_poses(
+            config.grasps,
+            config.seed,
+            half_extent=_half_extent(obj),
+            max_yaw_deg=load_hand(config.hand).standin_max_yaw_deg,
+        )
     return [
         GraspJob(p.grasp_id, pose=sampled_pose_in_object_frame(p, obj.rest_rotation, obj.grasp_yaw))
         for p in poses

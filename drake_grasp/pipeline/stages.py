@@ -33,6 +33,7 @@ with ``status = "<stage> failed: <error>"`` and keeps the columns computed befor
 
 from __future__ import annotations
 
+import math
 import time
 import traceback
 from dataclasses import dataclass, field
@@ -41,6 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_grasp.errors import InfeasibleGraspError
+from drake_grasp.force.closing_lines import closing_line_squeeze
 from drake_grasp.force.edge_sweep import force_against_edges
 from drake_grasp.force.point_models import (
     POINT_FORCE_THRESHOLD,
@@ -49,6 +51,7 @@ from drake_grasp.force.point_models import (
 )
 from drake_grasp.force.reuse import shared_optimizer
 from drake_grasp.geometry.shapes import check_contacts_on_surface
+from drake_grasp.hands import load_hand
 from drake_grasp.initial.standin import (
     InitialGrasp,
     closing_contacts,
@@ -69,6 +72,7 @@ class GraspState:
     replay_dir: str | None
     row: dict
     grasp_object: object = None
+    hand: object = None
     simulation: object = None
     wrench: np.ndarray | None = None
     initial: InitialGrasp | None = None
@@ -81,20 +85,45 @@ class GraspState:
     extra: dict = field(default_factory=dict)
 
     def grasp(self, positions, normals) -> Grasp:
-        """Soft-finger contacts (the hand's model) with the object's friction."""
+        """Contacts of the hand's model (the parallel jaw's soft finger, the three-finger
+        gripper's point contact with friction) with the object's friction."""
         obj = self.grasp_object
         return Grasp.from_arrays(
             positions,
             normals,
             obj.friction,
             obj.torsional_friction,
+            model=self.hand.contact_model,
             center_of_mass=obj.center_of_mass,
         )
 
+    def closing_directions_O(self, yaw_W: float) -> np.ndarray:
+        """The fingers' closing directions in O (at rest) for a palm yaw ``yaw_W`` in W."""
+        return self.hand.closing_directions_W(yaw_W) @ self.grasp_object.rest_rotation
+
+    def closing_line_squeeze(self, positions, normals, yaw_W: float) -> float:
+        """The least common squeeze of fingers pushing along their closing lines at palm yaw
+        ``yaw_W`` on these contacts
+        (:func:`~drake_grasp.force.closing_lines.closing_line_squeeze`)."""
+        obj = self.grasp_object
+        return closing_line_squeeze(
+            positions,
+            normals,
+            self.closing_directions_O(yaw_W),
+            self.wrench,
+            obj.friction,
+            obj.center_of_mass,
+        ).squeeze
+
     def optimizer(self, num_contacts: int):
+        """The force optimiser for ``num_contacts`` contacts of the hand's contact model."""
         config = self.config
         return shared_optimizer(
-            num_contacts, cone=config.cone, edges=config.edges, objective=config.objective
+            num_contacts,
+            model=self.hand.contact_model,
+            cone=config.cone,
+            edges=config.edges,
+            objective=config.objective,
         )
 
     def trial(self, name: str, overrides: dict | None = None, **fields):
@@ -117,6 +146,19 @@ def _simulation_module():
     except Exception as exc:  # any import failure: the run records it and goes on
         return None, f"simulation unavailable: {type(exc).__name__}: {exc}"
     return trial, None
+
+
+def _object_turn(result) -> float:
+    """How far [rad] the object turned about the vertical during the closing (its yaw at the
+    end of the ``close`` phase minus at the start of the trial): the contacts are read in
+    the turned object's frame, so a radial hand's closing lines are turned back by it."""
+    logs = result.logs
+    if not len(logs) or "object_yaw" not in logs:
+        return 0.0
+    closing = logs[logs["phase"] == "close"]
+    end = closing["object_yaw"].iloc[-1] if len(closing) else logs["object_yaw"].iloc[-1]
+    turn = float(end - logs["object_yaw"].iloc[0])
+    return math.remainder(turn, 2.0 * math.pi)
 
 
 def _check(result, what: str) -> None:
@@ -149,6 +191,23 @@ def initial_grasp(state: GraspState) -> None:
         row["real_time_rate_initial"] = float(result.real_time_rate)
         _check(result, "initial")
         state.initial = initial_grasp_from_trial(result, job.grasp_id, pose.pose)
+        state.extra["initial_object_turn"] = _object_turn(result)
+    elif state.hand.squeeze_along_closing_lines:
+        from drake_grasp.position.palm_pose import fingertip_contacts
+
+        obj = state.grasp_object
+        opening = -state.closing_directions_O(obj.grasp_yaw + float(pose.pose[3]))
+        points, normals, _ = fingertip_contacts(
+            obj.shape, pose.pose[:3], opening, state.hand.fingertip_radius
+        )
+        state.initial = InitialGrasp(
+            job.grasp_id,
+            points,
+            normals,
+            np.full(len(points), float(pose.squeeze_force)),
+            pose=np.asarray(pose.pose, dtype=float),
+            source="kinematic",
+        )
     else:
         obj = state.grasp_object
         state.initial = closing_contacts(
@@ -222,7 +281,46 @@ def force_only(state: GraspState) -> None:
         row[f"normal_force_{name}"] = float(entry["mean"])
 
 
+def palm_pose_optimisation(state: GraspState) -> None:
+    """Position optimisation of a radial hand: the palm pose whose fingertip contacts need
+    the least squeeze along the closing lines
+    (:func:`~drake_grasp.position.palm_pose.optimise_palm_pose`, docs/objects_and_hands.md)."""
+    from drake_grasp.position.palm_pose import optimise_palm_pose
+
+    row, obj, hand = state.row, state.grasp_object, state.hand
+    start = time.perf_counter()
+    pose = state.job.pose
+    reference = obj.grasp_yaw + (float(pose.pose[3]) if pose is not None else 0.0)
+    solution = optimise_palm_pose(
+        obj.shape,
+        hand.opening_axes_P(),
+        obj.rest_rotation,
+        state.wrench,
+        obj.friction,
+        obj.center_of_mass,
+        radius=hand.fingertip_radius,
+        yaw_period=hand.yaw_period,
+        reference_yaw=reference,
+    )
+    row["time_position_opt_s"] = time.perf_counter() - start
+    row["position_iterations"] = int(solution.evaluations)
+    row["position_converged"] = bool(solution.converged)
+    row["palm_yaw_optimized"] = solution.yaw
+    row["squeeze_required_optimized"] = solution.squeeze
+    positions, normals = solution.positions, solution.normals
+    eps_f, eps_tau = unit_residuals(positions, normals)
+    row["force_residual_optimized"] = eps_f
+    row["moment_residual_optimized"] = eps_tau
+    row.update(contacts_columns("optimized", positions, normals))
+    row.update(quality_columns(state.grasp(positions, normals), "optimized"))
+    state.targets = solution.line_targets
+    state.extra["optimized_normals"] = normals
+    state.extra["palm_yaw"] = solution.yaw
+
+
 def position_optimisation(state: GraspState) -> None:
+    if state.hand.squeeze_along_closing_lines:
+        return palm_pose_optimisation(state)
     from drake_grasp.position.controllers import optimize_contact_positions
 
     row, config, shape = state.row, state.config, state.grasp_object.shape
@@ -268,8 +366,10 @@ def regrasp(state: GraspState) -> None:
             squeeze_force=squeeze,
         )
         state.row["held_regrasp"] = bool(result.held)
+        state.row["target_residual_regrasp"] = float(result.target_residual)
         _check(result, "regrasp")
         regrasped = initial_grasp_from_trial(result, state.job.grasp_id)
+        state.extra["regrasp_object_turn"] = _object_turn(result)
     else:
         normals = state.extra["optimized_normals"]
         regrasped = InitialGrasp(
@@ -284,11 +384,33 @@ def force_combined(state: GraspState) -> None:
     grasp = state.grasp(regrasped.positions, regrasped.normals)
     state.combined = state.optimizer(grasp.num_contacts).solve(grasp, state.wrench)
     state.row.update(per_finger("normal_force_combined", state.combined.normal_forces))
+    if state.hand.squeeze_along_closing_lines:
+        # The squeeze the measured contacts need along the closing lines; when the measured
+        # normals admit none (a contact read on an edge), the palm-pose optimum's prediction.
+        try:
+            yaw = state.extra["palm_yaw"] - state.extra.get("regrasp_object_turn", 0.0)
+            squeeze = state.closing_line_squeeze(regrasped.positions, regrasped.normals, yaw)
+            state.row["squeeze_combined_source"] = "measured"
+        except InfeasibleGraspError:
+            squeeze = state.row["squeeze_required_optimized"]
+            state.row["squeeze_combined_source"] = "predicted"
+        state.extra["squeeze_combined"] = squeeze
 
 
 def _force_only_squeeze(state: GraspState) -> float | None:
     """The optimum that drives the force-only trial (``config.force_only_model``; the soft
     finger when no per-point contacts are known); None when that model is infeasible."""
+    if state.hand.squeeze_along_closing_lines:
+        state.row["force_only_model"] = "closing_lines"
+        pose, initial = state.job.pose, state.initial
+        if pose is None:
+            return None
+        try:
+            yaw = state.grasp_object.grasp_yaw + float(pose.pose[3])
+            yaw -= state.extra.get("initial_object_turn", 0.0)
+            return state.closing_line_squeeze(initial.positions, initial.normals, yaw)
+        except InfeasibleGraspError:
+            return None
     model = state.config.force_only_model if state.points is not None else "soft_finger"
     state.row["force_only_model"] = model
     forces = {
@@ -318,9 +440,10 @@ def validation_force_only(state: GraspState) -> None:
 
 def validation_combined(state: GraspState) -> None:
     row = state.row
-    row["squeeze_combined"] = float(np.max(state.combined.normal_forces)) * (
-        1.0 + float(state.config.safety_margin)
-    )
+    required = state.extra.get("squeeze_combined")
+    if required is None:
+        required = float(np.max(state.combined.normal_forces))
+    row["squeeze_combined"] = float(required) * (1.0 + float(state.config.safety_margin))
     if state.simulation is None:
         row["applied_force_combined"] = row["squeeze_combined"]
         return
@@ -369,6 +492,7 @@ def process_grasp(job: GraspJob, config: PipelineConfig, replay_dir: str | None 
     stage = "setup"
     try:
         state.grasp_object = config.grasp_object()
+        state.hand = load_hand(config.hand)
         state.wrench = state.grasp_object.weight_wrench()
         state.row["object"] = state.grasp_object.name
         for name, run in STAGES:
