@@ -169,6 +169,26 @@ def _check(result, what: str) -> None:
 # ----------------------------------------------------------------------------- stages
 
 
+def _kinematic_radial_closing(state: GraspState, pose, source: str) -> InitialGrasp:
+    """A radial hand's fingertips closed kinematically at ``pose`` (along the closing lines,
+    :func:`~drake_grasp.position.palm_pose.fingertip_contacts`), each with the squeeze."""
+    from drake_grasp.position.palm_pose import fingertip_contacts
+
+    obj = state.grasp_object
+    opening = -state.closing_directions_O(obj.grasp_yaw + float(pose.pose[3]))
+    points, normals, _ = fingertip_contacts(
+        obj.shape, pose.pose[:3], opening, state.hand.fingertip_radius
+    )
+    return InitialGrasp(
+        state.job.grasp_id,
+        points,
+        normals,
+        np.full(len(points), float(pose.squeeze_force)),
+        pose=np.asarray(pose.pose, dtype=float),
+        source=source,
+    )
+
+
 def initial_grasp(state: GraspState) -> None:
     job, row = state.job, state.row
     pose = job.pose
@@ -190,24 +210,17 @@ def initial_grasp(state: GraspState) -> None:
         row["slip_initial"] = float(result.slip)
         row["real_time_rate_initial"] = float(result.real_time_rate)
         _check(result, "initial")
-        state.initial = initial_grasp_from_trial(result, job.grasp_id, pose.pose)
-        state.extra["initial_object_turn"] = _object_turn(result)
+        lost = any(not c.in_contact for c in result.contacts) or not result.contacts
+        if lost and state.hand.squeeze_along_closing_lines:
+            # Fingers at bad angles with a large squeeze can shoot the object out of the
+            # hand (a result: held_initial False). The palm-pose search does not start from
+            # the measured contacts, so the grasp goes on from the kinematic closing.
+            state.initial = _kinematic_radial_closing(state, pose, "kinematic (object lost)")
+        else:
+            state.initial = initial_grasp_from_trial(result, job.grasp_id, pose.pose)
+            state.extra["initial_object_turn"] = _object_turn(result)
     elif state.hand.squeeze_along_closing_lines:
-        from drake_grasp.position.palm_pose import fingertip_contacts
-
-        obj = state.grasp_object
-        opening = -state.closing_directions_O(obj.grasp_yaw + float(pose.pose[3]))
-        points, normals, _ = fingertip_contacts(
-            obj.shape, pose.pose[:3], opening, state.hand.fingertip_radius
-        )
-        state.initial = InitialGrasp(
-            job.grasp_id,
-            points,
-            normals,
-            np.full(len(points), float(pose.squeeze_force)),
-            pose=np.asarray(pose.pose, dtype=float),
-            source="kinematic",
-        )
+        state.initial = _kinematic_radial_closing(state, pose, "kinematic")
     else:
         obj = state.grasp_object
         state.initial = closing_contacts(
