@@ -56,7 +56,7 @@ _EXPORTS = {
         "gripper_command_from_targets",
     ],
     "objects": ["GraspObject", "load_object"],
-    "hands": ["load_hand", "ParallelJawHand"],
+    "hands": ["load_hand", "ParallelJawHand", "RadialHand"],
     "sim.scene": ["SceneConfig", "build_scene", "configure_parser"],
     "sim.trial": [
         "Disturbance",

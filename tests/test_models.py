@@ -196,6 +196,8 @@ def test_models_ship_in_the_wheel_and_load_from_an_install(tmp_path):
         "hexagonal_prism.obj",
         "table.sdf",
         "parallel_jaw_gripper.sdf",
+        "three_finger_gripper.sdf",
+        "README_three_finger_gripper.md",
     ):
         assert f"drake_grasp/models/{model}" in names
     zipfile.ZipFile(wheel).extractall(target)

@@ -109,9 +109,9 @@ def test_palm_pose_search_reaches_the_capacity_bound_or_better(name, bound):
         # Faces 15 degrees off two lines at every yaw: the optimum is F_cap.
         assert solution.squeeze == pytest.approx(bound, rel=1e-4)
     else:
-        # On the cube the search finds a face grasp below F_rigid of the edge grasp
-        # (38.6 N); nothing below the capacity bound of the edge grasp, which has the
-        # smallest angles any 120-degree placement on a square can have.
+        # On the cube one finger must sit on a vertical edge (every 120-degree placement
+        # leaves a finger >= 30 degrees off the faces); the search finds such a grasp between
+        # the symmetric edge grasp's capacity bound and its centred rigid bound (38.6 N).
         assert bound < solution.squeeze < 38.6
     independent = closing_line_squeeze(
         solution.positions,

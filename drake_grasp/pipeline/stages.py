@@ -441,6 +441,10 @@ def validation_force_only(state: GraspState) -> None:
         state.row["squeeze_force_only"] = squeeze * margin
     if state.simulation is None or state.job.pose is None or squeeze is None:
         return
+    if state.row["squeeze_force_only"] > state.hand.max_force:
+        # A result: these contacts need more than the fingers can give (never clipped).
+        state.row["force_only_trial"] = f"not run: exceeds the {state.hand.max_force:g} N limit"
+        return
     result = state.trial(
         "force_only",
         initial_gripper_pose=[float(v) for v in state.job.pose.pose],

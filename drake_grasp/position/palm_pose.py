@@ -48,32 +48,28 @@ def fingertip_contacts(shape, centre, opening_directions, radius: float = 0.0):
     u = np.asarray(opening_directions, dtype=float)
     u = u / np.linalg.norm(u, axis=1)[:, None]
     exits = np.asarray(shape.ray_exit(np.repeat(centre[None], len(u), axis=0), u), dtype=float)
-    points, normals, tips = [], [], []
-    scale = float(shape.characteristic_length)
-    for exit_point, direction in zip(exits, u):
-        if radius <= 0.0:
-            normal = np.asarray(shape.normal(exit_point + 1e-6 * scale * direction), float)
-            points.append(exit_point)
-            normals.append(normal / np.linalg.norm(normal))
-            tips.append(exit_point)
-            continue
-        t0 = float((exit_point - centre) @ direction)
-        low, high = t0, t0 + radius
-        while float(shape.signed_distance(centre + high * direction)) < radius:
-            high += radius
-        for _ in range(50):  # the distance grows along the ray outside a convex shape
-            mid = 0.5 * (low + high)
-            if float(shape.signed_distance(centre + mid * direction)) < radius:
-                low = mid
-            else:
-                high = mid
-        tip = centre + high * direction
-        point = np.asarray(shape.project(tip), dtype=float)
-        normal = tip - point
-        points.append(point)
-        normals.append(normal / np.linalg.norm(normal))
-        tips.append(exit_point)
-    return np.array(points), np.array(normals), np.array(tips)
+    if radius <= 0.0:
+        scale = float(shape.characteristic_length)
+        normals = np.asarray(shape.normal(exits + 1e-6 * scale * u), dtype=float)
+        return exits, normals / np.linalg.norm(normals, axis=1)[:, None], exits
+    # The sphere's centre stops where the signed distance along the line reaches the radius
+    # (it grows monotonically outside a convex shape): bisection on every line at once.
+    low = np.einsum("ij,ij->i", exits - centre, u)
+    high = low + radius
+
+    def distance(t):
+        return np.asarray(shape.signed_distance(centre + t[:, None] * u), dtype=float)
+
+    while np.any(short := distance(high) < radius):
+        high = np.where(short, high + radius, high)
+    for _ in range(50):
+        mid = 0.5 * (low + high)
+        inside = distance(mid) < radius
+        low, high = np.where(inside, mid, low), np.where(inside, high, mid)
+    tips = centre + high[:, None] * u
+    points = np.asarray(shape.project(tips), dtype=float)
+    normals = tips - points
+    return points, normals / np.linalg.norm(normals, axis=1)[:, None], exits
 
 
 @dataclass(frozen=True)

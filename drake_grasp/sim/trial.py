@@ -9,9 +9,10 @@ the trial with a failure ``status``: no physics failure escapes :func:`run_grasp
 Measured quantities (frames as in :mod:`drake_grasp.sim.scene`):
 
 * ``slip``: the object's motion relative to the fingers over the hold,
-  ``|p_MO(t_end) - p_MO(t_start)|`` where M is the midpoint of the two pad faces with the palm's
-  orientation (p_MO expressed in M, so a rigid motion of hand + object is not slip).
-* ``held``: at the end of the trial both fingers touch the object and the object rose by at
+  ``|p_MO(t_end) - p_MO(t_start)|`` where M is the mean of the finger frames (the midpoint of
+  the two pad faces of the parallel jaw) with the palm's orientation (p_MO expressed in M, so
+  a rigid motion of hand + object is not slip).
+* ``held``: at the end of the trial every finger touches the object and the object rose by at
   least ``lift_height - held_tolerance`` (it followed the palm).
 * ``normal_forces``: the FingerContactSensor's per-finger compressive forces at the end of the
   trial (mean over the last ``0.2 s`` of the hold, or of the settle after a disturbance),

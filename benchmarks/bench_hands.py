@@ -1,0 +1,97 @@
+"""Every hand end to end: the pipeline on the cube and the hexagonal prism, one row per hand.
+
+For each hand in ``--hands`` (default every hand of :data:`drake_grasp.hands.HANDS`) and each
+object, run the pipeline (stand-in grasps, seed 0, the batch's short trials) on ``--grasps``
+grasps and report: rows ok, held initially, held after optimisation (the combined trial),
+the mean initial squeeze (before) and the mean squeeze of the combined trial (after), their
+ratio, and CPU seconds per grasp, with the parallel jaw's CPU per grasp measured in the same run
+as the baseline ratio. A row is a hand and an object; a new hand (e.g. the Allegro hand) adds
+rows by registering in HANDS (the columns need nothing hand-specific).
+
+Usage: ``python benchmarks/bench_hands.py [--grasps 10] [--workers 2]``; writes the section
+``## hands`` of benchmarks/RESULTS.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+SECTION = "## hands"
+OBJECTS = ("cube", "hexagonal_prism")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--grasps", type=int, default=10)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--hands", nargs="*", default=None)
+    args = parser.parse_args()
+    os.environ.setdefault("DRAKE_MODELS_PATH", str(HERE.parents[1] / "shared" / "drake_models"))
+    from results_md import write_section
+
+    from drake_grasp import PipelineConfig, run_pipeline
+    from drake_grasp.hands import HANDS
+
+    hands = args.hands or list(HANDS)
+    started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+    rows = []
+    for hand in hands:
+        for name in OBJECTS:
+            with tempfile.TemporaryDirectory() as out:
+                config = PipelineConfig(
+                    grasps=args.grasps, object=name, hand=hand, out=out, workers=args.workers
+                )
+                frame = run_pipeline(config)
+            ok = frame[frame["status"] == "ok"]
+            held = ok["held_combined"].fillna(False).astype(bool)
+            rows.append(
+                {
+                    "hand": hand,
+                    "object": name,
+                    "ok": f"{len(ok)}/{len(frame)}",
+                    "held_initial": int(ok["held_initial"].fillna(False).astype(bool).sum()),
+                    "held_combined": int(held.sum()),
+                    "before": float(frame["squeeze_initial"].mean()),
+                    "after": float(ok["squeeze_combined"].mean()),
+                    "ratio_max": float((ok["squeeze_combined"] / ok["squeeze_initial"]).max()),
+                    "cpu_s": float(frame["cpu_time_s"].mean()),
+                    "failures": "; ".join(
+                        sorted(set(frame.loc[frame["status"] != "ok", "status"]))
+                    ),
+                }
+            )
+            print(rows[-1], flush=True)
+    baseline = {r["object"]: r["cpu_s"] for r in rows if r["hand"] == "parallel_jaw"}
+    lines = [
+        SECTION,
+        "",
+        f"`benchmarks/bench_hands.py --grasps {args.grasps} --workers {args.workers}` "
+        f"({started}): the pipeline per hand and object, stand-in grasps (seed 0), the batch's "
+        "short trials (3 ms step, 1 s lift, 1 s hold). `held` = the combined trial held "
+        "(after position and force optimisation); `before` = mean initial squeeze per finger "
+        "(the stand-in's 75-160 N), `after` = mean squeeze of the combined trial (the optimum "
+        "x 1.08); CPU per grasp over the whole pipeline (4 simulated trials), as a ratio to "
+        "the parallel jaw on the same object in this run.",
+        "",
+        "| hand | object | ok | held initial | held after optimisation | squeeze before [N] "
+        "| squeeze after [N] | after/before (max) | CPU s/grasp | CPU vs parallel jaw "
+        "| failures |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|",
+    ]
+    for r in rows:
+        ratio = r["cpu_s"] / baseline[r["object"]] if r["object"] in baseline else float("nan")
+        lines.append(
+            f"| {r['hand']} | {r['object']} | {r['ok']} | {r['held_initial']} | "
+            f"{r['held_combined']} | {r['before']:.1f} | {r['after']:.1f} | "
+            f"{r['ratio_max']:.2f} | {r['cpu_s']:.2f} | {ratio:.2f} | {r['failures'] or '-'} |"
+        )
+    write_section(SECTION, "\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    main()
