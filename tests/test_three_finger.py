@@ -216,3 +216,25 @@ def test_pipeline_with_three_fingers_holds_with_less_than_the_initial_squeeze(tm
         assert (frame["applied_force_combined"] <= frame["squeeze_initial"]).all()
         for i in range(3):
             assert f"optimized_p{i}_x" in frame and f"normal_force_combined_finger{i}" in frame
+
+
+def test_cli_runs_three_fingers_and_names_the_hands_on_a_bad_one(tmp_path, capsys):
+    from drake_grasp.cli import main
+
+    out = tmp_path / "kinematic"
+    assert main(["run", "--hand", "three_finger", "--grasps", "2", "--no-simulation",
+                 "--out", str(out)]) == 0  # fmt: skip
+    import pandas as pd
+
+    frame = pd.read_csv(out / "results.csv")
+    assert list(frame["status"]) == ["ok", "ok"]
+    assert {"initial_p2_x", "optimized_n2_z", "normal_force_combined_finger2"} <= set(frame)
+    # Without simulation the regrasp is the prediction: the combined squeeze is the palm-pose
+    # optimum x 1.08, between the cube's bounds (test_palm_pose_search_...).
+    required = frame["squeeze_required_optimized"].to_numpy()
+    np.testing.assert_allclose(frame["squeeze_combined"], 1.08 * required, rtol=1e-6)
+    assert np.all((27.944 < required) & (required < 38.6))
+    capsys.readouterr()
+    assert main(["run", "--hand", "four_finger", "--out", str(tmp_path / "bad")]) == 2
+    err = capsys.readouterr().err
+    assert "four_finger" in err and "three_finger" in err

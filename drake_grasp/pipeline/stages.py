@@ -327,6 +327,7 @@ def palm_pose_optimisation(state: GraspState) -> None:
     row.update(contacts_columns("optimized", positions, normals))
     row.update(quality_columns(state.grasp(positions, normals), "optimized"))
     state.targets = solution.line_targets
+    state.extra["optimized_positions"] = positions
     state.extra["optimized_normals"] = normals
     state.extra["palm_yaw"] = solution.yaw
 
@@ -385,8 +386,9 @@ def regrasp(state: GraspState) -> None:
         state.extra["regrasp_object_turn"] = _object_turn(result)
     else:
         normals = state.extra["optimized_normals"]
+        positions = state.extra.get("optimized_positions", state.targets)
         regrasped = InitialGrasp(
-            state.job.grasp_id, state.targets, normals, np.full(len(state.targets), squeeze)
+            state.job.grasp_id, positions, normals, np.full(len(positions), squeeze)
         )
     state.row.update(contacts_columns("regrasp", regrasped.positions, regrasped.normals))
     state.extra["regrasped"] = regrasped
