@@ -56,6 +56,10 @@ def main() -> None:
                     "ok": f"{len(ok)}/{len(frame)}",
                     "held_initial": int(ok["held_initial"].fillna(False).astype(bool).sum()),
                     "held_combined": int(held.sum()),
+                    "force_only": "{}/{}".format(
+                        int(ok["held_force_only"].fillna(False).astype(bool).sum()),
+                        int(ok["held_force_only"].notna().sum()),
+                    ),
                     "before": float(frame["squeeze_initial"].mean()),
                     "after": float(ok["squeeze_combined"].mean()),
                     "ratio_max": float((ok["squeeze_combined"] / ok["squeeze_initial"]).max()),
@@ -75,19 +79,22 @@ def main() -> None:
         "short trials (3 ms step, 1 s lift, 1 s hold). `held` = the combined trial held "
         "(after position and force optimisation); `before` = mean initial squeeze per finger "
         "(the stand-in's 75-160 N), `after` = mean squeeze of the combined trial (the optimum "
-        "x 1.08); CPU per grasp over the whole pipeline (4 simulated trials), as a ratio to "
+        "x 1.08); force-only trials run when the force-only optimum exists and is within the "
+        "hand's limit (three fingers: the closing-line squeeze at the stand-in's random yaw); "
+        "CPU per grasp over the whole pipeline (4 simulated trials), as a ratio to "
         "the parallel jaw on the same object in this run.",
         "",
-        "| hand | object | ok | held initial | held after optimisation | squeeze before [N] "
+        "| hand | object | ok | held initial | force-only trials held/run "
+        "| held after optimisation | squeeze before [N] "
         "| squeeze after [N] | after/before (max) | CPU s/grasp | CPU vs parallel jaw "
         "| failures |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|",
     ]
     for r in rows:
         ratio = r["cpu_s"] / baseline[r["object"]] if r["object"] in baseline else float("nan")
         lines.append(
             f"| {r['hand']} | {r['object']} | {r['ok']} | {r['held_initial']} | "
-            f"{r['held_combined']} | {r['before']:.1f} | {r['after']:.1f} | "
+            f"{r['force_only']} | {r['held_combined']} | {r['before']:.1f} | {r['after']:.1f} | "
             f"{r['ratio_max']:.2f} | {r['cpu_s']:.2f} | {ratio:.2f} | {r['failures'] or '-'} |"
         )
     write_section(SECTION, "\n".join(lines) + "\n")
