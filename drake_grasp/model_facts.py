@@ -44,7 +44,8 @@ class LinkFacts:
 
 @dataclass(frozen=True)
 class JointFacts:
-    """An SDF joint's type, parent, child, axis limits [lower, upper] and effort limit."""
+    """A joint's type, parent, child, axis limits [lower, upper], effort limit and axis
+    (``<axis><xyz>``, unit, with the frame it is ``expressed_in``; "" = the joint frame)."""
 
     type: str
     parent: str
@@ -52,6 +53,8 @@ class JointFacts:
     lower: float
     upper: float
     effort: float
+    axis: tuple[float, float, float] | None = None
+    axis_frame: str = ""
 
 
 @dataclass(frozen=True)

@@ -130,7 +130,8 @@ def read_urdf_facts(path: Path) -> ModelFacts:
     joints = {}
     for joint in root.findall("joint"):
         where = f"{path} joint {joint.get('name')!r}"
-        limit = joint.find("limit")
+        limit, axis = joint.find("limit"), joint.find("axis")
+        xyz = None if axis is None else _numbers(axis.get("xyz"), 3, f"{where} axis", (1, 0, 0))
         joints[joint.get("name", "")] = JointFacts(
             type=joint.get("type", ""),
             parent=_link_of(joint, "parent"),
@@ -138,6 +139,7 @@ def read_urdf_facts(path: Path) -> ModelFacts:
             lower=_attribute(limit, "lower", where, -np.inf),
             upper=_attribute(limit, "upper", where, np.inf),
             effort=_attribute(limit, "effort", where, np.inf),
+            axis=None if xyz is None else tuple(float(v) for v in xyz / np.linalg.norm(xyz)),
         )
     return ModelFacts(Path(path), root.get("name", ""), links, joints)
 
