@@ -22,7 +22,12 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 SECTION = "## hands"
-OBJECTS = ("cube", "hexagonal_prism")
+#: (object, mass override) per hand: the thesis objects, and for the Allegro (0.7 N m joints)
+#: the light objects of the issue: the cube at 0.3 kg and Drake's YCB soup can.
+OBJECTS = (("cube", None), ("hexagonal_prism", None))
+HAND_OBJECTS = {
+    "allegro": (("cube", 0.3), ("package://drake_models/ycb/005_tomato_soup_can.sdf", None))
+}
 
 
 def main() -> None:
@@ -41,10 +46,15 @@ def main() -> None:
     started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     rows = []
     for hand in hands:
-        for name in OBJECTS:
+        for name, mass in HAND_OBJECTS.get(hand, OBJECTS):
             with tempfile.TemporaryDirectory() as out:
                 config = PipelineConfig(
-                    grasps=args.grasps, object=name, hand=hand, out=out, workers=args.workers
+                    grasps=args.grasps,
+                    object=name,
+                    mass=mass,
+                    hand=hand,
+                    out=out,
+                    workers=args.workers,
                 )
                 frame = run_pipeline(config)
             ok = frame[frame["status"] == "ok"]
@@ -52,7 +62,8 @@ def main() -> None:
             rows.append(
                 {
                     "hand": hand,
-                    "object": name,
+                    "object": name.rsplit("/", 1)[-1] + ("" if mass is None else f" {mass:g} kg"),
+                    "baseline": name if mass is None else "cube",
                     "ok": f"{len(ok)}/{len(frame)}",
                     "held_initial": int(ok["held_initial"].fillna(False).astype(bool).sum()),
                     "held_combined": int(held.sum()),
@@ -70,19 +81,22 @@ def main() -> None:
                 }
             )
             print(rows[-1], flush=True)
-    baseline = {r["object"]: r["cpu_s"] for r in rows if r["hand"] == "parallel_jaw"}
+    baseline = {r["baseline"]: r["cpu_s"] for r in rows if r["hand"] == "parallel_jaw"}
     lines = [
         SECTION,
         "",
         f"`benchmarks/bench_hands.py --grasps {args.grasps} --workers {args.workers}` "
         f"({started}): the pipeline per hand and object, stand-in grasps (seed 0), the batch's "
         "short trials (3 ms step, 1 s lift, 1 s hold). `held` = the combined trial held "
-        "(after position and force optimisation); `before` = mean initial squeeze per finger "
-        "(the stand-in's 75-160 N), `after` = mean squeeze of the combined trial (the optimum "
-        "x 1.08); force-only trials run when the force-only optimum exists and is within the "
-        "hand's limit (three fingers: the closing-line squeeze at the stand-in's random yaw); "
-        "CPU per grasp over the whole pipeline (4 simulated trials), as a ratio to "
-        "the parallel jaw on the same object in this run.",
+        "(after position and force optimisation); `before` = mean initial squeeze (per finger "
+        "for the radial hands, the stand-in's 75-160 N; the largest fingertip force for the "
+        "Allegro, its stand-in's 6-10 N), `after` = the combined trial's squeeze on the same "
+        "measure (the optimum x 1.08 for the radial hands; for the Allegro the optimum planned "
+        "with mu / 1.08, docs/allegro.md); force-only trials run when the force-only optimum "
+        "exists and is within the hand's limit (three fingers: the closing-line squeeze at the "
+        "stand-in's random yaw); CPU per grasp over the whole pipeline (4 simulated trials), "
+        "as a ratio to the parallel jaw on the same object in this run (the Allegro's: to the "
+        "parallel jaw on the 2 kg cube).",
         "",
         "| hand | object | ok | held initial | force-only trials held/run "
         "| held after optimisation | squeeze before [N] "
@@ -91,7 +105,7 @@ def main() -> None:
         "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|",
     ]
     for r in rows:
-        ratio = r["cpu_s"] / baseline[r["object"]] if r["object"] in baseline else float("nan")
+        ratio = r["cpu_s"] / baseline.get(r["baseline"], float("nan"))
         lines.append(
             f"| {r['hand']} | {r['object']} | {r['ok']} | {r['held_initial']} | "
             f"{r['force_only']} | {r['held_combined']} | {r['before']:.1f} | {r['after']:.1f} | "

@@ -211,3 +211,60 @@ def test_bad_trial_input_is_a_typed_error_naming_the_value(hand):
         run_allegro_trial(
             AllegroTrial(contact_positions=CUBE_PINCH, fingers=("thumb", "index", "pinky"))
         )
+
+
+def test_a_pinch_is_optimised_through_its_virtual_finger():
+    """Thumb against index and middle on the cube (no simulation): the pair thumb / virtual
+    finger reaches UFE and is centred on the centre of mass, so the thumb sits at the -y face
+    centre and the fingers 12 mm either side of the +y face centre (a = z x d = -x)."""
+    from drake_grasp.objects import load_object
+    from drake_grasp.position.centring import unit_residuals
+    from drake_grasp.position.virtual_finger import optimise_pinch
+
+    cube = load_object("cube")
+    start = [[0.01, -0.025, 0.005], [-0.005, 0.025, 0.012], [0.015, 0.025, -0.008]]
+    eps_f, _ = unit_residuals(np.array(CUBE_PINCH), cube.shape.normal(np.array(CUBE_PINCH)))
+    assert eps_f == pytest.approx(0.5)  # |-d + 2 d|^2 / 2: three contacts admit no UFE
+    solution = optimise_pinch(cube.shape, start, up_O=[0.0, 0.0, 1.0], spread=0.012)
+    assert solution.pair.converged and solution.centred
+    np.testing.assert_allclose(solution.positions, CUBE_PINCH, atol=1e-6)
+    np.testing.assert_allclose(solution.normals, [[0, -1, 0], [0, 1, 0], [0, 1, 0]], atol=1e-9)
+
+
+@pytest.mark.slow
+def test_the_pipeline_runs_the_allegro_hand_and_holds_with_less_than_the_squeeze(hand, tmp_path):
+    """``drake-grasp run --hand allegro`` on the 0.3 kg cube: the stand-in's pinch is
+    squeezed too hard (6-10 N), the optimised pinch is centred and held with less; every
+    finger has its columns."""
+    from drake_grasp.pipeline.config import PipelineConfig
+    from drake_grasp.pipeline.run import build_jobs
+    from drake_grasp.pipeline.stages import process_grasp
+
+    config = PipelineConfig(hand="allegro", object="cube", mass=0.3, grasps=1, seed=0)
+    (job,) = build_jobs(config)
+    assert 6.0 <= job.pose.squeeze_force <= 10.0
+    row = process_grasp(job, config)
+    assert row["status"] == "ok", row.get("traceback")
+    assert row["held_initial"] and row["held_combined"]
+    assert row["moment_residual_optimized"] < 1e-12 < row["moment_residual_initial"]
+    # Thumb twice each finger, planned with mu / (1 + margin): 1.08 m g / (2 mu) on the thumb.
+    bound = 0.3 * GRAVITY / (2 * 0.33)
+    assert row["squeeze_combined"] == pytest.approx(1.08 * bound, rel=0.05)
+    assert row["squeeze_combined"] <= row["squeeze_initial"]
+    assert row["applied_force_combined"] <= row["squeeze_initial"]
+    for prefix in ("initial_p2_x", "optimized_p2_x", "normal_force_combined_finger2"):
+        assert np.isfinite(row[prefix])
+
+
+def test_grasp_trial_runs_the_allegro_from_contact_targets(hand):
+    from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
+
+    result = run_grasp_trial(
+        GraspTrial(
+            object="cube", mass=0.3, hand="allegro", contact_targets=CUBE_PINCH, squeeze_force=8.0
+        )
+    )
+    assert result.status == "ok" and result.held
+    np.testing.assert_allclose(result.commanded_forces, [8.0, 4.0, 4.0], rtol=1e-9)
+    with pytest.raises(GraspInputError, match="initial_gripper_pose"):
+        run_grasp_trial(GraspTrial(hand="allegro", initial_gripper_pose=[0, 0, 0, 0]))

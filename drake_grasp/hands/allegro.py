@@ -33,6 +33,8 @@ FINGERS = {
     "thumb": (("joint_12", "joint_13", "joint_14", "joint_15"), "link_15"),
 }
 PALM_JOINTS = ("palm_x", "palm_y", "palm_z", "palm_roll", "palm_pitch", "palm_yaw")
+#: The fingers that grasp, thumb first: a thumb against index and middle (the ring is idle).
+DEFAULT_FINGERS = ("thumb", "index", "middle")
 
 
 @dataclass(frozen=True)
@@ -72,6 +74,22 @@ class AllegroHand:
     palm_joints: tuple[str, ...] = PALM_JOINTS
     contact_model: ContactModel = ContactModel.POINT_WITH_FRICTION
     name: str = "allegro"
+    #: The pipeline's grasp: these fingers (thumb first) in a pinch.
+    grasp_fingers: tuple[str, ...] = DEFAULT_FINGERS
+    #: Half the index-middle spacing of the pinch [m] (the virtual finger's split,
+    #: :mod:`drake_grasp.position.virtual_finger`): the fingertips' 12 mm radius, so that the
+    #: two spheres sit side by side (24 mm apart) without touching.
+    pinch_spread: float = 0.012
+    #: The stand-in's spread of the pinch direction about the object's thinnest [deg].
+    standin_max_yaw_deg: float = 20.0
+    #: The stand-in's squeeze [N, the largest fingertip force]: too large, as the learned
+    #: grasps' 75-160 N are for the parallel jaw, but below what 0.7 N m joints give (a 20 N
+    #: squeeze binds them, benchmarks/RESULTS.md "allegro").
+    standin_squeeze_range: tuple[float, float] = (6.0, 10.0)
+    #: How the pipeline drives this hand (:mod:`drake_grasp.pipeline.fingertip_stages`).
+    drive = "fingertips"
+    #: Fingertips push along the optimised forces, not along fixed closing lines.
+    squeeze_along_closing_lines = False
 
     @classmethod
     def from_model(cls, model_url: str = MODEL_URL) -> AllegroHand:

@@ -44,6 +44,9 @@ from drake_grasp.errors import GraspInputError
 from drake_grasp.mechanics.contact import ContactModel
 
 THREE_FINGER_URL = "package://drake_grasp/three_finger_gripper.sdf"
+#: The stand-in sampler's squeeze per finger [N] for the radial hands (Table 5.1: 76-159 N
+#: before optimisation).
+STANDIN_SQUEEZE_RANGE = (75.0, 160.0)
 
 
 def _rz(yaw: float) -> np.ndarray:
@@ -86,6 +89,10 @@ class RadialHand:
 
     #: The fingers push along fixed closing lines (see the module docstring).
     squeeze_along_closing_lines = True
+    #: How the pipeline drives this hand (:mod:`drake_grasp.pipeline.stages`).
+    drive = "radial"
+    #: The stand-in's squeeze per finger [N].
+    standin_squeeze_range = STANDIN_SQUEEZE_RANGE
 
     @classmethod
     def from_model(cls, model_url: str = THREE_FINGER_URL, name: str = "three_finger"):

@@ -44,6 +44,7 @@ import pandas as pd
 
 from drake_grasp._validation import as_finite_array
 from drake_grasp.errors import GraspInputError
+from drake_grasp.hands.radial import STANDIN_SQUEEZE_RANGE
 
 POSITION_COLUMNS = ("px", "py", "pz")
 NORMAL_COLUMNS = ("nx", "ny", "nz")
@@ -121,7 +122,7 @@ def sample_initial_poses(
     half_extent: float | None = None,
     max_offset_fraction: float = 0.4,
     max_yaw_deg: float = 12.0,
-    squeeze_range: tuple[float, float] = (75.0, 160.0),
+    squeeze_range: tuple[float, float] = STANDIN_SQUEEZE_RANGE,
     first_id: int = 0,
 ) -> list[InitialPose]:
     """The RL stand-in: ``num_grasps`` seeded approach poses around the object.

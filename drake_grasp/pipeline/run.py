@@ -71,11 +71,13 @@ def build_jobs(config: PipelineConfig) -> list[GraspJob]:
 
         poses = policy_initial_poses(config.policy, config.grasps, config.seed, obj, config.hand)
     else:
+        hand = load_hand(config.hand)
         poses = sample_initial_poses(
             config.grasps,
             config.seed,
             half_extent=_half_extent(obj),
-            max_yaw_deg=load_hand(config.hand).standin_max_yaw_deg,
+            max_yaw_deg=hand.standin_max_yaw_deg,
+            squeeze_range=hand.standin_squeeze_range,
         )
     return [
         GraspJob(p.grasp_id, pose=sampled_pose_in_object_frame(p, obj.rest_rotation, obj.grasp_yaw))

@@ -60,7 +60,14 @@ from drake_grasp.initial.standin import (
 from drake_grasp.mechanics.grasp import Grasp
 from drake_grasp.pipeline.columns import contacts_columns, per_finger, quality_columns
 from drake_grasp.pipeline.config import GraspJob, PipelineConfig
-from drake_grasp.position.centring import centre_on_com, unit_residuals
+from drake_grasp.pipeline.fingertip_stages import (
+    fingertip_initial_grasp,
+    fingertip_position_optimisation,
+    fingertip_regrasp,
+    fingertip_validation_combined,
+    fingertip_validation_force_only,
+)
+from drake_grasp.position.centring import CENTRING_ANGLE_DEG, centre_on_com, unit_residuals
 
 
 @dataclass
@@ -480,10 +487,6 @@ def validation_combined(state: GraspState) -> None:
     _check(result, "combined")
 
 
-#: How far (degrees) centring may turn a contact normal on a curved or scanned surface.
-CENTRING_ANGLE_DEG = 5.0
-
-
 #: The stages in order: (name used in a failure's status, function).
 STAGES = (
     ("initial grasp", initial_grasp),
@@ -495,6 +498,20 @@ STAGES = (
     ("validation (force only)", validation_force_only),
     ("validation (combined)", validation_combined),
 )
+
+#: The stages of a fingertip hand (:mod:`drake_grasp.pipeline.fingertip_stages`).
+FINGERTIP_STAGES = (
+    ("initial grasp", fingertip_initial_grasp),
+    ("residuals and quality (initial)", residuals_and_quality_initial),
+    ("force optimisation (force only)", force_only),
+    ("position optimisation", fingertip_position_optimisation),
+    ("regrasp", fingertip_regrasp),
+    ("force optimisation (combined)", force_combined),
+    ("validation (force only)", fingertip_validation_force_only),
+    ("validation (combined)", fingertip_validation_combined),
+)
+#: A hand's ``drive`` -> its stages.
+PIPELINES = {"radial": STAGES, "fingertips": FINGERTIP_STAGES}
 
 
 def process_grasp(job: GraspJob, config: PipelineConfig, replay_dir: str | None = None) -> dict:
@@ -514,7 +531,7 @@ def process_grasp(job: GraspJob, config: PipelineConfig, replay_dir: str | None 
         state.hand = load_hand(config.hand)
         state.wrench = state.grasp_object.weight_wrench()
         state.row["object"] = state.grasp_object.name
-        for name, run in STAGES:
+        for name, run in PIPELINES[state.hand.drive]:
             stage = name
             run(state)
     except Exception as exc:  # a failing grasp becomes a row; the batch goes on
@@ -526,4 +543,4 @@ def process_grasp(job: GraspJob, config: PipelineConfig, replay_dir: str | None 
     return state.row
 
 
-__all__ = ["STAGES", "GraspState", "process_grasp"]
+__all__ = ["FINGERTIP_STAGES", "PIPELINES", "STAGES", "GraspState", "process_grasp"]

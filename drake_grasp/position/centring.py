@@ -6,6 +6,10 @@ import numpy as np
 
 from drake_grasp.mechanics import residuals
 
+#: How far (degrees) centring may turn a contact normal on a curved or scanned surface (the
+#: pipeline's setting; :func:`centre_on_com`'s ``angle_tol_deg``).
+CENTRING_ANGLE_DEG = 5.0
+
 
 def unit_residuals(positions, normals) -> tuple[float, float]:
     """(eps_f, eps_tau) of (3.1)-(3.4) for the given (measured) contacts, from

@@ -43,13 +43,16 @@ from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_grasp._validation import as_positive_float
-from drake_grasp.hands.allegro import AllegroHand
+from drake_grasp.hands.allegro import DEFAULT_FINGERS, AllegroHand
 from drake_grasp.mechanics.wrenches import GRAVITY
 from drake_grasp.sim.contact_sensor import FingerContactSensor
 from drake_grasp.sim.fingertip_torque_controller import FingertipTorqueController
-from drake_grasp.sim.scene import TABLE_URL, configure_parser, object_pose_transform
-
-DEFAULT_FINGERS = ("thumb", "index", "middle")
+from drake_grasp.sim.scene import (
+    TABLE_URL,
+    configure_parser,
+    object_pose_transform,
+    set_contact_friction,
+)
 
 
 @dataclass
@@ -87,24 +90,6 @@ class AllegroScene:
         self.object_body.SetMass(plant_context, self.grasp_object.mass)
 
 
-def set_friction(plant: MultibodyPlant, scene_graph, bodies, mu: float) -> None:
-    """Replace mu (static and dynamic) on every collision geometry of ``bodies``."""
-    from pydrake.geometry import ProximityProperties, RoleAssign
-    from pydrake.multibody.plant import CoulombFriction
-
-    inspector = scene_graph.model_inspector()
-    for body in bodies:
-        for geometry_id in plant.GetCollisionGeometriesForBody(body):
-            properties = ProximityProperties(inspector.GetProximityProperties(geometry_id))
-            if properties.HasProperty("material", "coulomb_friction"):
-                properties.UpdateProperty("material", "coulomb_friction", CoulombFriction(mu, mu))
-            else:
-                properties.AddProperty("material", "coulomb_friction", CoulombFriction(mu, mu))
-            scene_graph.AssignRole(
-                plant.get_source_id(), geometry_id, properties, RoleAssign.kReplace
-            )
-
-
 def add_allegro_models(plant: MultibodyPlant, scene_graph, grasp_object, hand: AllegroHand):
     """Parse table, object (default pose = rest pose), carriage and hand into ``plant`` (not
     finalized); weld the hand to the carriage, set friction, filter hand self-collisions.
@@ -122,7 +107,7 @@ def add_allegro_models(plant: MultibodyPlant, scene_graph, grasp_object, hand: A
         RigidTransform(),
     )
     hand_bodies = [plant.get_body(i) for i in plant.GetBodyIndices(hand_instance)]
-    set_friction(plant, scene_graph, [object_body, *hand_bodies], grasp_object.friction)
+    set_contact_friction(plant, scene_graph, [object_body, *hand_bodies], grasp_object.friction)
     geometries = GeometrySet()
     for body in hand_bodies:
         geometries.Add(plant.GetCollisionGeometriesForBody(body))

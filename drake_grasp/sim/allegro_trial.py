@@ -41,9 +41,10 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from drake_grasp._validation import as_finite_array, as_nonnegative_float, as_positive_float, choose
 from drake_grasp.errors import GraspInputError
+from drake_grasp.hands.allegro import DEFAULT_FINGERS
 from drake_grasp.mechanics.contact import Contact, ContactModel
 from drake_grasp.mechanics.grasp import Grasp
-from drake_grasp.sim.allegro_scene import DEFAULT_FINGERS, build_allegro_scene
+from drake_grasp.sim.allegro_scene import build_allegro_scene
 from drake_grasp.sim.fingertip_ik import (
     contact_sphere_targets,
     nominal_hand_posture,
@@ -65,6 +66,8 @@ class AllegroTrial:
     they are; None computes them (``force_mode``)."""
 
     object: str = "cube"
+    #: Mesh units to metres, for a mesh-file ``object``.
+    scale: float = 1.0
     mass: float | None = None
     friction: float | None = None
     fingers: tuple = DEFAULT_FINGERS
@@ -73,6 +76,8 @@ class AllegroTrial:
     contact_forces: list | None = None
     force_mode: str = "optimized"
     margin: float = 0.15
+    #: The force optimiser's objective for ``force_mode="optimized"`` ("l2": least squares).
+    objective: str = "l2"
     squeeze_force: float = 8.0
     force_scale: float = 1.0
     #: Force along -n during the closing [N], so that every fingertip touches.
@@ -113,7 +118,7 @@ class AllegroTrial:
     def grasp_object(self):
         from drake_grasp.objects import load_object
 
-        return load_object(self.object, mass=self.mass, friction=self.friction)
+        return load_object(self.object, mass=self.mass, friction=self.friction, scale=self.scale)
 
 
 @dataclass
@@ -156,13 +161,18 @@ def allegro_contacts(grasp_object, positions, normals=None) -> list[Contact]:
     return [Contact(pi, ni, ContactModel.POINT_WITH_FRICTION) for pi, ni in zip(p, n)]
 
 
-def pinch_contact_positions(grasp_object, spread: float = 0.012, angles: int = 12) -> np.ndarray:
+def pinch_contact_positions(
+    grasp_object, spread: float = 0.012, angles: int = 12, offset_O=(0.0, 0.0, 0.0), yaw=0.0
+) -> np.ndarray:
     """A stand-in three-contact pinch (3 x 3 in O, thumb first): the horizontal direction d
     (in W at rest) across which the object is thinnest through its centre of mass (``angles``
-    candidates over 180 degrees, the first of equals from d = -y_W); the thumb where the ray
-    from the centre of mass along d leaves the object, the two fingers where the rays from it
-    +- ``spread`` along the horizontal a = z_W x d leave along -d."""
+    candidates over 180 degrees, the first of equals from d = -y_W), turned by ``yaw`` [rad]
+    about W's z; the pinch centre c = the centre of mass + ``offset_O``; the thumb where the
+    ray from c along d leaves the object, the two fingers where the rays from c +- ``spread``
+    along the horizontal a = z_W x d leave along -d (the virtual finger's split,
+    :func:`~drake_grasp.position.virtual_finger.split_virtual_finger`)."""
     from drake_grasp.geometry.rays import exit_distance
+    from drake_grasp.position.virtual_finger import split_virtual_finger
 
     shape, com = grasp_object.shape, np.asarray(grasp_object.center_of_mass, dtype=float)
     R_OW = grasp_object.rest_rotation.T
@@ -172,24 +182,28 @@ def pinch_contact_positions(grasp_object, spread: float = 0.012, angles: int = 1
         d_W = np.array([np.cos(phi), np.sin(phi), 0.0])
         width = exit_distance(shape, com, R_OW @ d_W) + exit_distance(shape, com, -R_OW @ d_W)
         if best is None or width < best[0] - 1e-9:
-            best = (width, d_W)
-    d_W = best[1]
-    a_W = np.cross([0.0, 0.0, 1.0], d_W)
-    d, a = R_OW @ d_W, R_OW @ a_W
+            best = (width, phi)
+    phi = best[1] + float(yaw)
+    d = R_OW @ np.array([np.cos(phi), np.sin(phi), 0.0])
+    centre = com + as_finite_array(offset_O, "offset_O", (3,))
+    thumb = centre + exit_distance(shape, centre, d) * d
+    virtual = centre + exit_distance(shape, centre, -d) * -d
     spread = as_positive_float(spread, "spread")
-    thumb = com + exit_distance(shape, com, d) * d
-    fingers = [c + exit_distance(shape, c, -d) * -d for c in (com - spread * a, com + spread * a)]
+    fingers = split_virtual_finger(shape, thumb, virtual, R_OW[:, 2], spread)
     return np.array([thumb, *fingers])
 
 
-def optimized_forces(grasp_object, contacts, margin: float = 0.15) -> np.ndarray:
+def optimized_forces(
+    grasp_object, contacts, margin: float = 0.15, objective: str = "l2"
+) -> np.ndarray:
     """Per-contact components [f_n, f_t1, f_t2] (n x 3) for the weight wrench, planned with
-    mu / (1 + margin) (module docstring). Raises InfeasibleGraspError if none exist."""
+    mu / (1 + margin) (module docstring), minimising ``objective`` (the force optimiser's).
+    Raises InfeasibleGraspError if none exist."""
     from drake_grasp.force.optimizer import optimize_grasp_forces
 
     mu = grasp_object.friction / (1.0 + as_nonnegative_float(margin, "margin"))
     grasp = Grasp(contacts, mu, center_of_mass=grasp_object.center_of_mass)
-    solution = optimize_grasp_forces(grasp, grasp_object.weight_wrench(), objective="l2")
+    solution = optimize_grasp_forces(grasp, grasp_object.weight_wrench(), objective=objective)
     return np.array([np.asarray(f, dtype=float) for f in solution.forces])
 
 
@@ -241,7 +255,7 @@ def run_allegro_trial(trial: AllegroTrial) -> AllegroTrialResult:
     if trial.contact_forces is not None:
         components = as_finite_array(trial.contact_forces, "contact_forces", (len(contacts), 3))
     elif trial.force_mode == "optimized":
-        components = optimized_forces(grasp_object, contacts, trial.margin)
+        components = optimized_forces(grasp_object, contacts, trial.margin, trial.objective)
     else:
         components = squeeze_forces(grasp_object, contacts, trial.squeeze_force)
     components = components * trial.force_scale
@@ -349,7 +363,8 @@ def run_allegro_trial(trial: AllegroTrial) -> AllegroTrialResult:
             if not all(r.in_contact for r in readings):
                 return f_old, components_old, False
             measured = [r.to_contact(ContactModel.POINT_WITH_FRICTION) for r in readings]
-            new = optimized_forces(grasp_object, measured, trial.margin) * trial.force_scale
+            new = optimized_forces(grasp_object, measured, trial.margin, trial.objective)
+            new = new * trial.force_scale
             X = plant.EvalBodyPoseInWorld(pctx, scene.object_body).rotation().matrix()
             f_new = np.array([X @ (c.rotation @ f) for c, f in zip(measured, new)])
             _set_forces(scene, touch, f_new.reshape(-1),

@@ -7,7 +7,7 @@ Drake ``ModelDirectives`` (the hand, the table, the object at its rest pose) tha
 ``ProcessModelDirectives`` loads, as Drake's ``hardware_sim`` and RussTedrake/manipulation's
 ``station.py`` do. The object description is the one source of the physics: its mass
 (:meth:`Scene.apply_parameters` sets it in the context, inertia scaled with it) and its
-friction coefficient, which :func:`_set_contact_friction` writes on the object's AND the
+friction coefficient, which :func:`set_contact_friction` writes on the object's AND the
 fingers' collision geometries, so Drake's combination 2 mu1 mu2 / (mu1 + mu2) of the pair is
 exactly the description's mu.
 
@@ -202,7 +202,7 @@ def model_directives(grasp_object, hand, object_pose=None):
     )
 
 
-def _set_contact_friction(plant: MultibodyPlant, scene_graph, bodies, mu: float) -> None:
+def set_contact_friction(plant: MultibodyPlant, scene_graph, bodies, mu: float) -> None:
     """Replace mu (static and dynamic) on every collision geometry of ``bodies``."""
     from pydrake.geometry import ProximityProperties, RoleAssign
     from pydrake.multibody.plant import CoulombFriction
@@ -313,7 +313,7 @@ def build_scene(
     plant.mutable_gravity_field().set_enabled(gripper, False)
     object_body = plant.GetBodyByName(grasp_object.body_name, object_instance)
     finger_bodies = [plant.GetBodyByName(name, gripper) for name in hand.finger_bodies]
-    _set_contact_friction(plant, scene_graph, [object_body, *finger_bodies], grasp_object.friction)
+    set_contact_friction(plant, scene_graph, [object_body, *finger_bodies], grasp_object.friction)
     plant.Finalize()
 
     position_names = plant.GetPositionNames(gripper, add_model_instance_prefix=False)

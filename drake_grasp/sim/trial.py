@@ -427,8 +427,13 @@ def clear_scene_cache() -> None:
 def run_grasp_trial(trial: GraspTrial) -> TrialResult:
     """Simulate one grasp trial; physics failures come back as ``status``, never raised.
 
-    Input errors (a bad ``trial``) raise GraspInputError before anything is simulated.
+    Input errors (a bad ``trial``) raise GraspInputError before anything is simulated. A
+    fingertip hand (``hand="allegro"``) runs as :func:`_fingertip_trial` says.
     """
+    from drake_grasp.hands import load_hand
+
+    if load_hand(trial.hand).drive == "fingertips":
+        return _fingertip_trial(trial)
     trial = trial.validated()
     wall_start = time.perf_counter()
     grasp_object = trial.grasp_object()
@@ -589,6 +594,41 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
         simulated_time_s=sim_time,
         cpu_real_time_rate=sim_time / runner.sim_cpu if runner.sim_cpu > 0 else float("nan"),
         target_residual=float(target_residual),
+    )
+
+
+def _fingertip_trial(trial: GraspTrial):
+    """``GraspTrial(hand="allegro", contact_targets=..., squeeze_force=...)`` as an
+    :class:`~drake_grasp.sim.allegro_trial.AllegroTrial`: the fingertips (thumb first) reach
+    the targets by IK and squeeze with the internal-force pattern whose largest force is
+    ``squeeze_force``; lift and hold as given. The parallel jaw's palm pose, controllers,
+    disturbance and replay do not apply (GraspInputError naming them)."""
+    from drake_grasp.sim.allegro_trial import AllegroTrial, run_allegro_trial
+
+    defaults = GraspTrial()
+    options = ("initial_gripper_pose", "disturbance", "use_residual_controller")
+    options += ("use_force_controller", "meshcat", "replay_path")
+    unsupported = [n for n in options if getattr(trial, n) != getattr(defaults, n)]
+    if unsupported:
+        raise GraspInputError(f"the {trial.hand} hand's trial does not take {unsupported}")
+    if trial.contact_targets is None:
+        raise GraspInputError(f"the {trial.hand} hand's trial needs contact_targets (thumb first)")
+    return run_allegro_trial(
+        AllegroTrial(
+            object=trial.object,
+            scale=trial.scale,
+            mass=trial.mass,
+            friction=trial.friction,
+            contact_positions=[list(map(float, p)) for p in trial.contact_targets],
+            force_mode="squeeze",
+            squeeze_force=trial.squeeze_force,
+            lift_height=trial.lift_height,
+            lift_duration=trial.lift_duration,
+            hold_duration=trial.hold_duration,
+            held_tolerance=trial.held_tolerance,
+            time_step=trial.time_step,
+            log_period=trial.log_period,
+        )
     )
 
 
