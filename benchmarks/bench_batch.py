@@ -87,7 +87,9 @@ def simulated_batch(grasps: int, workers: int, settings: dict | None = None):
     from drake_grasp.pipeline.run import run_pipeline
 
     out = Path(tempfile.mkdtemp(prefix="bench_batch_"))
-    config = PipelineConfig(grasps=grasps, workers=workers, out=str(out), **(settings or {}))
+    config = PipelineConfig(
+        grasps=grasps, workers=workers, out=str(out), policy="standin", **(settings or {})
+    )
     children, own, wall = _children_cpu(), time.process_time(), time.perf_counter()
     results = run_pipeline(config, work=measured_grasp)
     wall = time.perf_counter() - wall
@@ -114,7 +116,9 @@ def ray_against_process(grasps: int, workers: int, simulate: bool):
     frames, walls = {}, {}
     for backend in ("process", "ray"):
         out = tempfile.mkdtemp(prefix=f"bench_batch_{backend}_")
-        config = PipelineConfig(grasps=grasps, seed=7, workers=workers, out=out, simulate=simulate)
+        config = PipelineConfig(
+            grasps=grasps, seed=7, workers=workers, out=out, simulate=simulate, policy="standin"
+        )
         start = time.perf_counter()
         frames[backend] = run_pipeline(config, backend=backend)
         walls[backend] = time.perf_counter() - start

@@ -85,7 +85,7 @@ def pipeline_rows(n_kinematic: int, n_simulated: int, seed: int, policy: str, wo
     from drake_grasp.pipeline.run import run_pipeline
 
     out = {}
-    for label, chosen in (("stand-in", None), ("learned", policy)):
+    for label, chosen in (("stand-in", "standin"), ("learned", policy)):
         for mode, n, simulate in (
             ("kinematic", n_kinematic, False),
             ("simulated", n_simulated, True),

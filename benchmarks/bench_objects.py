@@ -42,7 +42,12 @@ def main() -> None:
         obj = load_object(url)
         with tempfile.TemporaryDirectory() as out:
             config = PipelineConfig(
-                grasps=args.grasps, object=url, out=out, workers=args.workers, seed=0
+                grasps=args.grasps,
+                object=url,
+                out=out,
+                workers=args.workers,
+                seed=0,
+                policy="standin",
             )
             frame = run_pipeline(config)
         ok = frame[frame["status"] == "ok"]

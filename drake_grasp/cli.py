@@ -6,7 +6,7 @@ Subcommands::
     drake-grasp run [--grasps N] [--seed S] [--object NAME] [--hand NAME] [--friction MU]
                     [--mass KG] [--out DIR] [--workers K] [--backend process|ray]
                     [--address ADDR] [--resume [--force] | --overwrite] [--meshcat]
-                    [--contacts FILE | --poses FILE]
+                    [--contacts FILE | --poses FILE | --policy learned|standin|PATH.onnx]
     drake-grasp trial [--object ...] [--squeeze N] [--pose x y z yaw] [--out DIR] [--meshcat]
     drake-grasp train [--steps N] [--seed S] [--out policy.onnx] [--workers K]
 
@@ -133,8 +133,8 @@ def build_parser() -> argparse.ArgumentParser:
     source.add_argument("--poses", help="CSV/Parquet of 4x4 gripper poses (docs/pipeline.md)")
     source.add_argument(
         "--policy",
-        help="initial grasps from a policy: 'learned' (the shipped one) or PATH.onnx "
-        "(docs/learning.md; default: the stand-in sampler)",
+        help="initial grasps from 'learned' (the shipped policy, the default), 'standin' "
+        "(the uniform stand-in sampler) or PATH.onnx (docs/learning.md)",
     )
     run.add_argument(
         "--no-centre",

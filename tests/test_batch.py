@@ -319,12 +319,13 @@ def test_resume_with_other_settings_exits_2_unless_forced(tmp_path, capsys):
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and named in err[0] and "--force" in err[0], err
     assert len(pd.read_parquet(out / "results.parquet")) == 2
-    # Another source: a poses file instead of the stand-in sampler.
+    # Another source: a poses file instead of the default, the shipped learned policy.
     poses = tmp_path / "poses.csv"
     pose = {f"m{i}{j}": float(i == j) for i in range(4) for j in range(4)}
     pd.DataFrame([{"grasp_id": 7, **pose}]).to_csv(poses, index=False)
     assert main([*base, "--poses", str(poses), "--resume"]) == 2
-    assert "source: stored the stand-in sampler, now poses file" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "source: stored policy " in err and "policy.onnx, now poses file" in err, err
     # More grasps, same settings: resumes; --force mixes on purpose and says so in run.json.
     assert main([*base, "--grasps", "3", "--resume"]) == 0
     assert main([*base, "--grasps", "4", "--seed", "1", "--resume", "--force"]) == 0

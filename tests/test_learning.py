@@ -127,7 +127,11 @@ def test_cem_finds_the_maximum_of_a_known_objective():
         scores = np.array([-np.sum((c - target) ** 2) for c in candidates])
         return np.repeat(scores[:, None], len(seeds), axis=1), np.zeros((len(candidates), 1))
 
-    config = CEMConfig(steps=40 * 30, population=30, episodes=1, seed=1, eval_episodes=0)
+    # weight_scale=1: the target is 0.5 away from the start in every direction, which the
+    # default small output-weight exploration (0.03) does not reach in 40 iterations.
+    config = CEMConfig(
+        steps=40 * 30, population=30, episodes=1, seed=1, eval_episodes=0, weight_scale=1.0
+    )
     result = train_cem(config, evaluate=evaluate)
     start = -result.curve[0]["mean_policy_reward"]
     end = float(np.sum((result.policy.parameters - target) ** 2))
@@ -149,6 +153,35 @@ def test_cem_a_few_training_steps_in_the_environment():
     # Seeded: the same config gives the same weights.
     again = train_cem(CEMConfig(**{**config.__dict__, "eval_episodes": 0}))
     np.testing.assert_array_equal(again.policy.parameters, result.policy.parameters)
+
+
+def test_cem_explores_the_output_weights_at_weight_scale_times_the_biases_std():
+    # The first population is mean (zeros) + std * N(0, 1): the output layer's weights at
+    # initial_std x weight_scale = 0.03, its biases at initial_std = 0.3 (cem.exploration_scale).
+    seen = []
+
+    def evaluate(candidates, seeds):
+        seen.append(np.array(candidates))
+        return np.zeros((len(candidates), len(seeds))), np.zeros((len(candidates), len(seeds)))
+
+    config = CEMConfig(steps=64, population=64, episodes=1, eval_episodes=0)
+    assert (config.initial_std, config.weight_scale) == (0.3, 0.1)
+    train_cem(config, evaluate=evaluate)
+    first = seen[0][1:]  # candidate 0 is the mean itself
+    np.testing.assert_array_equal(seen[0][0], 0.0)
+    weights, biases = first[:, : 8 * 4], first[:, 8 * 4 :]
+    assert abs(weights.std() / 0.03 - 1.0) < 0.1  # 2016 samples: sampling error ~2 %
+    assert abs(biases.std() / 0.3 - 1.0) < 0.15  # 252 samples: ~5 %
+    # With hidden layers only the output layer is scaled down.
+    hidden = MLPPolicy((3,))
+    from drake_grasp.learning.cem import exploration_scale
+
+    scale = exploration_scale(hidden, 0.1)
+    np.testing.assert_array_equal(scale[: 8 * 3 + 3], 1.0)
+    np.testing.assert_array_equal(scale[8 * 3 + 3 : 8 * 3 + 3 + 3 * 4], 0.1)
+    np.testing.assert_array_equal(scale[-4:], 1.0)
+    with pytest.raises(GraspInputError, match="weight_scale"):
+        CEMConfig(weight_scale=0.0)
 
 
 def test_cem_config_rejects_too_few_steps():
@@ -251,22 +284,21 @@ def test_policy_poses_are_seeded_and_grow_with_the_batch():
         policy_initial_poses("learned", -1)
 
 
-def test_shipped_policy_squeezes_by_mass_below_the_stand_in():
-    # The shipped policy's squeeze follows the observed mass (mass is the only observed cause
-    # of the bound m g / (2 mu)), stays above the cube's bound and below the stand-in's.
+def test_shipped_policy_squeezes_above_the_bound_below_the_stand_in():
+    # At every mass of the training range (0.5-1.5 x the cube's 2 kg) the shipped policy's
+    # mean squeeze is above that mass's bound m g / (2 mu) and below the stand-in's mean. (It
+    # hardly follows the mass: 51.7 / 51.9 / 52.0 N, docs/learning.md "The shipped policy".)
     policy = load_policy("learned")
     features = spec.object_features(load_object("cube"))
     rng = np.random.default_rng(0)
     tables = [spec.draw_table_pose(rng) for _ in range(50)]
-    squeezes = []
+    standin = np.mean([p.squeeze_force for p in sample_initial_poses(50, seed=0)])
     for scale in (0.5, 1.0, 1.5):
         observed = features.copy()
         observed[3] *= scale
         actions = policy(np.stack([spec.make_observation(observed, t) for t in tables]))
-        squeezes.append(np.mean([spec.action_to_pose(a, observed, 200.0)[1] for a in actions]))
-    assert squeezes[0] < squeezes[1] < squeezes[2]
-    standin = np.mean([p.squeeze_force for p in sample_initial_poses(50, seed=0)])
-    assert CUBE_BOUND < squeezes[1] < standin
+        squeeze = np.mean([spec.action_to_pose(a, observed, 200.0)[1] for a in actions])
+        assert scale * CUBE_BOUND < squeeze < standin
 
 
 # ----------------------------------------------------------------------------- pipeline
@@ -296,11 +328,32 @@ def test_cli_run_policy_flag(tmp_path):
     from drake_grasp.cli import build_parser, main
 
     assert build_parser().parse_args(["run", "--policy", "learned"]).policy == "learned"
-    assert build_parser().parse_args(["run"]).policy is None
+    assert build_parser().parse_args(["run", "--policy", "standin"]).policy == "standin"
     out = tmp_path / "out"
     assert main(["run", "--policy", "learned", "--grasps", "2", "--no-simulation",
                  "--workers", "1", "--out", str(out)]) == 0  # fmt: skip
     assert (out / "results.parquet").exists()
+
+
+def test_the_default_initial_grasps_come_from_the_learned_policy():
+    # Issue 13: "the default run should start from a learned guess"; the stand-in on request.
+    from drake_grasp.cli import _run_config, build_parser
+    from drake_grasp.pipeline.config import PipelineConfig
+    from drake_grasp.pipeline.run import build_jobs
+
+    default = PipelineConfig(grasps=3, seed=4, out=None)
+    assert (default.policy, default.initial_policy) == ("learned", "learned")
+    assert _run_config(build_parser().parse_args(["run"]), PipelineConfig).policy == "learned"
+    for job, pose in zip(build_jobs(default), policy_initial_poses("learned", 3, seed=4)):
+        np.testing.assert_allclose(job.pose.pose, pose.pose)  # the cube's G is O
+        assert job.pose.squeeze_force == pose.squeeze_force
+    standin = PipelineConfig(grasps=3, seed=4, out=None, policy="standin")
+    assert standin.initial_policy is None
+    for job, pose in zip(build_jobs(standin), sample_initial_poses(3, seed=4)):
+        np.testing.assert_allclose(job.pose.pose, pose.pose)
+        assert job.pose.squeeze_force == pose.squeeze_force
+    # A file gives the grasps: no policy.
+    assert PipelineConfig(poses_file="x.csv", out=None).initial_policy is None
 
 
 @pytest.mark.slow
@@ -333,7 +386,7 @@ def test_resume_refuses_another_initial_grasp_source(tmp_path):
 
     run_pipeline(config(policy="learned"))
     with pytest.raises(ResumeMismatchError, match=r"policy .*policy\.onnx"):
-        run_pipeline(config(resume=True))
+        run_pipeline(config(resume=True, policy="standin"))
     other = MLPPolicy().to_onnx(tmp_path / "zero.onnx")
     with pytest.raises(ResumeMismatchError, match=r"zero\.onnx"):
         run_pipeline(config(resume=True, policy=str(other)))

@@ -46,6 +46,7 @@ class CEMConfig:
     episodes: int = 4
     elite_fraction: float = 0.25
     initial_std: float = 0.3
+    weight_scale: float = 0.1
     extra_noise: float = 0.05
     smoothing: float = 0.8
     hidden: tuple[int, ...] = ()
@@ -70,6 +71,11 @@ class CEMConfig:
             raise GraspInputError(f"seed must be an integer >= 0, got {self.seed!r}")
         if not 0.0 < self.elite_fraction <= 1.0:
             raise GraspInputError(f"elite_fraction must be in (0, 1], got {self.elite_fraction}")
+        if not (self.initial_std > 0.0 and self.weight_scale > 0.0 and self.extra_noise >= 0.0):
+            raise GraspInputError(
+                "initial_std and weight_scale must be > 0 and extra_noise >= 0, got "
+                f"{self.initial_std}, {self.weight_scale}, {self.extra_noise}"
+            )
         if self.workers < 1 or self.eval_episodes < 0:
             raise GraspInputError("workers must be >= 1 and eval_episodes >= 0")
         self.hidden = tuple(int(h) for h in self.hidden)
@@ -95,6 +101,25 @@ class TrainingResult:
 def context_seed(*keys: int) -> int:
     """A reset seed derived from integer keys (run seed, iteration, episode)."""
     return int(np.random.SeedSequence([int(k) for k in keys]).generate_state(1)[0])
+
+
+def exploration_scale(policy: MLPPolicy, weight_scale: float) -> np.ndarray:
+    """Per-parameter factor of the initial std and the extra noise: ``weight_scale`` for the
+    weights of the output layer, 1 for everything else (biases, hidden layers).
+
+    Why (docs/learning.md): the observation holds the table pose, which does not change the
+    physics; an output-layer weight on it scatters a candidate's action from context to
+    context. At std 0.3 on every weight the scatter is about 6 degrees of yaw and 40 N of
+    squeeze, against a moment residual that grows tenfold within one degree of the aligned
+    grasp; four contexts per candidate cannot rank the weights, so they random-walk, and the
+    search settles where tanh saturation hides the scatter (about 12 degrees of yaw). Small
+    output weights (the usual small initialisation of a policy's last layer) start every
+    candidate close to a context-independent action, which the biases explore."""
+    scale = np.ones(policy.num_parameters)
+    start = sum(m * n + n for m, n in policy.shapes[:-1])
+    m, n = policy.shapes[-1]
+    scale[start : start + m * n] = weight_scale
+    return scale
 
 
 _ENV = None
@@ -152,7 +177,8 @@ def train_cem(config: CEMConfig, progress: bool = False, evaluate=None) -> Train
     # Zero weights: the centred, aligned grasp at half the force limit (the benchmark keeps
     # this untrained policy as a control).
     mean = np.zeros(size)
-    std = np.full(size, config.initial_std)
+    scale = exploration_scale(template, config.weight_scale)
+    std = config.initial_std * scale
     num_elite = max(1, round(config.elite_fraction * config.population))
     curve: list[dict] = []
     bar = None
@@ -164,7 +190,7 @@ def train_cem(config: CEMConfig, progress: bool = False, evaluate=None) -> Train
     episodes = 0
     try:
         for iteration in range(config.iterations):
-            noise_scale = config.extra_noise * (1.0 - iteration / config.iterations)
+            noise_scale = config.extra_noise * (1.0 - iteration / config.iterations) * scale
             candidates = [mean.copy()] + [
                 mean + std * rng.standard_normal(size) for _ in range(config.population - 1)
             ]

@@ -32,11 +32,13 @@ Reward of an attempt (weights :data:`REWARD_WEIGHTS`), from the simulated trial 
   below it the object slips out during the lift, which costs the held reward;
 * ``-1`` (and nothing else) if the simulation failed (``info["status"]``).
 
-The trial is SHORT to keep an episode cheap (:data:`TRIAL_OPTIONS`: approach 0.1 s, close
-0.25 s, lift 3 cm in 0.3 s, hold 0.2 s, held tolerance 1 cm; about 0.37 s of CPU per episode in
-training against ~0.8 s for the pipeline's default 2 s lift + 2 s hold). For the centred cube
-grasp both trials agree on ``held`` at 0.5, 0.9, 1.0 (dropped), 1.1 and 1.5 (held) times the
-bound (docs/learning.md).
+The trial's lift and hold are SHORT to keep an episode cheap (:data:`TRIAL_OPTIONS`: lift 3 cm
+in 0.3 s, hold 0.2 s, held tolerance 1 cm); its approach and closing are the default trial's
+(:class:`~drake_grasp.sim.trial.GraspTrial`: 0.3 s from 3 cm above, close 0.4 s), so the
+contacts the reward scores are those the pipeline reads after its closing (with the earlier
+0.25 s closing, grasps yawed by 12.6 degrees measured 0.65-0.72 x the default closing's
+residual, at 60 and 100 N). About
+0.4 s of CPU per episode against ~0.8 s for the pipeline's default 2 s lift + 2 s hold.
 """
 
 from __future__ import annotations
@@ -62,11 +64,9 @@ from drake_grasp.learning.spec import (
     pose_in_object_frame,
 )
 
-#: GraspTrial fields of an episode's attempt (see the module docstring).
+#: GraspTrial fields of an episode's attempt (see the module docstring): the lift and hold are
+#: shortened; the approach and the closing are the default trial's.
 TRIAL_OPTIONS = {
-    "approach_height": 0.01,
-    "approach_duration": 0.1,
-    "close_duration": 0.25,
     "lift_height": 0.03,
     "lift_duration": 0.3,
     "hold_duration": 0.2,

@@ -48,6 +48,11 @@ RESULT_COLUMNS = (
 )
 
 
+#: ``PipelineConfig.policy`` values: the default (the shipped learned policy) and the stand-in.
+DEFAULT_POLICY = "learned"
+STANDIN = "standin"
+
+
 @dataclass
 class PipelineConfig:
     """Settings of a pipeline run (the ``drake-grasp run`` flags plus the thesis constants).
@@ -77,8 +82,9 @@ class PipelineConfig:
     meshcat: bool = False
     contacts_file: str | None = None
     poses_file: str | None = None
-    #: Initial grasps from a policy: "learned" or a path to an ONNX file (docs/learning.md);
-    #: None: the stand-in sampler.
+    #: The source of the initial grasps when no contacts/poses file gives them (docs/learning.md):
+    #: "learned" (the shipped policy, what None resolves to), "standin" (the uniform stand-in
+    #: sampler) or a path to an ONNX policy.
     policy: str | None = None
     simulate: bool = True
     hand: str = "parallel_jaw"
@@ -123,6 +129,13 @@ class PipelineConfig:
             raise GraspInputError("give either contacts_file or poses_file, not both")
         if self.policy and (self.contacts_file or self.poses_file):
             raise GraspInputError("give a policy or a contacts/poses file, not both")
+        if self.policy is None and not (self.contacts_file or self.poses_file):
+            self.policy = DEFAULT_POLICY
+
+    @property
+    def initial_policy(self) -> str | None:
+        """The policy the initial grasps come from; None for a file or the stand-in sampler."""
+        return None if self.policy in (None, STANDIN) else self.policy
 
     def grasp_object(self):
         """The object description with this run's overrides: the one source of the mass,

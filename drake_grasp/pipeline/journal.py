@@ -140,13 +140,14 @@ def run_identity(config) -> dict:
             "path": str(Path(config.poses_file).resolve()),
             "sha256": _file_digest(config.poses_file),
         }
-    elif config.policy:
+    elif config.initial_policy:
         from drake_grasp.learning.policy import shipped_policy_path
 
-        path = shipped_policy_path() if config.policy == "learned" else Path(config.policy)
+        policy = config.initial_policy
+        path = shipped_policy_path() if policy == "learned" else Path(policy)
         source = {
             "kind": "policy",
-            "name": str(config.policy),
+            "name": str(policy),
             "path": str(Path(path).resolve()),
             "sha256": _file_digest(path),
         }

@@ -57,8 +57,9 @@ from drake_grasp.pipeline.stages import process_grasp
 
 
 def build_jobs(config: PipelineConfig) -> list[GraspJob]:
-    """The grasps of a run: from ``contacts_file``, ``poses_file``, a ``policy``
-    (:func:`drake_grasp.initial.policy.policy_initial_poses`) or the stand-in sampler."""
+    """The grasps of a run: from ``contacts_file``, ``poses_file``, a ``policy`` (the default
+    ``"learned"``: :func:`drake_grasp.initial.policy.policy_initial_poses`) or, with
+    ``policy="standin"``, the stand-in sampler."""
     if config.contacts_file:
         return [GraspJob(g.grasp_id, contacts=g) for g in load_contacts(config.contacts_file)]
     if config.poses_file:
@@ -66,10 +67,12 @@ def build_jobs(config: PipelineConfig) -> list[GraspJob]:
         poses = load_gripper_poses(config.poses_file, max_squeeze_force=limit)
         return [GraspJob(p.grasp_id, pose=p) for p in poses]
     obj = config.grasp_object()
-    if config.policy:
+    if config.initial_policy:
         from drake_grasp.initial.policy import policy_initial_poses
 
-        poses = policy_initial_poses(config.policy, config.grasps, config.seed, obj, config.hand)
+        poses = policy_initial_poses(
+            config.initial_policy, config.grasps, config.seed, obj, config.hand
+        )
     else:
         poses = sample_initial_poses(config.grasps, config.seed, half_extent=_half_extent(obj))
     return [
