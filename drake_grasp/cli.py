@@ -140,8 +140,9 @@ def build_parser() -> argparse.ArgumentParser:
     source.add_argument("--poses", help="CSV/Parquet of 4x4 gripper poses (docs/pipeline.md)")
     source.add_argument(
         "--policy",
-        help="initial grasps from 'learned' (the shipped policy, the default), 'standin' "
-        "(the uniform stand-in sampler) or PATH.onnx (docs/learning.md)",
+        help="initial grasps from 'learned' (the shipped policy, trained for the parallel jaw: "
+        "its default), 'standin' (the uniform stand-in sampler: the other hands' default) or "
+        "PATH.onnx (docs/learning.md)",
     )
     run.add_argument(
         "--no-centre",

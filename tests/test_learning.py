@@ -391,3 +391,18 @@ def test_resume_refuses_another_initial_grasp_source(tmp_path):
     with pytest.raises(ResumeMismatchError, match=r"zero\.onnx"):
         run_pipeline(config(resume=True, policy=str(other)))
     assert len(run_pipeline(config(resume=True, policy="learned"))) == 1
+
+
+def test_the_learned_default_is_for_the_hand_it_was_trained_with():
+    """The shipped policy was trained with the parallel jaw (its sidecar says so): other hands
+    default to the stand-in, and asking them for it is a typed error naming both hands."""
+    from drake_grasp.errors import GraspInputError
+    from drake_grasp.initial.policy import policy_initial_poses
+    from drake_grasp.learning.policy import shipped_policy_hand
+    from drake_grasp.pipeline.config import PipelineConfig
+
+    assert shipped_policy_hand() == "parallel_jaw"
+    assert PipelineConfig().initial_policy == "learned"
+    assert PipelineConfig(hand="three_finger").initial_policy is None
+    with pytest.raises(GraspInputError, match="trained for the parallel_jaw, not the three_finger"):
+        policy_initial_poses("learned", 1, 0, "cube", "three_finger")

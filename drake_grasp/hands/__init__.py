@@ -18,6 +18,9 @@ from drake_grasp.hands.allegro import AllegroHand
 from drake_grasp.hands.parallel_jaw import ParallelJawHand
 from drake_grasp.hands.radial import RadialHand
 
+#: The hand of a run, a trial and the environment when none is named.
+DEFAULT_HAND = "parallel_jaw"
+
 #: Hand name -> constructor (a new hand registers here: the CLI's --hand choices come from it).
 HANDS = {
     "parallel_jaw": ParallelJawHand.from_model,
@@ -26,7 +29,7 @@ HANDS = {
 }
 
 
-def load_hand(name_or_hand="parallel_jaw"):
+def load_hand(name_or_hand=DEFAULT_HAND):
     """The hand description named ``name_or_hand`` (a description is returned as it is)."""
     if isinstance(name_or_hand, RadialHand | AllegroHand):
         return name_or_hand
@@ -35,4 +38,4 @@ def load_hand(name_or_hand="parallel_jaw"):
     return HANDS[name_or_hand]()
 
 
-__all__ = ["HANDS", "AllegroHand", "ParallelJawHand", "RadialHand", "load_hand"]
+__all__ = ["DEFAULT_HAND", "HANDS", "AllegroHand", "ParallelJawHand", "RadialHand", "load_hand"]

@@ -18,7 +18,7 @@ import numpy as np
 
 from drake_grasp.errors import GraspInputError
 from drake_grasp.initial.standin import InitialPose
-from drake_grasp.learning.policy import load_policy
+from drake_grasp.learning.policy import load_policy, shipped_policy_hand
 from drake_grasp.learning.spec import (
     PERCEPTION_ERROR,
     action_to_pose,
@@ -51,9 +51,19 @@ def policy_initial_poses(
         raise GraspInputError(f"num_grasps and seed must be integers >= 0: {num_grasps}, {seed}")
     if seed < 0:
         raise GraspInputError(f"seed must be an integer >= 0, got {seed!r}")
+    hand = load_hand(hand)
+    if hand.drive != "radial":
+        raise GraspInputError(
+            f"policies choose a gripper pose and squeeze for a radial hand, not the {hand.name}"
+        )
+    if isinstance(policy, str) and policy == "learned" and hand.name != shipped_policy_hand():
+        raise GraspInputError(
+            f"the shipped policy was trained for the {shipped_policy_hand()}, not the "
+            f"{hand.name}; use --policy standin or a policy trained for that hand"
+        )
     actor = load_policy(policy)
     obj = load_object(grasp_object)
-    max_force = load_hand(hand).max_force
+    max_force = hand.max_force
     features = object_features(obj)
     ids = range(first_id, first_id + int(num_grasps))
     rngs = [np.random.default_rng([int(seed), k, 1]) for k in ids]

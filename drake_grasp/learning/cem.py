@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_grasp.errors import GraspInputError
+from drake_grasp.hands import DEFAULT_HAND
 from drake_grasp.learning import spec
 from drake_grasp.learning.policy import MLPPolicy
 
@@ -333,6 +334,7 @@ def save_training(result: TrainingResult, out, command: str | None = None) -> di
             "trial_options": TRIAL_OPTIONS,
             "reward_weights": REWARD_WEIGHTS,
             "perception_error": list(spec.PERCEPTION_ERROR),
+            "hand": DEFAULT_HAND,
             **config.env,
         },
         "evaluation": result.evaluation,

@@ -51,6 +51,7 @@ import numpy as np
 from gymnasium import spaces
 
 from drake_grasp.errors import GraspInputError
+from drake_grasp.hands import DEFAULT_HAND
 from drake_grasp.learning.spec import (
     ACTION_SIZE,
     OBSERVATION_HIGH,
@@ -94,7 +95,7 @@ class GraspEnv(gymnasium.Env):
     def __init__(
         self,
         objects: tuple[str, ...] = ("cube", "hexagonal_prism"),
-        hand: str = "parallel_jaw",
+        hand: str = DEFAULT_HAND,
         mass_range: tuple[float, float] = (0.5, 1.5),
         perception_error=PERCEPTION_ERROR,
         trial_options: dict | None = None,

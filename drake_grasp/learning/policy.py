@@ -213,6 +213,13 @@ def shipped_policy_info() -> dict:
     return json.loads(path.read_text())
 
 
+def shipped_policy_hand() -> str:
+    """The hand the shipped policy was trained with (its sidecar's environment)."""
+    from drake_grasp.hands import DEFAULT_HAND
+
+    return shipped_policy_info()["environment"].get("hand", DEFAULT_HAND)
+
+
 def load_policy(source) -> OnnxPolicy | MLPPolicy:
     """``"learned"`` (the shipped policy), a path to an ``.onnx`` file, or a policy object
     (returned as it is)."""

@@ -11,7 +11,7 @@ import numpy as np
 from drake_grasp._validation import as_nonnegative_float, as_positive_float, choose
 from drake_grasp.errors import GraspInputError
 from drake_grasp.force.edge_sweep import DEFAULT_EDGES
-from drake_grasp.hands import load_hand
+from drake_grasp.hands import DEFAULT_HAND, load_hand
 from drake_grasp.initial.standin import InitialGrasp, InitialPose
 from drake_grasp.objects import load_object
 
@@ -87,7 +87,7 @@ class PipelineConfig:
     #: sampler) or a path to an ONNX policy.
     policy: str | None = None
     simulate: bool = True
-    hand: str = "parallel_jaw"
+    hand: str = DEFAULT_HAND
     #: Mesh units to metres for a mesh-file object.
     scale: float = 1.0
     friction: float | None = None
@@ -130,7 +130,11 @@ class PipelineConfig:
         if self.policy and (self.contacts_file or self.poses_file):
             raise GraspInputError("give a policy or a contacts/poses file, not both")
         if self.policy is None and not (self.contacts_file or self.poses_file):
-            self.policy = DEFAULT_POLICY
+            # The shipped policy for the hand it was trained with, the stand-in otherwise.
+            from drake_grasp.learning.policy import shipped_policy_hand
+
+            trained = load_hand(self.hand).name == shipped_policy_hand()
+            self.policy = DEFAULT_POLICY if trained else STANDIN
 
     @property
     def initial_policy(self) -> str | None:

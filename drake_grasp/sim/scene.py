@@ -52,6 +52,7 @@ from drake_grasp._validation import (
     choose,
 )
 from drake_grasp.errors import GraspInputError
+from drake_grasp.hands import DEFAULT_HAND
 from drake_grasp.mechanics.wrenches import GRAVITY
 from drake_grasp.model_files import (
     DRAKE_MODELS,
@@ -132,7 +133,7 @@ class SceneConfig:
     """
 
     object: str = "cube"
-    hand: str = "parallel_jaw"
+    hand: str = DEFAULT_HAND
     #: Mesh units to metres, for a mesh-file ``object``.
     scale: float = 1.0
     mass: float | None = None

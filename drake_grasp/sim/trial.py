@@ -41,6 +41,7 @@ from drake_grasp._validation import (
 from drake_grasp.errors import GraspInputError
 from drake_grasp.geometry.rays import exit_distance
 from drake_grasp.geometry.transforms import heading
+from drake_grasp.hands import DEFAULT_HAND
 from drake_grasp.sim.scene import (
     FINGER_FORCE,
     FINGER_FORCE_INPUT,
@@ -83,7 +84,7 @@ class GraspTrial:
     """
 
     object: str = "cube"
-    hand: str = "parallel_jaw"
+    hand: str = DEFAULT_HAND
     #: Mesh units to metres, for a mesh-file ``object``.
     scale: float = 1.0
     friction: float | None = None
