@@ -28,8 +28,8 @@ import time
 import numpy as np
 
 from drake_grasp.initial.standin import InitialGrasp, initial_grasp_from_trial
-from drake_grasp.pipeline.columns import contacts_columns, per_finger, quality_columns
-from drake_grasp.position.centring import CENTRING_ANGLE_DEG, unit_residuals
+from drake_grasp.pipeline.columns import contacts_columns, per_finger
+from drake_grasp.position.centring import CENTRING_ANGLE_DEG
 
 
 def _trial(state, name: str, targets, replay: bool = False, **fields):
@@ -122,13 +122,8 @@ def fingertip_position_optimisation(state) -> None:
     row["centred"] = solution.centred
     positions, normals = solution.positions, solution.normals
     row.update(contacts_columns("ufe", solution.pair.positions, solution.pair.normals))
-    eps_f, eps_tau = unit_residuals(positions, normals)
-    row["force_residual_optimized"] = eps_f
-    row["moment_residual_optimized"] = eps_tau
-    row.update(contacts_columns("optimized", positions, normals))
-    row.update(quality_columns(state.grasp(positions, normals), "optimized"))
+    state.record_optimized(positions, normals)
     state.targets = positions
-    state.extra["optimized_normals"] = normals
 
 
 def fingertip_regrasp(state) -> None:

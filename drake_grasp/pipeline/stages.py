@@ -104,6 +104,16 @@ class GraspState:
             center_of_mass=obj.center_of_mass,
         )
 
+    def record_optimized(self, positions, normals) -> None:
+        """The optimised grasp's unit residuals, contacts and quality metrics in the row (its
+        normals kept for the regrasp without simulation)."""
+        eps_f, eps_tau = unit_residuals(positions, normals)
+        self.row["force_residual_optimized"] = eps_f
+        self.row["moment_residual_optimized"] = eps_tau
+        self.row.update(contacts_columns("optimized", positions, normals))
+        self.row.update(quality_columns(self.grasp(positions, normals), "optimized"))
+        self.extra["optimized_normals"] = normals
+
     def closing_directions_O(self, yaw_W: float) -> np.ndarray:
         """The fingers' closing directions in O (at rest) for a palm yaw ``yaw_W`` in W."""
         return self.hand.closing_directions_W(yaw_W) @ self.grasp_object.rest_rotation
@@ -328,14 +338,9 @@ def palm_pose_optimisation(state: GraspState) -> None:
     row["palm_yaw_optimized"] = solution.yaw
     row["squeeze_required_optimized"] = solution.squeeze
     positions, normals = solution.positions, solution.normals
-    eps_f, eps_tau = unit_residuals(positions, normals)
-    row["force_residual_optimized"] = eps_f
-    row["moment_residual_optimized"] = eps_tau
-    row.update(contacts_columns("optimized", positions, normals))
-    row.update(quality_columns(state.grasp(positions, normals), "optimized"))
+    state.record_optimized(positions, normals)
     state.targets = solution.line_targets
     state.extra["optimized_positions"] = positions
-    state.extra["optimized_normals"] = normals
     state.extra["palm_yaw"] = solution.yaw
 
 
@@ -367,13 +372,8 @@ def position_optimisation(state: GraspState) -> None:
             angle_tol_deg=CENTRING_ANGLE_DEG,
         )
     row["time_position_opt_s"] = time.perf_counter() - start
-    eps_f, eps_tau = unit_residuals(positions, normals)
-    row["force_residual_optimized"] = eps_f
-    row["moment_residual_optimized"] = eps_tau
-    row.update(contacts_columns("optimized", positions, normals))
-    row.update(quality_columns(state.grasp(positions, normals), "optimized"))
+    state.record_optimized(positions, normals)
     state.targets = positions
-    state.extra["optimized_normals"] = normals
 
 
 def regrasp(state: GraspState) -> None:
