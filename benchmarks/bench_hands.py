@@ -55,6 +55,7 @@ def main() -> None:
                     hand=hand,
                     out=out,
                     workers=args.workers,
+                    policy="standin",  # the same source for every hand
                 )
                 frame = run_pipeline(config)
             ok = frame[frame["status"] == "ok"]
@@ -63,7 +64,7 @@ def main() -> None:
                 {
                     "hand": hand,
                     "object": name.rsplit("/", 1)[-1] + ("" if mass is None else f" {mass:g} kg"),
-                    "baseline": name if mass is None else "cube",
+                    "baseline": name if hand not in HAND_OBJECTS else "cube",
                     "ok": f"{len(ok)}/{len(frame)}",
                     "held_initial": int(ok["held_initial"].fillna(False).astype(bool).sum()),
                     "held_combined": int(held.sum()),

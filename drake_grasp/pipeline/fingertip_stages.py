@@ -27,6 +27,7 @@ import time
 
 import numpy as np
 
+from drake_grasp.errors import InfeasibleGraspError
 from drake_grasp.initial.standin import InitialGrasp, initial_grasp_from_trial
 from drake_grasp.pipeline.columns import contacts_columns, per_finger
 from drake_grasp.position.centring import CENTRING_ANGLE_DEG
@@ -148,14 +149,22 @@ def _validate(state, name: str, targets, optimum) -> None:
     if state.simulation is None:
         row[f"applied_force_{name}"] = float(np.mean(optimum))
         return
-    result = _trial(
-        state,
-        name,
-        targets,
-        force_mode="optimized",
-        margin=float(state.config.safety_margin),
-        objective=state.config.objective,
-    )
+    try:
+        result = _trial(
+            state,
+            name,
+            targets,
+            force_mode="optimized",
+            margin=float(state.config.safety_margin),
+            objective=state.config.objective,
+        )
+    except InfeasibleGraspError as exc:
+        if name != "force_only":
+            raise
+        # A result: these contacts hold the weight only on the cones' boundary, no force
+        # lies inside them by the margin (the trial is not run, as above a hand's limit).
+        row["force_only_trial"] = f"not run: {str(exc).splitlines()[0]}"[:200]
+        return
     # What the fingers were commanded (after the trial's re-plan) and what they applied.
     row[f"squeeze_{name}"] = float(np.max(result.commanded_forces))
     row[f"applied_force_{name}"] = float(np.mean(result.normal_forces))
