@@ -297,14 +297,30 @@ def run_allegro_trial(trial: AllegroTrial) -> AllegroTrialResult:
         tolerance=trial.ik_tolerance,
         min_distance=PREGRASP_MIN_DISTANCE,
     )
+    contact_targets = contact_sphere_targets(p_W, n_W, radius)
     grasp = solve_fingertip_ik(
         scene,
         root,
-        contact_sphere_targets(p_W, n_W, radius),
+        contact_targets,
         q_guess=pre.q,
         palm_positions=pre.q_palm,
         tolerance=trial.ik_tolerance,
     )
+    if pre.success and not grasp.success:
+        # The fingers cannot close from that palm pose (a thumb 2 mm short, seen on a cube
+        # pinch yawed 12 degrees): choose the palm for the contacts, then back off from it.
+        grasp = solve_fingertip_ik(
+            scene, root, contact_targets, q_guess=pre.q, tolerance=trial.ik_tolerance
+        )
+        pre = solve_fingertip_ik(
+            scene,
+            root,
+            pre_targets,
+            q_guess=grasp.q,
+            palm_positions=grasp.q_palm,
+            tolerance=trial.ik_tolerance,
+            min_distance=PREGRASP_MIN_DISTANCE,
+        )
     ik_errors = {"pregrasp": pre.tip_errors, "contact": grasp.tip_errors}
     if not (pre.success and grasp.success):
         empty = np.full(len(contacts), np.nan)
