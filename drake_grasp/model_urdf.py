@@ -109,6 +109,13 @@ def _link_facts(link, where: str) -> LinkFacts:
     return LinkFacts(mass, inertia, com, np.zeros(6), friction, tuple(collisions), tuple(visuals))
 
 
+def _unit(vector: np.ndarray, where: str) -> tuple[float, float, float]:
+    norm = float(np.linalg.norm(vector))
+    if not norm > 0.0:
+        raise GraspInputError(f"{where}: a zero axis {vector.tolist()}")
+    return tuple(float(v) / norm for v in vector)
+
+
 def _link_of(joint, tag: str) -> str:
     element = joint.find(tag)
     return "" if element is None else element.get("link", "")
@@ -139,7 +146,7 @@ def read_urdf_facts(path: Path) -> ModelFacts:
             lower=_attribute(limit, "lower", where, -np.inf),
             upper=_attribute(limit, "upper", where, np.inf),
             effort=_attribute(limit, "effort", where, np.inf),
-            axis=None if xyz is None else tuple(float(v) for v in xyz / np.linalg.norm(xyz)),
+            axis=None if xyz is None else _unit(xyz, f"{where} axis"),
         )
     return ModelFacts(Path(path), root.get("name", ""), links, joints)
 
