@@ -260,3 +260,20 @@ def test_ycb_mustard_bottle_mesh():
     assert np.abs(mesh.signed_distance(surface)).max() < 1e-12
     solution = optimize_contact_positions(mesh, mesh.sample_surface(2, rng))
     _assert_mesh_ufe(mesh, solution)
+
+
+@pytest.mark.skipif(not YCB.is_dir(), reason="DRAKE_MODELS_PATH has no ycb/meshes")
+def test_ycb_sugar_box_start_that_stalled_reaches_ufe_with_joint_steps():
+    """Start 13 of the benchmark's sugar-box set (seed 1): the switching controller alone ends
+    with normals 3.6 degrees off antipodal (eps_f 2e-3) after its escapes (before the joint
+    steps existed: stalled after 360 steps and 5 escapes); the mesh's second stage (joint
+    Gauss-Newton on [f; tau / L]) reaches UFE."""
+    mesh = MeshShape.from_file(YCB / "004_sugar_box_textured.gltf")
+    rng = np.random.default_rng(1)
+    starts = [mesh.sample_surface(2, rng) for _ in range(14)]
+    alone = optimize_contact_positions(mesh, starts[13], joint_step=False)
+    assert not alone.converged
+    assert alone.force_residual > 1e-6
+    solution = optimize_contact_positions(mesh, starts[13])
+    _assert_mesh_ufe(mesh, solution)
+    assert solution.iterations > alone.iterations  # the second stage ran after the first

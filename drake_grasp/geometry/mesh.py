@@ -497,6 +497,10 @@ class MeshShape(Shape):
             f"triangles, watertight={self.watertight})"
         )
 
+    #: The normal field is interpolated (not the exact normal of a smooth surface): the
+    #: controllers take joint Gauss-Newton steps on both residuals here.
+    interpolated_normals = True
+
     # -- queries --------------------------------------------------------------------------
     @property
     def characteristic_length(self) -> float:

@@ -115,6 +115,16 @@ face), therefore reach UFE. The step API (:meth:`ContactPositionController.step`
 a simulated controller that must not jump a finger through the object passes
 ``escape=False``.
 
+Joint Gauss-Newton steps (meshes; ``joint_step=True``): both residuals at once,
+``du = -J^+ r`` with r = [f; tau / L] (0.5 |r|^2 = eps_f + eps_tau~) and the exact
+J = [J_f; J_tau / L] (3.17, 3.24-3.25 plus the centroid motion), the pseudo-inverse truncated
+at 3 % of the largest singular value, Armijo backtracking on eps_f + eps_tau~, on every grasp
+none of whose contacts is on a flat patch. On a shape with ``interpolated_normals``
+(:class:`~drake_grasp.geometry.mesh.MeshShape`) :func:`optimize_contact_positions` runs the
+switching controller first and, if it does not reach UFE, restarts from the same start with
+joint steps (20 escapes); the drivers' stall test there asks for a 1 % decrease of
+eps_f + eps_tau~ within 20 steps (1e-9 within 60 elsewhere). docs/shapes.md has the numbers.
+
 Edge alternation (thesis 3.5, Fig. 3.1): a trial step in which two or more contacts change face
 while eps_f does not decrease is the alternation signature (both fingers hop to the next faces
 together and the residual is unchanged). It is resolved as section 3.5 proposes: each crossing
@@ -181,6 +191,14 @@ ESCAPE_KINDS = ("opposite", "through", "restart")
 _ESCAPE_SAMPLES = 16  # surface samples per contact for the "restart" candidates
 _ESCAPE_DECREASE = 1e-6  # an escape must lower eps_f + eps_tau~ by this relative amount
 _RESTART_DISTANCE = 0.25  # an uphill restart moves a contact by at least this times L
+_JOINT_RTOL = 3e-2  # relative truncation of the joint Gauss-Newton pseudo-inverse (meshes)
+# the drivers' stall test: a step "decreases" the merit when it lowers it by this relative
+# amount; ``stall_iterations`` steps without such a decrease are a stall. Meshes (joint
+# Gauss-Newton steps on an interpolated normal field): 1 % in 20 steps, 20 escapes.
+_PROGRESS = 1e-9
+_MESH_PROGRESS = 1e-2
+_STALL_ITERATIONS, _MESH_STALL_ITERATIONS = 60, 20
+_MAX_ESCAPES, _MESH_MAX_ESCAPES = 5, 20
 
 
 @dataclass(frozen=True, eq=False)
@@ -269,6 +287,7 @@ class ContactPositionController:
         spherical_step: float = 0.25,
         force_step: str = "gauss_newton",
         escape: bool | None = None,
+        joint_step: bool = False,
     ):
         for attribute in ("project", "normal", "tangent_frame", "curvature"):
             if not callable(getattr(shape, attribute, None)):
@@ -305,6 +324,12 @@ class ContactPositionController:
         if not isinstance(escape, bool | np.bool_):
             raise GraspInputError(f"escape must be True, False or None, got {escape!r}")
         self.escape = bool(escape)
+        self._restart_draws = 0
+        if not isinstance(joint_step, bool | np.bool_):
+            raise GraspInputError(f"joint_step must be True or False, got {joint_step!r}")
+        self.joint_step = bool(joint_step) and self.parametrization == "pole_free"
+        self.interpolated = bool(getattr(shape, "interpolated_normals", False))
+        self.progress = _MESH_PROGRESS if self.interpolated else _PROGRESS
 
     # ----------------------------------------------------------------------------------------
     # public step API
@@ -442,8 +467,12 @@ class ContactPositionController:
         through = np.asarray(
             self.shape.ray_exit(p.reshape(-1, 3), -normals.reshape(-1, 3)), dtype=float
         ).reshape(b, n, 3)
+        # fresh samples per escape (seeded by the controller's escape count, so a run is
+        # deterministic): a second stall does not restart at the first one's samples
+        seed = self._restart_draws
+        self._restart_draws += 1
         samples = np.asarray(
-            self.shape.sample_surface(_ESCAPE_SAMPLES, np.random.default_rng(0)), dtype=float
+            self.shape.sample_surface(_ESCAPE_SAMPLES, np.random.default_rng(seed)), dtype=float
         )
         moved = [opposite, through]
         contact = [np.arange(n), np.arange(n)]
@@ -633,6 +662,27 @@ class ContactPositionController:
         coords = coords.reshape(b, n, 2)
         return coords[..., 0:1] * t1 + coords[..., 1:2] * t2
 
+    def _joint_gauss_newton(self, state: BatchState, t1, t2, curvature):
+        """Gauss-Newton step on both residuals at once: the stacked residual
+        r = [f; tau / L] (0.5 |r|^2 = eps_f + eps_tau~) and its exact Jacobian
+        J = [J_f; J_tau / L] (3.17, 3.24-3.25 with the centroid motion), du = -J^+ r
+        (rank-truncated). Returns the displacements (B, n, 3) and the slope r' J du of the
+        merit eps_f + eps_tau~ along them."""
+        b, n, _ = t1.shape
+        frame = np.stack([t1, t2], axis=2)  # (B, n, 2, 3): rows t1, t2
+        dn = np.einsum("bikl,bikx->bilx", curvature, frame)  # (B, n, 2, 3): dn_i/du_a
+        shifted = state.normals - state.f[:, None, :] / n
+        r = state.positions - state.positions.mean(axis=1, keepdims=True)
+        cols = _cross(frame, shifted[:, :, None, :]) + _cross(r[:, :, None, :], dn)
+        jac = np.concatenate(
+            [dn.reshape(b, 2 * n, 3), cols.reshape(b, 2 * n, 3) / self.length], axis=2
+        ).transpose(0, 2, 1)  # (B, 6, 2n)
+        residual = np.concatenate([state.f, state.tau / self.length], axis=1)  # (B, 6)
+        coords = -np.einsum("bkx,bx->bk", np.linalg.pinv(jac, rtol=_JOINT_RTOL), residual)
+        slope = np.einsum("bx,bxk,bk->b", residual, jac, coords)
+        coords = coords.reshape(b, n, 2)
+        return coords[..., 0:1] * t1 + coords[..., 1:2] * t2, np.minimum(slope, 0.0)
+
     def _moment_gradient(self, state: BatchState, t1, t2, curvature, exact: bool) -> np.ndarray:
         """Gradient of eps_tau [m^2] w.r.t. each contact's tangent displacement (3.23-3.25),
         as a 3-vector in the tangent plane (module docstring)."""
@@ -774,6 +824,16 @@ class ContactPositionController:
             dn = kd[..., 0:1] * t1 + kd[..., 1:2] * t2
             force_slope = np.einsum("bj,bj->b", state.f, dn.sum(axis=1))
             slope = np.where(need_force, np.minimum(force_slope, 0.0), slope)
+        if self.joint_step and (any_force or any_moment):
+            # both residuals at once where no contact is on a flat patch (module docstring,
+            # "Joint Gauss-Newton steps")
+            joint = active & ~flat.any(axis=1)
+            if joint.any():
+                k = np.flatnonzero(joint)
+                direction[k], slope[k] = self._joint_gauss_newton(
+                    _take(state, k), t1[k], t2[k], curvature[k]
+                )
+                moment_like = moment_like | joint
         merit0 = np.where(moment_like, state.eps_tau + state.eps_f, state.eps_f)
 
         out_pos = state.positions.copy()
@@ -805,6 +865,9 @@ class ContactPositionController:
             new = self.evaluate_batch(new_pos)
             dn = new.normals - sub.normals
             changed = np.sqrt((dn * dn).sum(axis=2)) > _NORMAL_CHANGE  # np.linalg.norm
+            # a contact "changes face" only from a flat patch: on a curved patch the normal
+            # turns with every step (the waiting remedy below is for face changes)
+            crossed = changed if self._polyhedral else changed & flat[rows]
             if b == 1:  # one grasp: the acceptance test on Python floats
                 ok_one, alt_one = self._acceptable_one(
                     sub, new, changed, bool(moment_like[0]), trial_lam, slope, merit0, all_flat[0]
@@ -817,8 +880,8 @@ class ContactPositionController:
                     accepted[0] = True
                     first_try[0] = attempt == 0
                     break
-                some_moved = changed.any()
-                if not alt_one and not (moment_like[0] and some_moved and not changed.all()):
+                some_moved = crossed.any()
+                if not alt_one and not (moment_like[0] and some_moved and not crossed.all()):
                     trial_lam[0] *= 0.5  # rejected, no remedy to try: shrink
                     continue
                 ok, alt = np.array([ok_one]), np.array([alt_one])
@@ -844,12 +907,12 @@ class ContactPositionController:
                     new.eps_tau[k] = state_k.eps_tau[0]
                     new.f[k] = state_k.f[0]
                     new.tau[k] = state_k.tau[0]
-            wait = moment_like[rows] & ~ok & changed.any(axis=1) & ~changed.all(axis=1)
+            wait = moment_like[rows] & ~ok & crossed.any(axis=1) & ~crossed.all(axis=1)
             if wait.any():
                 # a moment step pushing some contacts over an edge: those contacts wait on
                 # their faces while the others move (section 3.5's remedy, moment phase)
                 k_rows = np.flatnonzero(wait)
-                frozen = disp[k_rows] * ~changed[k_rows][..., None]
+                frozen = disp[k_rows] * ~crossed[k_rows][..., None]
                 held = _take(sub, k_rows)
                 moved = self.evaluate_batch(self._retract(held, frozen, flat[rows][k_rows]))
                 g_rows = g_exact[rows][k_rows]
@@ -1046,8 +1109,8 @@ def optimize_contact_positions_batch(
     parametrization: str = "pole_free",
     tol: float = 1e-12,
     max_iterations: int = 500,
-    stall_iterations: int = 60,
-    max_escapes: int = 5,
+    stall_iterations: int | None = None,
+    max_escapes: int | None = None,
     **options,
 ) -> BatchPositionSolution:
     """Run the controller on B grasps at once (vectorised over grasps; same step as
@@ -1061,6 +1124,7 @@ def optimize_contact_positions_batch(
     if single:
         points = points[None]
     _check_iterations(max_iterations, "max_iterations")
+    stall_iterations, max_escapes = _stall_defaults(controller_obj, stall_iterations, max_escapes)
     _check_iterations(stall_iterations, "stall_iterations")
     max_escapes = _check_escapes(max_escapes)
     current = controller_obj.project(points)
@@ -1086,7 +1150,7 @@ def optimize_contact_positions_batch(
         out, after = controller_obj._advance(state_rows, lam[rows].copy(), allow)
         escaped = out["escape"]
         merit = out["eps_f"] + out["eps_tau"]
-        improved = (merit < best[rows] * (1.0 - 1e-9)) | escaped
+        improved = (merit < best[rows] * (1.0 - controller_obj.progress)) | escaped
         best[rows] = np.where(improved, merit, best[rows])
         since_best[rows] = np.where(improved, 0, since_best[rows] + 1)
         slow = (since_best[rows] >= stall_iterations) & ~out["converged"] & allow & ~escaped
@@ -1134,8 +1198,8 @@ def optimize_contact_positions(
     tol: float = 1e-12,
     max_iterations: int = 500,
     lift: str | None = None,
-    stall_iterations: int = 60,
-    max_escapes: int = 5,
+    stall_iterations: int | None = None,
+    max_escapes: int | None = None,
     **options,
 ) -> PositionSolution:
     """Move the contacts ``positions`` (n, 3), n >= 2, on ``shape`` towards UFE.
@@ -1174,11 +1238,31 @@ def optimize_contact_positions(
     if not single:
         raise GraspInputError(f"positions must have shape (n, 3), got {points.shape}")
     _check_iterations(max_iterations, "max_iterations")
-    _check_iterations(stall_iterations, "stall_iterations")
     ctrl = ContactPositionController(shape, controller, parametrization, tol=tol, **options)
+    max_escapes_arg = max_escapes
+    stall_iterations, max_escapes = _stall_defaults(ctrl, stall_iterations, max_escapes)
+    _check_iterations(stall_iterations, "stall_iterations")
     points = points[0]
     max_escapes = _check_escapes(max_escapes)
     run = _run_single(ctrl, points, max_iterations, stall_iterations, max_escapes)
+    if (
+        not run["converged"]
+        and ctrl.interpolated
+        and "joint_step" not in options
+        and ctrl.parametrization == "pole_free"
+    ):
+        # a mesh's second stage: the joint Gauss-Newton steps from the same start
+        # (module docstring, "Joint Gauss-Newton steps")
+        joint = ContactPositionController(
+            shape, controller, parametrization, tol=tol, joint_step=True, **options
+        )
+        escapes = _MESH_MAX_ESCAPES if max_escapes_arg is None else max_escapes
+        second = _run_single(joint, points, max_iterations, stall_iterations, escapes)
+        second["history"] = run["history"] + [
+            (row[0] + run["iterations"], *row[1:]) for row in second["history"][1:]
+        ]
+        second["iterations"] += run["iterations"]
+        run = second
     count = points.shape[0]
     active = tuple(range(count))
     solution = _solution(ctrl, run, active, lifted=())
@@ -1256,7 +1340,7 @@ def _run_single(
         accepted = bool(out["accepted"][0])
         escaped = bool(out["escape"][0])
         merit = eps_f + eps_tau
-        if merit < best * (1.0 - 1e-9) or escaped:
+        if merit < best * (1.0 - ctrl.progress) or escaped:
             best, since_best = merit, 0
         else:
             since_best += 1
@@ -1433,6 +1517,16 @@ _ESCAPE = np.ones(1, dtype=bool)
 
 def _escape_kind_name(code: int) -> str:
     return ESCAPE_KINDS[code] if code >= 0 else ""
+
+
+def _stall_defaults(ctrl, stall_iterations, max_escapes) -> tuple:
+    """The drivers' defaults: 60 steps and 5 escapes, or 20 and 20 with joint steps (meshes;
+    module docstring, "Joint Gauss-Newton steps")."""
+    if stall_iterations is None:
+        stall_iterations = _MESH_STALL_ITERATIONS if ctrl.interpolated else _STALL_ITERATIONS
+    if max_escapes is None:
+        max_escapes = _MESH_MAX_ESCAPES if ctrl.joint_step else _MAX_ESCAPES
+    return stall_iterations, max_escapes
 
 
 def _check_escapes(value) -> int:
