@@ -124,6 +124,8 @@ def scipy_baseline(shape, start: np.ndarray) -> tuple[bool, int]:
         return shape.project(p0 + uv[:, :1] * t1 + uv[:, 1:] * t2)
 
     def objective(x):
+        if not np.all(np.abs(x) < 1e6):  # Powell's bracketing can try absurd steps
+            return np.inf
         p = positions(x)
         n = shape.normal(p)
         f = n.sum(axis=0)
