@@ -5,10 +5,13 @@ For every SDF in ``$DRAKE_MODELS_PATH/ycb`` (default ``../shared/drake_models``)
 shape = the visual mesh, simulation = the SDF's own collision geometry), run the pipeline on
 ``--grasps`` stand-in grasps (simulated) and report per object: grasps ok, held initially and
 after optimisation (combined), combined optimum against m g / (2 mu), the combined squeeze
-against the initial one, and CPU per grasp.
+against the initial one, where the regrasp targets came from, and CPU per grasp; and the
+position controllers on the object's shape (the visual mesh) from ``--starts`` random
+two-contact starts (uniform by area, seeded): the share reaching UFE (eps_f <= 1e-12 and
+eps_tau / L^2 <= 1e-12) and the median CPU time per start.
 
-Usage: ``python benchmarks/bench_objects.py [--grasps 3] [--workers 2]``; writes the section
-``## objects`` of benchmarks/RESULTS.md.
+Usage: ``python benchmarks/bench_objects.py [--grasps 3] [--workers 2] [--starts 40]``; writes
+the section ``## objects`` of benchmarks/RESULTS.md.
 """
 
 from __future__ import annotations
@@ -27,13 +30,16 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--grasps", type=int, default=3)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--starts", type=int, default=40, help="random starts for UFE")
     args = parser.parse_args()
     models = Path(
         os.environ.setdefault("DRAKE_MODELS_PATH", str(HERE.parents[1] / "shared" / "drake_models"))
     )
+    import numpy as np
     from results_md import write_section
 
     from drake_grasp import PipelineConfig, load_object, run_pipeline
+    from drake_grasp.position.controllers import optimize_contact_positions
 
     rows = []
     started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
@@ -46,6 +52,15 @@ def main() -> None:
             )
             frame = run_pipeline(config)
         ok = frame[frame["status"] == "ok"]
+        rng = np.random.default_rng(0)
+        ufe, times = [], []
+        for _ in range(args.starts):
+            start = obj.shape.sample_surface(2, rng)
+            t0 = time.process_time()
+            sol = optimize_contact_positions(obj.shape, start)
+            times.append(time.process_time() - t0)
+            ufe.append(sol.force_residual <= 1e-12 and sol.scaled_moment_residual <= 1e-12)
+        sources = ok["targets_source"].value_counts() if "targets_source" in ok else {}
         bound = obj.two_finger_bound()
         rows.append(
             {
@@ -61,6 +76,9 @@ def main() -> None:
                 if len(ok)
                 else float("nan"),
                 "cpu_s": float(frame["cpu_time_s"].mean()),
+                "ufe": f"{sum(ufe)}/{len(ufe)}",
+                "ufe_ms": 1000 * float(np.median(times)),
+                "targets": ", ".join(f"{k} {v}" for k, v in dict(sources).items()),
                 "failures": "; ".join(sorted(set(frame.loc[frame["status"] != "ok", "status"]))),
             }
         )
@@ -68,21 +86,28 @@ def main() -> None:
     lines = [
         SECTION,
         "",
-        f"`benchmarks/bench_objects.py --grasps {args.grasps} --workers {args.workers}` "
+        f"`benchmarks/bench_objects.py --grasps {args.grasps} --workers {args.workers} "
+        f"--starts {args.starts}` "
         f"({started}): Drake's YCB objects (`package://drake_models/ycb/*.sdf`, the offline copy), "
         "stand-in grasps (seed 0), parallel jaw, mu = 0.5 (the YCB SDFs declare none), the "
         "SDF's own collision geometry in the simulation, position control on the visual mesh. "
         "`f*/bound`: the combined optimum over m g / (2 mu); `squeeze after/before`: the "
-        "largest combined squeeze over the initial one.",
+        "largest combined squeeze over the initial one (the combined squeeze is the larger of the "
+        "soft-finger and the per-pad optimum on the regrasp's pad points, x 1.08); `targets`: "
+        "where the regrasp targets came from (docs/pipeline.md). `UFE`: random two-contact "
+        f"starts on the visual mesh ({args.starts}, seed 0) reaching eps_f <= 1e-12 and "
+        "eps_tau / L^2 <= 1e-12 with `optimize_contact_positions`' defaults, and their median "
+        "CPU time.",
         "",
         "| object | mass [kg] | ok | held initial | held combined | f*/bound "
-        "| squeeze after/before (max) | CPU s/grasp | failures |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---|",
+        "| squeeze after/before (max) | targets | UFE | median ms/start | CPU s/grasp | failures |",
+        "|---|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['object']} | {r['mass']:.3f} | {r['ok']} | {r['held_initial']} | "
             f"{r['held_combined']} | {r['combined_over_bound']:.3f} | {r['squeeze_ratio']:.3f} | "
+            f"{r['targets']} | {r['ufe']} | {r['ufe_ms']:.0f} | "
             f"{r['cpu_s']:.1f} | {r['failures'] or '-'} |"
         )
     write_section(SECTION, "\n".join(lines) + "\n")

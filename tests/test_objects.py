@@ -237,3 +237,24 @@ def test_a_bare_mesh_holds_above_the_bound_and_drops_below(tmp_path):
     held = run_grasp_trial(GraspTrial(object=path, mass=0.3, squeeze_force=1.08 * bound))
     dropped = run_grasp_trial(GraspTrial(object=path, mass=0.3, squeeze_force=0.90 * bound))
     assert held.held and not dropped.held
+
+
+def test_the_light_gelatin_box_holds_above_the_bound_and_drops_below(drake_models_path):
+    """The 97 g gelatin box at mu 0.5 needs m g / (2 mu) = 0.95 N per finger. At that squeeze
+    the fingers (joint damping b = 100 N s/m in the hand's SDF) close at f / b = 1 cm/s: the
+    0.4 s close phase used to end with them still about 1 cm away, and the trial dropped at
+    any squeeze near the bound (held only from about 2.5 N). The close phase now lasts
+    b d / f + 0.1 s for a weak squeeze (``sim.trial.close_time``). The batch's short trial."""
+    from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
+
+    url = "package://drake_models/ycb/009_gelatin_box.sdf"
+    box = load_object(url)
+    bound = box.two_finger_bound()
+    assert bound == pytest.approx(box.mass * G / (2 * 0.5))
+    assert bound < 1.0
+    short = {"object": url, "time_step": 3e-3, "lift_duration": 1.0, "hold_duration": 1.0}
+    held = run_grasp_trial(GraspTrial(**short, squeeze_force=1.08 * bound))
+    dropped = run_grasp_trial(GraspTrial(**short, squeeze_force=0.90 * bound))
+    assert held.status == dropped.status == "ok"
+    assert held.held and not dropped.held
+    np.testing.assert_allclose(held.normal_forces, 1.08 * bound, rtol=2e-2)

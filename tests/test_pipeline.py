@@ -570,3 +570,24 @@ def test_centring_on_a_curved_surface_accepts_a_few_degrees():
     # The moved normals are within 5 degrees of the old ones (here: they become exactly
     # antipodal, the ellipsoid's normals on its y axis).
     np.testing.assert_allclose(m, [[0, 1, 0], [0, -1, 0]], atol=1e-9)
+
+
+def test_regrasp_targets_are_the_candidate_with_the_lowest_optimal_force(drake_models_path):
+    """The cracker box's scan: from a centred closing the position controller finds an exact
+    UFE pair off the centre of mass (its face is dented: the closing's normals are 7 degrees
+    off antipodal on the visual mesh), where the pads' limited torsion (gamma 5 mm) makes the
+    soft-finger optimum several times m g / (2 mu); the pair slid onto the centre of mass
+    needs about the bound and becomes the target (before: the UFE pair was kept, and the
+    simulated combined grasps needed 6-8 x the bound)."""
+    from drake_grasp import load_object
+
+    url = "package://drake_models/ycb/003_cracker_box.sdf"
+    bound = load_object(url).two_finger_bound()
+    pose = InitialPose(0, np.array([0.0, 0.0, -0.03, 0.2]), 100.0)
+    row = process_grasp(GraspJob(0, pose=pose), _no_sim(object=url))
+    assert row["status"] == "ok" and row["position_converged"]
+    forces = {k: row[f"normal_force_target_{k}"] for k in ("ufe", "centred", "initial")}
+    assert forces["ufe"] > 2.0 * bound
+    assert row["targets_source"] == min(forces, key=forces.get) == "centred"
+    assert forces["centred"] < 1.3 * bound
+    assert row["centred"]

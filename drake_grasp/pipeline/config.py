@@ -94,6 +94,10 @@ class PipelineConfig:
     edge_sweep: tuple[int, ...] = DEFAULT_EDGES
     position_controller: str = "switching"
     force_only_model: str = "pad"
+    #: The optimum that sets the combined trial's squeeze: "pad" (the per-pad model on the
+    #: regrasp's measured pad points, when they are known; docs/pipeline.md, "The combined
+    #: squeeze") or "soft_finger" (the thesis' one contact per finger, always).
+    combined_model: str = "pad"
     centre_on_com: bool = True
     position_options: dict = field(default_factory=dict)
     #: The batch's simulated trials (the time-step convergence study, benchmarks/RESULTS.md
@@ -116,6 +120,7 @@ class PipelineConfig:
         load_hand(self.hand)
         choose(self.cone, "cone", ("lorentz", "pyramid"))
         choose(self.force_only_model, "force_only_model", ("points", "pad", "soft_finger"))
+        choose(self.combined_model, "combined_model", ("pad", "soft_finger"))
         for name in ("trial_time_step", "trial_lift_duration", "trial_log_period"):
             as_positive_float(getattr(self, name), name)
         as_nonnegative_float(self.trial_hold_duration, "trial_hold_duration")

@@ -17,13 +17,16 @@ results row:
    measured at the end of the initial hold (:mod:`drake_grasp.force.point_models`,
    docs/pipeline.md) and the Table 4.1 edge sweep.
 4. ``position optimisation``: the switching controller (3.4) from the measured contacts, then
-   (an extension, on by default) the UFE grasp slid onto the centre of mass
-   (:func:`~drake_grasp.position.centring.centre_on_com`).
+   (an extension, on by default) the regrasp targets chosen among the UFE grasp slid onto the
+   centre of mass (:func:`~drake_grasp.position.centring.centre_on_com`), the UFE grasp and
+   the initial contacts by their optimal force (``_choose_targets``).
 5. ``regrasp``: the gripper commanded to the optimised targets with the initial squeeze: the
    contacts the fingers really make there.
 6. ``force optimisation (combined)``: minimal forces on the regrasped contacts.
 7. ``validation (force only)`` and ``validation (combined)``: trials at the optimum x
-   (1 + safety margin) (``held_*``, ``slip_*``, ``applied_force_combined``).
+   (1 + safety margin) (``held_*``, ``slip_*``, ``applied_force_combined``); the combined
+   optimum is the larger of the soft-finger and the per-pad one when the regrasp measured
+   the pad points (``combined_model``).
 
 The object's weight is taken in its rest orientation (the grasp is slow; inertial forces are
 left to the safety margin). Mass, friction and shape all come from the run's object
@@ -238,15 +241,10 @@ def position_optimisation(state: GraspState) -> None:
     positions, normals = np.asarray(solution.positions), np.asarray(solution.normals)
     row.update(contacts_columns("ufe", positions, normals))
     row["centred"] = False
+    row["targets_source"] = "ufe"
     if config.centre_on_com:
-        positions, normals, row["centred"] = centre_on_com(
-            shape,
-            positions,
-            normals,
-            tol=max(1e-12, 10 * float(solution.moment_residual)),
-            center_of_mass=state.grasp_object.center_of_mass,
-            angle_tol_deg=CENTRING_ANGLE_DEG,
-        )
+        positions, normals, row["targets_source"] = _choose_targets(state, positions, normals)
+        row["centred"] = row["targets_source"] == "centred"
     row["time_position_opt_s"] = time.perf_counter() - start
     eps_f, eps_tau = unit_residuals(positions, normals)
     row["force_residual_optimized"] = eps_f
@@ -255,6 +253,42 @@ def position_optimisation(state: GraspState) -> None:
     row.update(quality_columns(state.grasp(positions, normals), "optimized"))
     state.targets = positions
     state.extra["optimized_normals"] = normals
+
+
+def _choose_targets(state: GraspState, positions, normals):
+    """The regrasp targets: of the UFE grasp, the UFE grasp slid onto the centre of mass
+    (:func:`centre_on_com`, normals allowed to turn within the friction cone, atan mu) and the
+    initial contacts (projected onto the shape), the one whose optimal normal force (the
+    combined stage's soft-finger model on the shape's normals) is lowest; ties go to the
+    centred grasp, then the UFE one. On a scanned surface exact UFE points are isolated and
+    may lie far from the centre of mass (the cracker box: 8 cm, 8 x m g / (2 mu) through the
+    pads' limited torsion), while a centred pair a few degrees off antipodal needs about the
+    two-finger bound
+    (docs/pipeline.md, "Choosing the regrasp targets")."""
+    obj, shape = state.grasp_object, state.grasp_object.shape
+    candidates = [("ufe", positions, normals)]
+    if len(positions) == 2:
+        cone_deg = float(np.degrees(np.arctan(obj.friction)))
+        moved, moved_normals, ok = centre_on_com(
+            shape, positions, normals, center_of_mass=obj.center_of_mass, angle_tol_deg=cone_deg
+        )
+        if ok:
+            candidates.insert(0, ("centred", moved, moved_normals))
+    initial = np.asarray(shape.project(state.initial.positions), dtype=float)
+    candidates.append(("initial", initial, np.asarray(shape.normal(initial), dtype=float)))
+    best, best_force = candidates[0], np.inf
+    for candidate in candidates:
+        try:
+            solution = state.optimizer(len(candidate[1])).solve(
+                state.grasp(candidate[1], candidate[2]), state.wrench
+            )
+        except InfeasibleGraspError:
+            continue
+        force = float(np.max(solution.normal_forces))
+        state.row[f"normal_force_target_{candidate[0]}"] = force
+        if force < best_force * (1.0 - 1e-9):
+            best, best_force = candidate, force
+    return best[1], best[2], best[0]
 
 
 def regrasp(state: GraspState) -> None:
@@ -284,6 +318,14 @@ def force_combined(state: GraspState) -> None:
     grasp = state.grasp(regrasped.positions, regrasped.normals)
     state.combined = state.optimizer(grasp.num_contacts).solve(grasp, state.wrench)
     state.row.update(per_finger("normal_force_combined", state.combined.normal_forces))
+    points = getattr(regrasped, "points", None)
+    if points is not None:
+        try:
+            pad = optimize_pad_forces(points, state.wrench, state.grasp_object.friction)
+            state.row.update(per_finger("normal_force_combined_pad", pad))
+            state.extra["combined_pad"] = pad
+        except InfeasibleGraspError as exc:
+            state.row["combined_pad_status"] = f"infeasible: {str(exc).splitlines()[0]}"[:200]
 
 
 def _force_only_squeeze(state: GraspState) -> float | None:
@@ -318,9 +360,14 @@ def validation_force_only(state: GraspState) -> None:
 
 def validation_combined(state: GraspState) -> None:
     row = state.row
-    row["squeeze_combined"] = float(np.max(state.combined.normal_forces)) * (
-        1.0 + float(state.config.safety_margin)
-    )
+    forces = state.combined.normal_forces
+    row["combined_model"] = "soft_finger"
+    if state.config.combined_model == "pad" and "combined_pad" in state.extra:
+        # what the pads can transmit: the per-pad optimum on the regrasp's measured points
+        # (the larger of it and the soft-finger optimum)
+        forces = np.maximum(np.max(state.extra["combined_pad"]), np.max(forces))
+        row["combined_model"] = "pad"
+    row["squeeze_combined"] = float(np.max(forces)) * (1.0 + float(state.config.safety_margin))
     if state.simulation is None:
         row["applied_force_combined"] = row["squeeze_combined"]
         return
@@ -336,10 +383,6 @@ def validation_combined(state: GraspState) -> None:
     if len(np.atleast_1d(result.normal_forces)):
         row["applied_force_combined"] = float(np.mean(result.normal_forces))
     _check(result, "combined")
-
-
-#: How far (degrees) centring may turn a contact normal on a curved or scanned surface.
-CENTRING_ANGLE_DEG = 5.0
 
 
 #: The stages in order: (name used in a failure's status, function).

@@ -495,7 +495,7 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
         runner.move_palm(grasp_q, trial.approach_duration)
         runner.advance("approach", trial.approach_duration)
         driver.set_fingers(root, FINGER_FORCE, (trial.squeeze_force,) * len(scene.finger_bodies))
-        runner.advance("close", trial.close_duration)
+        runner.advance("close", close_time(trial, scene, hand.finger_joints, open_q))
         contacts = list(runner.finger_contacts())
         if trial.use_residual_controller:
             regrasp = _regrasp(runner, contacts)
@@ -590,6 +590,30 @@ def _closing_axis_W(yaw: float) -> np.ndarray:
     return np.array([-math.sin(yaw), math.cos(yaw), 0.0])
 
 
+#: Time left after a weak squeeze's fingers have arrived (the contact force settles in a few
+#: milliseconds: finger mass 0.05 kg on 4 pad spheres of 2e5 N/m).
+CLOSE_SETTLE = 0.1
+
+
+def close_time(trial: GraspTrial, scene: Scene, finger_joints, opening: float) -> float:
+    """How long the close phase lasts: ``close_duration``, or longer for a weak squeeze.
+
+    A finger joint with viscous damping b [N s/m] (the hand's SDF ``<dynamics><damping>``),
+    pushed by the constant squeeze f from rest, reaches the speed f / b within m / b (0.5 ms
+    for the 0.05 kg fingers at b = 100), so it needs b d / f to travel the opening d [m]. Below
+    ``f_min = b d / close_duration`` (the parallel jaw: 100 x 0.025 / 0.4 = 6.25 N for a 1.5 cm
+    half-width object and the 1 cm clearance) the fingers would still be on their way when the
+    lift starts (the 97 g gelatin box's optimum is 1.03 N: 1 cm/s, 2.4 s to close); the phase
+    is then b d / f + ``CLOSE_SETTLE``. Above f_min nothing changes."""
+    plant = scene.plant
+    damping = max(
+        float(plant.GetJointByName(name, scene.gripper).default_damping_vector()[0])
+        for name in finger_joints
+    )
+    travel = damping * float(opening) / float(trial.squeeze_force)
+    return max(float(trial.close_duration), travel + CLOSE_SETTLE)
+
+
 def _closing_half_width(grasp_object, X_WO, p_WF, yaw: float) -> float:
     """How far each pad is from the pad midpoint when it first touches: the larger of the two
     distances at which the closing line through p_WF leaves the object's shape (the midpoint
@@ -649,7 +673,12 @@ def _regrasp(runner: _TrialRunner, contacts: list) -> RegraspResult:
     reference = runner.palm_reference()
     driver.set_palm_segment(root, reference, reference, 0.0, 1.0)
     driver.set_fingers(root, FINGER_FORCE, (trial.squeeze_force,) * len(scene.finger_bodies))
-    runner.advance("regrasp_close", trial.close_duration)
+    from drake_grasp.hands import load_hand
+
+    hand = load_hand(trial.hand)
+    runner.advance(
+        "regrasp_close", close_time(trial, scene, hand.finger_joints, hand.finger_travel)
+    )
     return RegraspResult(
         converged=bool(converged),
         duration_s=runner.root.get_time() - start,
