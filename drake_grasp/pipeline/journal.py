@@ -60,6 +60,7 @@ IDENTITY_FIELDS = (
     "edge_sweep",
     "position_controller",
     "force_only_model",
+    "combined_model",
     "centre_on_com",
     "position_options",
     "regrasp_options",
