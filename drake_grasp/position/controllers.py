@@ -270,6 +270,9 @@ class ContactPositionController:
         escape: move one contact elsewhere when no step is acceptable at a point that is not
             converged (module docstring, "Escapes"). Default: on for ``"pole_free"``, off for
             ``"spherical"`` (the thesis' algorithms are reproduced as printed).
+        joint_step: take joint Gauss-Newton steps on both residuals (module docstring,
+            "Joint Gauss-Newton steps"; pole-free only). :func:`optimize_contact_positions`
+            uses them as a mesh's second stage unless ``joint_step`` is given.
     """
 
     def __init__(
