@@ -1224,8 +1224,10 @@ def optimize_contact_positions(
             >= 3 contacts (thesis 6.1.2): subsets with one finger fewer are searched first (then
             two fewer, down to two fingers), each started from the stalled positions; the first
             size with a converging subset wins, ties broken by fewest iterations.
-        stall_iterations: steps without a decrease of eps_f + eps_tau~ that count as a stall.
-        max_escapes: escapes allowed per run (module docstring, "Escapes"; 0: none). A
+        stall_iterations: steps without a decrease of eps_f + eps_tau~ that count as a stall
+            (None: 60, or 20 on a mesh, where a decrease must be 1 %).
+        max_escapes: escapes allowed per run (module docstring, "Escapes"; 0: none; None: 5,
+            and 20 in a mesh's joint-step stage). A
             stall with the budget spent ends the run as before.
         **options: forwarded to :class:`ContactPositionController` (beta, max_backtracks,
             max_step_size, moment_jacobian, sphere_radius, spherical_step, force_step,
