@@ -219,16 +219,20 @@ def test_a_pinch_is_optimised_through_its_virtual_finger():
     centre and the fingers 12 mm either side of the +y face centre (a = z x d = -x)."""
     from drake_grasp.objects import load_object
     from drake_grasp.position.centring import unit_residuals
-    from drake_grasp.position.virtual_finger import optimise_pinch
+    from drake_grasp.position.virtual_finger import pinch_candidates
 
     cube = load_object("cube")
     start = [[0.01, -0.025, 0.005], [-0.005, 0.025, 0.012], [0.015, 0.025, -0.008]]
     eps_f, _ = unit_residuals(np.array(CUBE_PINCH), cube.shape.normal(np.array(CUBE_PINCH)))
     assert eps_f == pytest.approx(0.5)  # |-d + 2 d|^2 / 2: three contacts admit no UFE
-    solution = optimise_pinch(cube.shape, start, up_O=[0.0, 0.0, 1.0], spread=0.012)
-    assert solution.pair.converged and solution.centred
-    np.testing.assert_allclose(solution.positions, CUBE_PINCH, atol=1e-6)
-    np.testing.assert_allclose(solution.normals, [[0, -1, 0], [0, 1, 0], [0, 1, 0]], atol=1e-9)
+    found = pinch_candidates(cube.shape, start, up_O=[0.0, 0.0, 1.0], spread=0.012)
+    assert found.pair.converged
+    positions, normals = found.pinches["centred"]
+    np.testing.assert_allclose(positions, CUBE_PINCH, atol=1e-6)
+    np.testing.assert_allclose(normals, [[0, -1, 0], [0, 1, 0], [0, 1, 0]], atol=1e-9)
+    # The UFE pinch is the same pair where the controller left it: antipodal, off-centre.
+    ufe, _ = found.pinches["ufe"]
+    assert abs(ufe[0, 1] + 0.025) < 1e-9 and np.abs(ufe[0, [0, 2]]).max() > 1e-3
 
 
 @pytest.mark.slow

@@ -9,8 +9,10 @@ The stages of :mod:`drake_grasp.pipeline.stages` with four replaced where the ha
    internal-force pattern (thumb twice each finger on parallel faces) whose largest force is
    the squeeze; the contacts are read from the contact results.
 4. ``position optimisation``: the thumb against the index and middle as one virtual finger
-   (:func:`~drake_grasp.position.virtual_finger.optimise_pinch`): unit frictionless
-   equilibrium of three contacts on a box does not exist, the two-contact one does.
+   (:func:`~drake_grasp.position.virtual_finger.pinch_candidates`): unit frictionless
+   equilibrium of three contacts on a box does not exist, the two-contact one does; the
+   regrasp targets are the centred pinch, the UFE pinch or the initial contacts, whichever
+   needs the least force (as for two fingers).
 5. ``regrasp``: the hand at the optimised targets with the initial squeeze.
 7. ``validation (force only)`` / ``validation (combined)``: trials at the initial / optimised
    targets with the optimiser's forces (point contact with friction, exact cones) planned with
@@ -30,7 +32,6 @@ import numpy as np
 from drake_grasp.errors import InfeasibleGraspError
 from drake_grasp.initial.standin import InitialGrasp, initial_grasp_from_trial
 from drake_grasp.pipeline.columns import contacts_columns, per_finger
-from drake_grasp.position.centring import CENTRING_ANGLE_DEG
 
 
 def _trial(state, name: str, targets, replay: bool = False, **fields):
@@ -102,27 +103,33 @@ def fingertip_initial_grasp(state) -> None:
 
 
 def fingertip_position_optimisation(state) -> None:
-    from drake_grasp.position.virtual_finger import optimise_pinch
+    from drake_grasp.position.virtual_finger import pinch_candidates
 
     row, config, obj = state.row, state.config, state.grasp_object
     start = time.perf_counter()
-    solution = optimise_pinch(
+    found = pinch_candidates(
         obj.shape,
         state.initial.positions,
         up_O=obj.rest_rotation[2],
         spread=state.hand.pinch_spread,
         center_of_mass=obj.center_of_mass,
-        centre=config.centre_on_com,
-        angle_tol_deg=CENTRING_ANGLE_DEG,
+        angle_tol_deg=float(np.degrees(np.arctan(obj.friction))),
         controller=config.position_controller,
         **config.position_options,
     )
+    row["position_iterations"] = int(found.pair.iterations)
+    row["position_converged"] = bool(found.pair.converged)
+    row.update(contacts_columns("ufe", found.pair.positions, found.pair.normals))
+    # As for two fingers (stages._choose_targets): the centred pinch, the UFE pinch or the
+    # initial contacts, whichever needs the least force.
+    initial = np.asarray(obj.shape.project(state.initial.positions), dtype=float)
+    candidates = [(name, *pinch) for name, pinch in found.pinches.items()]
+    if not config.centre_on_com:
+        candidates = [c for c in candidates if c[0] != "centred"]
+    candidates.append(("initial", initial, np.asarray(obj.shape.normal(initial), dtype=float)))
+    row["targets_source"], positions, normals = state.cheapest(candidates)
+    row["centred"] = row["targets_source"] == "centred"
     row["time_position_opt_s"] = time.perf_counter() - start
-    row["position_iterations"] = int(solution.pair.iterations)
-    row["position_converged"] = bool(solution.pair.converged)
-    row["centred"] = solution.centred
-    positions, normals = solution.positions, solution.normals
-    row.update(contacts_columns("ufe", solution.pair.positions, solution.pair.normals))
     state.record_optimized(positions, normals)
     state.targets = positions
 

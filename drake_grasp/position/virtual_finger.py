@@ -4,7 +4,7 @@ With unit normals the thesis' force residual (3.1) of a thumb opposed by two fin
 opposite face is |-d + 2 d|^2 / 2 = 1/2, never zero: three contacts on a box admit no unit
 frictionless equilibrium, and the controllers can only lift a finger. A hand that pinches
 with its thumb against two fingers uses the two as one *virtual finger* (Arbib, Iberall and
-Lyons 1985): :func:`optimise_pinch` runs the two-contact controllers (3.4) on the thumb and
+Lyons 1985): :func:`pinch_candidates` runs the two-contact controllers (3.4) on the thumb and
 the virtual finger (the fingers' mean contact, on the surface), slides that pair onto the
 centre of mass (:func:`~drake_grasp.position.centring.centre_on_com`), then splits the
 virtual finger again: the two fingers leave the object along -d from c +- s a, with d the
@@ -26,15 +26,14 @@ from drake_grasp.position.centring import centre_on_com
 
 
 @dataclass
-class PinchSolution:
-    """Thumb-first contacts (3, 3) and outward normals, the two-contact solution it came
-    from (``pair``: a :class:`~drake_grasp.position.controllers.PositionSolution`) and
-    whether the pair was centred on the centre of mass."""
+class PinchCandidates:
+    """The two-contact solution (``pair``: a
+    :class:`~drake_grasp.position.controllers.PositionSolution`) and the thumb-first pinches
+    (3, 3) with their outward normals built from it: ``{"ufe": (positions, normals),
+    "centred": ...}`` (``centred`` when the pair could be slid onto the centre of mass)."""
 
-    positions: np.ndarray
-    normals: np.ndarray
     pair: object
-    centred: bool
+    pinches: dict
 
 
 def split_virtual_finger(shape, thumb, virtual, up_O, spread: float) -> np.ndarray:
@@ -54,20 +53,22 @@ def split_virtual_finger(shape, thumb, virtual, up_O, spread: float) -> np.ndarr
     return np.array([c + exit_distance(shape, c, -d) * -d for c in starts])
 
 
-def optimise_pinch(
+def pinch_candidates(
     shape,
     positions,
     *,
     up_O,
     spread: float,
     center_of_mass=(0.0, 0.0, 0.0),
-    centre: bool = True,
     angle_tol_deg: float = 0.0,
     controller: str = "switching",
     **options,
-) -> PinchSolution:
-    """Optimise a thumb-first three-contact pinch ``positions`` (3, 3) on ``shape`` (module
-    docstring); ``options`` go to the position controller."""
+) -> PinchCandidates:
+    """Optimise a thumb-first three-contact pinch ``positions`` (3, 3) on ``shape`` through its
+    virtual finger (module docstring): the UFE pinch and, when the pair slides onto the centre
+    of mass with normals turning by at most ``angle_tol_deg``, the centred one. A pinch whose
+    split leaves the object (a pair at the end of a can) is left out. ``options`` go to the
+    position controller."""
     from drake_grasp.position.controllers import optimize_contact_positions
 
     p = np.asarray(positions, dtype=float)
@@ -78,19 +79,21 @@ def optimise_pinch(
         shape, np.array([p[0], virtual]), controller=controller, **options
     )
     two, normals2 = np.asarray(pair.positions), np.asarray(pair.normals)
-    centred = False
-    if centre:
-        two, normals2, centred = centre_on_com(
-            shape,
-            two,
-            normals2,
-            tol=max(1e-12, 10 * float(pair.moment_residual)),
-            center_of_mass=center_of_mass,
-            angle_tol_deg=angle_tol_deg,
-        )
-    fingers = split_virtual_finger(shape, two[0], two[1], up_O, spread)
-    out = np.vstack([two[:1], fingers])
-    return PinchSolution(out, np.asarray(shape.normal(out)), pair, bool(centred))
+    pairs = {"ufe": two}
+    moved, _, centred = centre_on_com(
+        shape, two, normals2, center_of_mass=center_of_mass, angle_tol_deg=angle_tol_deg
+    )
+    if centred:
+        pairs = {"centred": moved, **pairs}
+    pinches = {}
+    for name, (thumb, finger) in pairs.items():
+        try:
+            fingers = split_virtual_finger(shape, thumb, finger, up_O, spread)
+        except GraspInputError:
+            continue
+        out = np.vstack([thumb[None], fingers])
+        pinches[name] = (out, np.asarray(shape.normal(out)))
+    return PinchCandidates(pair, pinches)
 
 
-__all__ = ["PinchSolution", "optimise_pinch", "split_virtual_finger"]
+__all__ = ["PinchCandidates", "pinch_candidates", "split_virtual_finger"]
