@@ -251,9 +251,9 @@ def test_the_pipeline_runs_the_allegro_hand_and_holds_with_less_than_the_squeeze
     assert row["status"] == "ok", row.get("traceback")
     assert row["held_initial"] and row["held_combined"]
     assert row["moment_residual_optimized"] < 1e-12 < row["moment_residual_initial"]
-    # Thumb twice each finger, planned with mu / (1 + margin): 1.08 m g / (2 mu) on the thumb.
+    # Thumb twice each finger, planned with mu / (1 + 0.15): 1.15 m g / (2 mu) on the thumb.
     bound = 0.3 * GRAVITY / (2 * 0.33)
-    assert row["squeeze_combined"] == pytest.approx(1.08 * bound, rel=0.05)
+    assert row["squeeze_combined"] == pytest.approx(1.15 * bound, rel=0.05)
     assert row["squeeze_combined"] <= row["squeeze_initial"]
     assert row["applied_force_combined"] <= row["squeeze_initial"]
     for prefix in ("initial_p2_x", "optimized_p2_x", "normal_force_combined_finger2"):

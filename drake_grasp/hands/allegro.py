@@ -83,9 +83,16 @@ class AllegroHand:
     #: The stand-in's spread of the pinch direction about the object's thinnest [deg].
     standin_max_yaw_deg: float = 20.0
     #: The stand-in's squeeze [N, the largest fingertip force]: too large, as the learned
-    #: grasps' 75-160 N are for the parallel jaw, but below what 0.7 N m joints give (a 20 N
-    #: squeeze binds them, benchmarks/RESULTS.md "allegro").
+    #: grasps' 75-160 N are for the parallel jaw, and above what the validation plans (1.15 x
+    #: the thumb's bound on the 0.3 kg cube: 5.1 N); the 0.7 N m joints bind from about 10 N
+    #: (reported, benchmarks/RESULTS.md "allegro").
     standin_squeeze_range: tuple[float, float] = (6.0, 10.0)
+    #: m of the validation trials' forces, planned with mu / (1 + m) (docs/allegro.md; the
+    #: 0.3 kg cube holds at m = 0.15 and drops with 0.8 x those forces).
+    friction_margin: float = 0.15
+    #: The trials' time step [s]: the one the Allegro's trials were measured with (the
+    #: batch's 3 ms was validated for the radial hands only).
+    trial_time_step: float = 1e-3
     #: How the pipeline drives this hand (:mod:`drake_grasp.pipeline.fingertip_stages`).
     drive = "fingertips"
     #: Fingertips push along the optimised forces, not along fixed closing lines.

@@ -16,11 +16,11 @@ The stages of :mod:`drake_grasp.pipeline.stages` with four replaced where the ha
 5. ``regrasp``: the hand at the optimised targets with the initial squeeze.
 7. ``validation (force only)`` / ``validation (combined)``: trials at the initial / optimised
    targets with the optimiser's forces (point contact with friction, exact cones) planned with
-   mu / (1 + safety margin), so the command lies inside the cones; the trial re-plans them
-   from the contacts it measures when every finger touches. For fingertips the margin goes
-   on mu, not on the force: scaling a force on the cone's boundary keeps it there.
+   mu / (1 + the hand's ``friction_margin``), so the command lies inside the cones; the trial
+   re-plans them from the contacts it measures when every finger touches. For fingertips the
+   margin goes on mu, not on the force: scaling a force on the cone's boundary keeps it there.
 
-Trial lengths are the run's ``trial_*`` fields, as for the other hands.
+Lift and hold last the run's ``trial_*`` durations; the time step is the hand's.
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ def _trial(state, name: str, targets, replay: bool = False, **fields):
         friction=config.friction,
         fingers=state.hand.grasp_fingers,
         contact_positions=np.asarray(targets, dtype=float).tolist(),
-        time_step=config.trial_time_step,
+        time_step=state.hand.trial_time_step,
         lift_duration=config.trial_lift_duration,
         hold_duration=config.trial_hold_duration,
         log_period=config.trial_log_period,
@@ -162,7 +162,7 @@ def _validate(state, name: str, targets, optimum) -> None:
             name,
             targets,
             force_mode="optimized",
-            margin=float(state.config.safety_margin),
+            margin=state.hand.friction_margin,
             objective=state.config.objective,
         )
     except InfeasibleGraspError as exc:

@@ -75,6 +75,7 @@ class AllegroTrial:
     contact_normals: list | None = None
     contact_forces: list | None = None
     force_mode: str = "optimized"
+    #: m: forces planned with mu / (1 + m) (the hand's ``friction_margin`` in the pipeline).
     margin: float = 0.15
     #: The force optimiser's objective for ``force_mode="optimized"`` ("l2": least squares).
     objective: str = "l2"
