@@ -23,10 +23,14 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 SECTION = "## hands"
 #: (object, mass override) per hand: the thesis objects, and for the Allegro (0.7 N m joints)
-#: the light objects of the issue: the cube at 0.3 kg and Drake's YCB soup can.
+#: the light objects of the issue: the cube at 0.3 kg and two of Drake's YCB cans.
 OBJECTS = (("cube", None), ("hexagonal_prism", None))
 HAND_OBJECTS = {
-    "allegro": (("cube", 0.3), ("package://drake_models/ycb/005_tomato_soup_can.sdf", None))
+    "allegro": (
+        ("cube", 0.3),
+        ("package://drake_models/ycb/010_potted_meat_can.sdf", None),
+        ("package://drake_models/ycb/005_tomato_soup_can.sdf", None),
+    )
 }
 
 
