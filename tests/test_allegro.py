@@ -211,6 +211,10 @@ def test_bad_trial_input_is_a_typed_error_naming_the_value(hand):
         run_allegro_trial(
             AllegroTrial(contact_positions=CUBE_PINCH, fingers=("thumb", "index", "pinky"))
         )
+    from drake_grasp.pipeline.config import PipelineConfig
+
+    with pytest.raises(GraspInputError, match="parallel-jaw grasps; the allegro hand"):
+        PipelineConfig(hand="allegro", contacts_file="contacts.csv")
 
 
 def test_a_pinch_is_optimised_through_its_virtual_finger():

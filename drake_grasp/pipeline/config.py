@@ -134,6 +134,11 @@ class PipelineConfig:
             raise GraspInputError("give either contacts_file or poses_file, not both")
         if self.policy and (self.contacts_file or self.poses_file):
             raise GraspInputError("give a policy or a contacts/poses file, not both")
+        if load_hand(self.hand).drive != "radial" and (self.contacts_file or self.poses_file):
+            raise GraspInputError(
+                f"contacts and poses files describe parallel-jaw grasps; the {self.hand} hand "
+                "starts from the stand-in's pinches"
+            )
         if self.policy is None and not (self.contacts_file or self.poses_file):
             # The shipped policy for the hand it was trained with, the stand-in otherwise.
             from drake_grasp.learning.policy import shipped_policy_hand

@@ -34,7 +34,7 @@ from drake_grasp.initial.standin import InitialGrasp, initial_grasp_from_trial
 from drake_grasp.pipeline.columns import contacts_columns, per_finger
 
 
-def _trial(state, name: str, targets, replay: bool = False, **fields):
+def _trial(state, name: str, targets, **fields):
     """One Allegro trial at ``targets`` (n x 3 in O); its time and torque-limit report go in
     the row; a failed trial raises (the row's status names it)."""
     from drake_grasp.sim.allegro_trial import AllegroTrial, run_allegro_trial
