@@ -44,7 +44,6 @@ def timed(trial):
 
 
 def main() -> int:
-    from drake_grasp.objects import load_object
     from drake_grasp.sim.allegro_trial import AllegroTrial, pinch_contact_positions
     from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
 
@@ -61,7 +60,8 @@ def main() -> int:
 
     rows = []
     for name, mass in OBJECTS:
-        grasp_object = load_object(name, mass=mass)
+        # at the rest pose the trial uses (the hand's stable one: the soup can standing)
+        grasp_object = AllegroTrial(object=name, mass=mass).grasp_object()
         bound = grasp_object.mass * G / (2 * grasp_object.friction)
         positions = pinch_contact_positions(grasp_object).tolist()
         common = dict(object=name, mass=mass, contact_positions=positions, margin=MARGIN)

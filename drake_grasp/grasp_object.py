@@ -48,6 +48,9 @@ class GraspObject:
         inertia: I_O about the centre of mass [kg m^2] when the object came from a file.
         collision_from: the simulated collision geometry: ``"model"`` (the file's own),
             ``"convex_hull"`` or ``"convex_decomposition"`` (a bare mesh's generated model).
+        stable_rest_pose: a rest pose in which the object cannot roll (the centre of mass
+            inside its support polygon: a can standing), when it differs from ``rest_pose``
+            (a can lying on its side, across the parallel jaw's opening); None: the same.
     """
 
     name: str
@@ -64,6 +67,7 @@ class GraspObject:
     mass_properties_from: str = "model"
     inertia: np.ndarray | None = None
     collision_from: str = "model"
+    stable_rest_pose: tuple[float, ...] | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "mass", as_positive_float(self.mass, "mass"))
@@ -91,6 +95,13 @@ class GraspObject:
         """m g / (2 mu): the squeeze per finger a centred horizontal two-finger grasp needs
         (both contacts on their friction cones' boundary, thesis 4.2)."""
         return self.mass * gravity / (2.0 * self.friction)
+
+    def resting(self, stable: bool) -> GraspObject:
+        """This object, at its :attr:`stable_rest_pose` when ``stable`` (for a hand whose
+        grasp pushes the object sideways while closing, as the Allegro's pinch does)."""
+        if not stable or self.stable_rest_pose is None:
+            return self
+        return replace(self, rest_pose=tuple(self.stable_rest_pose))
 
     def with_overrides(self, *, mass=None, friction=None, torsional_friction=None) -> GraspObject:
         """A copy with the given facts replaced (None keeps the object's own)."""

@@ -40,41 +40,73 @@ MAX_EXTENT = 2.0
 
 #: Pads 20 mm square: an object standing lower than twice that is grasped near the table.
 _MIN_HEIGHT = 0.04
+#: A rest pose is stable when the centre of mass lies this far inside the support polygon
+#: (the points within :data:`_SUPPORT_TOLERANCE` of the table): a cylinder lying on its side
+#: touches along a line (margin 0) and rolls under the first unbalanced touch.
+_MIN_SUPPORT_MARGIN = 0.005
+_SUPPORT_TOLERANCE = 1e-4
 
 
-def standing_rest_pose(points: np.ndarray, max_width: float) -> tuple[tuple[float, ...], float]:
+def support_margin(points_W: np.ndarray, com_W: np.ndarray) -> float:
+    """How far [m] the centre of mass ``com_W`` lies inside the support polygon of an object
+    bounded by ``points_W`` resting on its lowest points (negative outside, 0 on a line)."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    low = points_W[points_W[:, 2] <= points_W[:, 2].min() + _SUPPORT_TOLERANCE][:, :2]
+    try:
+        hull = ConvexHull(low)
+    except (QhullError, ValueError):  # fewer than 3 points or all on a line
+        return 0.0
+    # hull.equations: n . x + d <= 0 inside, n unit: the margin is the least -(n . c + d)
+    return float(np.min(-(hull.equations[:, :2] @ com_W[:2] + hull.equations[:, 2])))
+
+
+def standing_rest_pose(
+    points: np.ndarray, max_width: float, center_of_mass=(0.0, 0.0, 0.0), stable: bool = False
+) -> tuple[tuple[float, ...], float]:
     """The rest pose X_WO [x, y, z, roll, pitch, yaw] on the table top (z = 0) and the grasp
     yaw (0: closing along W's y) for an object bounded by ``points`` (in O).
 
     The object rests on a face of its bounding box: among the three choices of vertical axis,
     those whose thinner horizontal side fits in ``max_width`` (the default hand's opening);
-    of these the lowest that stands at least 4 cm (two pad heights) tall, else the lowest. The
-    thinner horizontal side lies along W's y, the closing axis. GraspInputError when no side
-    fits."""
+    of these (with ``stable``) the stable ones first (the centre of mass at least 5 mm inside
+    the support polygon: a can stands rather than lying on its side), then the lowest that
+    stands at least 4 cm (two pad heights) tall, else the lowest. The thinner horizontal side
+    lies along W's y, the closing axis. GraspInputError when no side fits."""
     from pydrake.math import RollPitchYaw, RotationMatrix
 
     extent = np.ptp(points, axis=0)
+    com = np.asarray(center_of_mass, dtype=float)
     choices = []
     for up in range(3):
         across, along = sorted((a for a in range(3) if a != up), key=lambda a: extent[a])
-        if extent[across] <= max_width:
-            choices.append((extent[up] < _MIN_HEIGHT, extent[up], up, across, along))
+        if extent[across] > max_width:
+            continue
+        R_WO = _rest_rotation(up, across, along)
+        margin = support_margin(points @ R_WO.T, R_WO @ com)
+        unstable = bool(stable) and margin < _MIN_SUPPORT_MARGIN
+        choices.append((unstable, extent[up] < _MIN_HEIGHT, extent[up], up, R_WO))
     if not choices:
         raise GraspInputError(
             f"the object ({extent[0]:.3f} x {extent[1]:.3f} x {extent[2]:.3f} m) is wider than "
             f"the hand opens ({max_width:.3f} m) on every side"
         )
-    _, _, up, across, along = min(choices)
+    R_WO = min(choices, key=lambda c: c[:4])[4]
+    z = -float((points @ R_WO.T)[:, 2].min())
+    rpy = RollPitchYaw(RotationMatrix(R_WO)).vector()
+    return (0.0, 0.0, z, *(float(a) for a in rpy)), 0.0
+
+
+def _rest_rotation(up: int, across: int, along: int) -> np.ndarray:
+    """R_WO with O's ``up`` axis along W's z, ``across`` along W's y, ``along`` along W's x
+    (turned to a proper rotation by flipping W's x if needed)."""
     R_OW = np.zeros((3, 3))  # columns: W's x, y, z axes in O
     R_OW[along, 0] = 1.0
     R_OW[across, 1] = 1.0
     R_OW[up, 2] = 1.0
     if np.linalg.det(R_OW) < 0:
         R_OW[:, 0] *= -1.0
-    R_WO = R_OW.T
-    z = -float((points @ R_WO.T)[:, 2].min())
-    rpy = RollPitchYaw(RotationMatrix(R_WO)).vector()
-    return (0.0, 0.0, z, *(float(a) for a in rpy)), 0.0
+    return R_OW.T
 
 
 def _default_opening() -> float:
@@ -129,7 +161,10 @@ def load_model_object(url: str, *, mass: float | None = None) -> GraspObject:
         friction, source = link_friction(facts, name), "model"
     except GraspInputError:
         friction, source = DEFAULT_FRICTION, "default"
-    rest_pose, grasp_yaw = standing_rest_pose(points, _default_opening())
+    rest_pose, grasp_yaw = standing_rest_pose(points, _default_opening(), link.center_of_mass)
+    stable_pose, _ = standing_rest_pose(
+        points, _default_opening(), link.center_of_mass, stable=True
+    )
     return GraspObject(
         name=facts.model_name or name,
         shape=shape,
@@ -143,6 +178,7 @@ def load_model_object(url: str, *, mass: float | None = None) -> GraspObject:
         grasp_yaw=grasp_yaw,
         friction_source=source,
         inertia=link.inertia,
+        stable_rest_pose=stable_pose,
     )
 
 

@@ -176,7 +176,9 @@ def test_allegro_holds_the_cube_with_optimised_forces_and_drops_below_the_bound(
     assert not weak.held
 
 
-def test_allegro_holds_the_soup_can(hand):
+def test_allegro_holds_the_soup_can_standing_and_drops_it_below_the_bound(hand):
+    """The Allegro's can stands (its stable rest pose: lying, it rolled away under the pinch);
+    the thumb's friction carries half the weight, f_thumb >= m g / (2 mu) = 3.42 N."""
     from drake_grasp.objects import load_object
     from drake_grasp.sim.allegro_trial import (
         AllegroTrial,
@@ -184,16 +186,26 @@ def test_allegro_holds_the_soup_can(hand):
         run_allegro_trial,
     )
 
-    can = load_object(SOUP_CAN)
-    positions = pinch_contact_positions(can).tolist()
-    result = run_allegro_trial(
-        AllegroTrial(object=SOUP_CAN, contact_positions=positions, margin=1.0)
+    lying = load_object(SOUP_CAN)
+    can = lying.resting(hand.stable_rest)
+    # The SDF's collision cylinder: radius 0.03185 m, length 0.0999 m (posed at -1.57 rad).
+    assert lying.rest_pose[2] == pytest.approx(0.03185, abs=1e-9)  # the parallel jaw's
+    assert can.rest_pose[2] == pytest.approx(0.0999 / 2, abs=1e-4)  # standing
+    bound = can.mass * GRAVITY / (2 * can.friction)
+    trial = dict(
+        object=SOUP_CAN,
+        contact_positions=pinch_contact_positions(can).tolist(),
+        margin=hand.friction_margin,
+        replan=False,
     )
+    result = run_allegro_trial(AllegroTrial(**trial))
     assert result.status == "ok"
     assert result.held and result.lift > 0.08, (result.lift, result.normal_forces)
     assert not result.torque_limit_binding
-    # The can lies on its side; the thumb carries about half its weight by friction.
-    assert result.commanded_forces[0] >= can.mass * GRAVITY / (2 * can.friction)
+    assert result.commanded_forces[0] >= 1.1 * bound
+    weak = run_allegro_trial(AllegroTrial(**trial, force_scale=0.75))  # about 0.86 x the bound
+    assert weak.commanded_forces[0] < bound
+    assert not weak.held
 
 
 def test_bad_trial_input_is_a_typed_error_naming_the_value(hand):

@@ -358,3 +358,18 @@ def test_the_light_gelatin_box_holds_above_the_bound_and_drops_below(drake_model
     assert held.status == dropped.status == "ok"
     assert held.held and not dropped.held
     np.testing.assert_allclose(held.normal_forces, 1.08 * bound, rtol=2e-2)
+
+
+def test_support_margin_by_hand():
+    """A 0.1 m square base: the centre of mass 0.05 m inside its edges, 0.02 m when it sits
+    0.03 m off-centre; a cylinder lying on its side touches along a line: margin 0."""
+    from drake_grasp.object_files import support_margin
+
+    base = np.array([[x, y, 0.0] for x in (0.0, 0.1) for y in (0.0, 0.1)])
+    box = np.vstack([base, base + np.array([0.0, 0.0, 0.2])])
+    assert support_margin(box, np.array([0.05, 0.05, 0.1])) == pytest.approx(0.05)
+    assert support_margin(box, np.array([0.08, 0.05, 0.1])) == pytest.approx(0.02)
+    angles = np.linspace(0.0, 2 * np.pi, 64, endpoint=False)
+    ring = np.column_stack([np.zeros(64), 0.03 * np.cos(angles), 0.03 * np.sin(angles)])
+    lying = np.vstack([ring + np.array([x, 0.0, 0.03]) for x in (-0.05, 0.05)])
+    assert support_margin(lying, np.array([0.0, 0.0, 0.03])) == 0.0

@@ -95,6 +95,9 @@ class AllegroHand:
     trial_time_step: float = 1e-3
     #: How the pipeline drives this hand (:mod:`drake_grasp.pipeline.fingertip_stages`).
     drive = "fingertips"
+    #: The object rests where it cannot roll (GraspObject.stable_rest_pose): the fingertips
+    #: touch one after the other, and a can lying on its side rolled away (1 of 8 held).
+    stable_rest = True
     #: Fingertips push along the optimised forces, not along fixed closing lines.
     squeeze_along_closing_lines = False
 

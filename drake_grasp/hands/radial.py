@@ -91,6 +91,8 @@ class RadialHand:
     squeeze_along_closing_lines = True
     #: How the pipeline drives this hand (:mod:`drake_grasp.pipeline.stages`).
     drive = "radial"
+    #: The object rests as it comes (GraspObject.rest_pose), not at its stable rest pose.
+    stable_rest = False
     #: The stand-in's squeeze per finger [N].
     standin_squeeze_range = STANDIN_SQUEEZE_RANGE
 

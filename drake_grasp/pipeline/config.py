@@ -153,14 +153,15 @@ class PipelineConfig:
 
     def grasp_object(self):
         """The object description with this run's overrides: the one source of the mass,
-        friction and shape every stage uses."""
+        friction and shape every stage uses; at the rest pose the run's hand asks for
+        (:meth:`GraspObject.resting`)."""
         return load_object(
             self.object,
             mass=self.mass,
             friction=self.friction,
             torsional_friction=self.torsional_friction,
             scale=self.scale,
-        )
+        ).resting(load_hand(self.hand).stable_rest)
 
     def trial_fields(self) -> dict:
         """The GraspTrial fields every trial of this run shares (object, hand, overrides)."""

@@ -117,9 +117,11 @@ class AllegroTrial:
         return self
 
     def grasp_object(self):
+        from drake_grasp.hands.allegro import AllegroHand
         from drake_grasp.objects import load_object
 
-        return load_object(self.object, mass=self.mass, friction=self.friction, scale=self.scale)
+        obj = load_object(self.object, mass=self.mass, friction=self.friction, scale=self.scale)
+        return obj.resting(AllegroHand.stable_rest)
 
 
 @dataclass
