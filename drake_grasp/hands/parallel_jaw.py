@@ -14,7 +14,6 @@ import math
 from dataclasses import dataclass
 
 from drake_grasp._validation import as_finite_array
-from drake_grasp.errors import GraspInputError
 from drake_grasp.hands.radial import RadialHand
 from drake_grasp.mechanics.contact import ContactModel
 
@@ -48,24 +47,12 @@ class ParallelJawHand(RadialHand):
         """Read the geometry and limits from the model file."""
         from drake_grasp.model_files import read_sdf
 
-        facts = read_sdf(model_url)
-        finger_joints = ("left_finger_joint", "right_finger_joint")
-        finger_bodies = ("left_finger", "right_finger")
-        joints = [facts.joint(name) for name in finger_joints]
-        travel = {j.upper for j in joints}
-        effort = {j.effort for j in joints}
-        length = {-float(facts.link(body).pose[2]) for body in finger_bodies}
-        if len(travel) != 1 or len(effort) != 1 or len(length) != 1:
-            raise GraspInputError(f"{model_url}: the two fingers must be symmetric")
-        return cls(
-            model_url=model_url,
-            palm_joints=("palm_x", "palm_y", "palm_z", "palm_yaw"),
-            finger_joints=finger_joints,
-            finger_bodies=finger_bodies,
-            finger_length=length.pop(),
-            finger_travel=travel.pop(),
-            max_force=effort.pop(),
-            opening_axes=tuple(tuple(float(v) for v in j.axis) for j in joints),
+        return cls.from_fingers(
+            model_url,
+            read_sdf(model_url),
+            ("left_finger_joint", "right_finger_joint"),
+            ("left_finger", "right_finger"),
+            fingertip_radius=0.0,  # the 2 x 2 sphere pads act as flat pads
         )
 
     def grasp_centre_for_targets(self, X_WO, targets_O, reference_yaw: float = 0.0):

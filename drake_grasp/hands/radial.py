@@ -120,6 +120,21 @@ class RadialHand:
                 )
             if abs(fact.axis[2]) > 1e-9:
                 raise GraspInputError(f"{model_url}: {joint} must open horizontally")
+        return cls.from_fingers(
+            model_url,
+            facts,
+            joints,
+            bodies,
+            name=name,
+            finger_labels=tuple(f"finger{i}" for i in indices),
+        )
+
+    @classmethod
+    def from_fingers(cls, model_url: str, facts, joints, bodies, **fields):
+        """The description of the fingers ``joints`` / ``bodies`` of the model ``facts``: their
+        common length, travel, force limit and fingertip sphere radius (GraspInputError unless
+        the fingers are alike) and their opening axes; ``fields`` set the rest."""
+        facts_j = [facts.joint(j) for j in joints]
         travel = {j.upper for j in facts_j}
         effort = {j.effort for j in facts_j}
         length = {-float(facts.link(b).pose[2]) for b in bodies}
@@ -128,18 +143,18 @@ class RadialHand:
         }
         if len(travel) != 1 or len(effort) != 1 or len(length) != 1 or len(radii) > 1:
             raise GraspInputError(f"{model_url}: the fingers must be alike")
+        if radii:
+            fields.setdefault("fingertip_radius", radii.pop())
         return cls(
             model_url=model_url,
             palm_joints=("palm_x", "palm_y", "palm_z", "palm_yaw"),
-            finger_joints=joints,
-            finger_bodies=bodies,
+            finger_joints=tuple(joints),
+            finger_bodies=tuple(bodies),
             finger_length=length.pop(),
             finger_travel=travel.pop(),
             max_force=effort.pop(),
-            name=name,
             opening_axes=tuple(tuple(float(v) for v in j.axis) for j in facts_j),
-            finger_labels=tuple(f"finger{i}" for i in indices),
-            fingertip_radius=radii.pop() if radii else 0.0,
+            **fields,
         )
 
     # -- geometry ---------------------------------------------------------------------------
