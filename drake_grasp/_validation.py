@@ -109,3 +109,23 @@ def choose(value: str, name: str, options) -> str:
     if not isinstance(value, str) or value not in options:
         raise GraspInputError(f"unknown {name} {value!r}; expected one of {sorted(options)}")
     return value
+
+
+#: How far from orthonormal a rotation may be [max |R^T R - I|] before it is refused.
+ROTATION_TOLERANCE = 1e-6
+
+
+def check_rigid_transform(pose: np.ndarray, name: str) -> np.ndarray:
+    """``pose`` (4 x 4, finite) if it is a rigid transform: rotation block orthonormal with
+    determinant +1 within :data:`ROTATION_TOLERANCE`, last row [0, 0, 0, 1]."""
+    R = pose[:3, :3]
+    error = float(np.abs(R.T @ R - np.eye(3)).max())
+    if error > ROTATION_TOLERANCE or np.linalg.det(R) < 0.0:
+        raise GraspInputError(
+            f"{name} is not a rigid transform: its rotation block is off orthonormal by "
+            f"{error:.2e} (tolerance {ROTATION_TOLERANCE:g}) or has determinant "
+            f"{np.linalg.det(R):.6f}"
+        )
+    if np.abs(pose[3] - np.array([0.0, 0.0, 0.0, 1.0])).max() > ROTATION_TOLERANCE:
+        raise GraspInputError(f"{name}'s last row must be [0, 0, 0, 1], got {pose[3].tolist()}")
+    return pose

@@ -85,6 +85,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--hand", default="parallel_jaw", help=f"hand name ({_hand_names()})")
     run.add_argument(
+        "--scene",
+        choices=("table", "free"),
+        default="table",
+        help="table: the object rests on the table; free: no table, the object is held in "
+        "place until the fingers close (any approach direction)",
+    )
+    run.add_argument(
         "--friction", type=_positive_float, default=None, help="mu (default: the object's)"
     )
     run.add_argument(
@@ -279,6 +286,7 @@ def _run_config(args, PipelineConfig):
         seed=args.seed,
         object=args.object,
         hand=args.hand,
+        scene=args.scene,
         friction=args.friction,
         mass=args.mass,
         torsional_friction=args.torsional_friction,

@@ -55,6 +55,8 @@ class JointFacts:
     effort: float
     axis: tuple[float, float, float] | None = None
     axis_frame: str = ""
+    #: The joint frame in the parent link [x, y, z, roll, pitch, yaw] (URDF ``<origin>``).
+    origin: tuple[float, ...] = (0.0,) * 6
 
 
 @dataclass(frozen=True)

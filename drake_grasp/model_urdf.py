@@ -147,6 +147,7 @@ def read_urdf_facts(path: Path) -> ModelFacts:
             upper=_attribute(limit, "upper", where, np.inf),
             effort=_attribute(limit, "effort", where, np.inf),
             axis=None if xyz is None else _unit(xyz, f"{where} axis"),
+            origin=tuple(float(v) for v in _origin(joint, where)),
         )
     return ModelFacts(Path(path), root.get("name", ""), links, joints)
 

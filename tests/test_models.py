@@ -32,7 +32,7 @@ REPO = Path(__file__).resolve().parents[1]
 HAND = load_hand("parallel_jaw")
 GRIPPER_URL = HAND.model_url
 OBJECT_URLS = {name: entry.model_url for name, entry in REGISTERED.items()}
-PALM_JOINTS, FINGER_JOINTS, FINGER_TRAVEL = HAND.palm_joints, HAND.finger_joints, HAND.finger_travel
+FINGER_JOINTS, FINGER_TRAVEL = HAND.finger_joints, HAND.finger_travel
 URLS = [GRIPPER_URL, TABLE_URL, *OBJECT_URLS.values()]
 
 
@@ -138,12 +138,13 @@ def test_gripper_actuators_limits_and_pads():
     _, plant, scene_graph, (gripper,) = load(GRIPPER_URL)
     actuators = [plant.get_joint_actuator(i) for i in plant.GetJointActuatorIndices(gripper)]
     names = [a.name() for a in actuators]
-    # Exactly one actuator per joint (created by the SDF parser), in the order of q.
-    assert names == [*PALM_JOINTS, *FINGER_JOINTS]
+    # Exactly one actuator per joint (created by the SDF parser), in the order of q; the palm
+    # is free in the file (the scene adds its carriage).
+    assert names == [*FINGER_JOINTS]
     joints = [plant.get_joint(i) for i in plant.GetJointIndices(gripper)]
     movable = [j for j in joints if j.num_positions() == 1]
     assert [j.name() for j in sorted(movable, key=lambda j: j.position_start())] == names
-    assert [a.has_controller() for a in actuators] == [True] * 4 + [False] * 2
+    assert [a.has_controller() for a in actuators] == [False] * 2
     for side in ("left", "right"):
         joint = plant.GetJointByName(f"{side}_finger_joint")
         assert joint.position_lower_limits()[0] == 0.0
@@ -161,9 +162,11 @@ def test_smoke_every_model_simulates_half_a_second_at_rest(name, caplog):
         simulator = Simulator(scene.diagram)
         root = simulator.get_mutable_context()
         plant_context = scene.plant.GetMyMutableContextFromRoot(root)
-        q0 = np.array([0.0, 0.3, 0.3, 0.0, 0.04, 0.04])  # gripper parked away, open
+        q0 = np.zeros(scene.plant.num_positions(scene.gripper))
+        q0[scene.palm_positions[:3]] = [0.0, 0.3, 0.3]  # gripper parked away, open
+        q0[scene.finger_positions] = 0.04
         scene.plant.SetPositions(plant_context, scene.gripper, q0)
-        scene.driver.hold(root, q0[:4], 0.04)
+        scene.driver.hold(root, q0[scene.palm_positions], 0.04)
         X0 = scene.plant.EvalBodyPoseInWorld(plant_context, scene.object_body)
         simulator.AdvanceTo(0.5)
         X1 = scene.plant.EvalBodyPoseInWorld(plant_context, scene.object_body)

@@ -65,7 +65,7 @@ def test_parallel_jaw_limits_are_the_sdf_joint_limits():
     with pytest.raises(GraspInputError, match="limit 200 N"):
         hand.check_squeeze(500.0)
     np.testing.assert_allclose(
-        hand.palm_pose_for_midpoint([0.1, 0.2, 0.3], 0.4), [0.1, 0.2, 0.4, 0.4]
+        hand.palm_pose_for_midpoint([0.1, 0.2, 0.3], 0.4), [0.1, 0.2, 0.4, 0.4, 0.0, 0.0]
     )
 
 

@@ -128,6 +128,8 @@ def plant_inputs(scene, root):
 
 def test_driver_palm_segment_reaches_the_plant(driven):
     scene, root = driven
+    rows = np.array(scene.palm_actuators[:4])
+    nu = scene.plant.num_actuated_dofs(scene.gripper)
     start, end = np.array([0.0, 0.0, 0.1, 0.0]), np.array([0.1, -0.2, 0.3, 1.0])
     scene.driver.set_palm_segment(root, start, end, 1.0, 3.0)
     scene.driver.set_fingers(root, FINGER_POSITION, (0.04, 0.04))
@@ -138,14 +140,15 @@ def test_driver_palm_segment_reaches_the_plant(driven):
     ]:
         root.SetTime(t)
         desired, _ = plant_inputs(scene, root)
-        np.testing.assert_allclose(desired[:4], expected, atol=1e-9)
-        np.testing.assert_allclose(desired[6:10], rate * (end - start), atol=1e-6)
-        np.testing.assert_allclose(scene.driver.palm_reference(root), expected, atol=1e-12)
+        np.testing.assert_allclose(desired[rows], expected, atol=1e-9)
+        np.testing.assert_allclose(desired[nu + rows], rate * (end - start), atol=1e-6)
+        reference = scene.driver.palm_reference(root)
+        np.testing.assert_allclose(reference, [*expected, 0.0, 0.0], atol=1e-12)
     # Between knots the cubic Hermite interpolation follows the minimum-jerk blend closely.
     root.SetTime(1.0 + 2.0 * 0.3141)
     desired, _ = plant_inputs(scene, root)
     sigma = min_jerk(0.3141)[0]
-    np.testing.assert_allclose(desired[:4], start + sigma * (end - start), atol=1e-6)
+    np.testing.assert_allclose(desired[rows], start + sigma * (end - start), atol=1e-6)
 
 
 def test_driver_finger_modes_reach_the_plant(driven):
@@ -155,13 +158,22 @@ def test_driver_finger_modes_reach_the_plant(driven):
         scene.driver.set_fingers(root, FINGER_FORCE, (31.5, 250.0))
     scene.driver.set_fingers(root, FINGER_FORCE, (31.5, 200.0))
     _, actuation = plant_inputs(scene, root)
-    np.testing.assert_allclose(actuation, [0, 0, 0, 0, -31.5, -200.0])
+    fingers = scene.finger_actuators
+
+    def only_fingers(values):
+        expected = np.zeros(len(actuation))
+        expected[fingers] = values
+        return expected
+
+    np.testing.assert_allclose(actuation, only_fingers([-31.5, -200.0]))
     np.testing.assert_allclose(scene.driver.commanded_forces(root), [31.5, 200.0])
     scene.driver.set_fingers(root, FINGER_FORCE_INPUT)
-    np.testing.assert_allclose(plant_inputs(scene, root)[1], [0, 0, 0, 0, -7.0, -9.0])
+    np.testing.assert_allclose(plant_inputs(scene, root)[1], only_fingers([-7.0, -9.0]))
     scene.driver.set_fingers(root, FINGER_POSITION, (0.01, 0.01), follow_opening=True)
     q = scene.plant.GetPositions(scene.plant.GetMyContextFromRoot(root), scene.gripper)
-    np.testing.assert_allclose(plant_inputs(scene, root)[1][4:], 2000.0 * (0.035 - q[4:]))
+    np.testing.assert_allclose(
+        plant_inputs(scene, root)[1][fingers], 2000.0 * (0.035 - q[scene.finger_positions])
+    )
     with pytest.raises(GraspInputError, match="finger mode"):
         scene.driver.set_fingers(root, 7)
 
@@ -173,9 +185,11 @@ def test_driver_residual_mode_reaches_the_plant(driven):
     scene.driver.set_palm_residual(root)
     assert scene.driver.palm_residual_active(root)
     desired, _ = plant_inputs(scene, root)
-    np.testing.assert_allclose(desired[:4], [0.1, 0.2, 0.3, 0.4])
-    np.testing.assert_allclose(desired[6:], 0.0)
-    np.testing.assert_allclose(scene.driver.palm_reference(root), [0.1, 0.2, 0.3, 0.4])
+    nu = scene.plant.num_actuated_dofs(scene.gripper)
+    np.testing.assert_allclose(desired[scene.palm_actuators[:4]], [0.1, 0.2, 0.3, 0.4])
+    np.testing.assert_allclose(desired[scene.palm_actuators[4:]], 0.0)
+    np.testing.assert_allclose(desired[nu:], 0.0)
+    np.testing.assert_allclose(scene.driver.palm_reference(root), [0.1, 0.2, 0.3, 0.4, 0, 0])
 
 
 def test_driver_without_controllers_refuses_their_modes():
@@ -200,7 +214,7 @@ def test_palm_pose_agrees_with_the_systems_geometry():
     )
     midpoint = X_WO @ targets.mean(axis=0)
     np.testing.assert_allclose(
-        load_hand().palm_pose_for_midpoint(midpoint, pose[3]), pose, atol=1e-12
+        load_hand().palm_pose_for_midpoint(midpoint, pose[3]), [*pose, 0.0, 0.0], atol=1e-12
     )
     assert pose[3] == pytest.approx(0.3)
     assert opening == pytest.approx(0.05)

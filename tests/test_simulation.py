@@ -254,7 +254,7 @@ def test_hexagonal_prism_regrasp_ends_on_its_vertical_faces_with_the_minimal_for
         ({"initial_gripper_pose": [0, 0, 0]}, "initial_gripper_pose"),
         (
             {"initial_gripper_pose": [0, 0, 0, 0], "contact_targets": [[0, 0, 0], [0, 0, 0]]},
-            "not both",
+            "not several",
         ),
         ({"disturbance": Disturbance(force=[0, np.nan, 0])}, "disturbance.force"),
     ],
@@ -368,4 +368,4 @@ def test_contact_targets_map_to_the_systems_gripper_pose(x1, z1, x2, z2, object_
     pose, _ = gripper_command_from_targets(
         X_WO, targets, ParallelJawGeometry(p_PF=(0, 0, -0.1), reference_yaw=yaw)
     )
-    np.testing.assert_allclose(load_hand().palm_pose_for_midpoint(p_WF, yaw), pose, atol=1e-9)
+    np.testing.assert_allclose(load_hand().palm_pose_for_midpoint(p_WF, yaw)[:4], pose, atol=1e-9)

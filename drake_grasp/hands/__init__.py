@@ -8,13 +8,17 @@ every description implements is listed in :mod:`drake_grasp.hands.radial`.
 Implemented: ``"parallel_jaw"`` (:class:`~drake_grasp.hands.parallel_jaw.ParallelJawHand`) and
 ``"three_finger"`` (:class:`~drake_grasp.hands.radial.RadialHand` read from
 models/three_finger_gripper.sdf) and ``"allegro"`` (:class:`~drake_grasp.hands.allegro.AllegroHand`,
-Drake's Allegro model on our palm carriage; fingertip IK and J^T f torques, docs/allegro.md).
+Drake's Allegro model on our palm carriage; fingertip IK and J^T f torques, docs/allegro.md) and
+``"panda"`` (:class:`~drake_grasp.hands.panda.PandaHand`, Drake's Franka Panda hand). The
+interface is :class:`~drake_grasp.hands.base.Hand`; :func:`register_hand` adds one.
 """
 
 from __future__ import annotations
 
 from drake_grasp.errors import GraspInputError
 from drake_grasp.hands.allegro import AllegroHand
+from drake_grasp.hands.base import Hand
+from drake_grasp.hands.panda import PandaHand
 from drake_grasp.hands.parallel_jaw import ParallelJawHand
 from drake_grasp.hands.radial import RadialHand
 
@@ -26,16 +30,35 @@ HANDS = {
     "parallel_jaw": ParallelJawHand.from_model,
     "three_finger": RadialHand.from_model,
     "allegro": AllegroHand.from_model,
+    "panda": PandaHand.from_model,
 }
+
+
+def register_hand(name: str, factory) -> None:
+    """Make ``load_hand(name)`` return ``factory()`` (a :class:`~drake_grasp.hands.base.Hand`):
+    the one line a new hand adds (docs/hands.md). The CLI's ``--hand`` choices follow."""
+    if not isinstance(name, str) or not name:
+        raise GraspInputError(f"a hand's name must be a non-empty string, got {name!r}")
+    HANDS[name] = factory
 
 
 def load_hand(name_or_hand=DEFAULT_HAND):
     """The hand description named ``name_or_hand`` (a description is returned as it is)."""
-    if isinstance(name_or_hand, RadialHand | AllegroHand):
+    if isinstance(name_or_hand, Hand | AllegroHand):
         return name_or_hand
     if not isinstance(name_or_hand, str) or name_or_hand not in HANDS:
         raise GraspInputError(f"unknown hand {name_or_hand!r}; expected one of {sorted(HANDS)}")
     return HANDS[name_or_hand]()
 
 
-__all__ = ["DEFAULT_HAND", "HANDS", "AllegroHand", "ParallelJawHand", "RadialHand", "load_hand"]
+__all__ = [
+    "DEFAULT_HAND",
+    "HANDS",
+    "AllegroHand",
+    "Hand",
+    "PandaHand",
+    "ParallelJawHand",
+    "RadialHand",
+    "load_hand",
+    "register_hand",
+]

@@ -13,7 +13,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from drake_grasp._validation import as_finite_array
+from drake_grasp.errors import GraspInputError
 from drake_grasp.hands.radial import RadialHand
 from drake_grasp.mechanics.contact import ContactModel
 
@@ -65,3 +68,30 @@ class ParallelJawHand(RadialHand):
         d_W = X_WO.rotation() @ (targets[0] - targets[1])
         yaw = math.atan2(d_W[1], d_W[0]) - math.pi / 2
         return X_WO @ p_OF, yaw, 0.5 * abs(float(d_W[2]))
+
+    def hand_pose_for_targets(self, targets_O, reference_X_OH) -> np.ndarray:
+        """X_OH (4 x 4) that closes the pads on two targets (in O) from the direction of a
+        reference grasp: the closing axis H_y along T1 - T2 (the left finger, +H_y, on T1),
+        the approach the reference's projected orthogonal to it (a side grasp stays a side
+        grasp; if the reference approached along the new closing axis, the hand turns about
+        it from the reference's H_x), the grasp centre F at the targets' midpoint."""
+        targets = as_finite_array(targets_O, "contact_targets", (2, 3))
+        X_ref = as_finite_array(reference_X_OH, "reference_X_OH", (4, 4))
+        y = targets[0] - targets[1]
+        length = float(np.linalg.norm(y))
+        if not length > 0.0:
+            raise GraspInputError(f"the two contact targets coincide: {targets.tolist()}")
+        y /= length
+        R_ref = X_ref[:3, :3]
+        approach = R_ref @ self.approach_direction_H()
+        approach = approach - (approach @ y) * y
+        if np.linalg.norm(approach) < 1e-6:
+            approach = R_ref[:, 0] - (R_ref[:, 0] @ y) * y
+        approach /= np.linalg.norm(approach)
+        d_H = self.approach_direction_H()  # +-H_z
+        z = approach * float(d_H[2])
+        R = np.column_stack([np.cross(y, z), y, z])
+        X = np.eye(4)
+        X[:3, :3] = R
+        X[:3, 3] = 0.5 * (targets[0] + targets[1]) - R @ self.grasp_centre_H()
+        return X

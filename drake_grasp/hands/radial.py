@@ -39,8 +39,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drake_grasp._validation import as_finite_array, as_nonnegative_float
+from drake_grasp._validation import as_finite_array
 from drake_grasp.errors import GraspInputError
+from drake_grasp.hands.base import Hand, rotation_z
 from drake_grasp.mechanics.contact import ContactModel
 
 THREE_FINGER_URL = "package://drake_grasp/three_finger_gripper.sdf"
@@ -49,18 +50,12 @@ THREE_FINGER_URL = "package://drake_grasp/three_finger_gripper.sdf"
 STANDIN_SQUEEZE_RANGE = (75.0, 160.0)
 
 
-def _rz(yaw: float) -> np.ndarray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 @dataclass(frozen=True)
-class RadialHand:
+class RadialHand(Hand):
     """n prismatic fingers closing radially towards the palm axis (module docstring).
 
     Attributes:
         model_url: the SDF the scene loads.
-        palm_joints: the palm's joints in the order of the palm pose [x, y, z, yaw].
         finger_joints, finger_bodies: per finger, its prismatic joint and its body (whose
             collision geometry is the fingertip).
         finger_length: |p_PF| [m], palm origin to the fingertips' height along -P_z.
@@ -72,10 +67,12 @@ class RadialHand:
         opening_axes: per finger, its opening direction u_i in P (unit, horizontal).
         finger_labels: per finger, the prefix of its log columns.
         fingertip_radius: radius of the fingertip spheres [m] (0: flat pads).
+        base_body: the body the palm carriage drives (its frame is the hand frame H = P).
+        finger_signs: per finger, +1 when its joint coordinate grows as it opens, -1 when it
+            shrinks (the Panda's right finger); empty: all +1.
     """
 
     model_url: str
-    palm_joints: tuple[str, ...]
     finger_joints: tuple[str, ...]
     finger_bodies: tuple[str, ...]
     finger_length: float
@@ -86,6 +83,8 @@ class RadialHand:
     opening_axes: tuple[tuple[float, float, float], ...] = ()
     finger_labels: tuple[str, ...] = ()
     fingertip_radius: float = 0.0
+    base_body: str = "palm"
+    finger_signs: tuple[float, ...] = ()
 
     #: The fingers push along fixed closing lines (see the module docstring).
     squeeze_along_closing_lines = True
@@ -147,7 +146,6 @@ class RadialHand:
             fields.setdefault("fingertip_radius", radii.pop())
         return cls(
             model_url=model_url,
-            palm_joints=("palm_x", "palm_y", "palm_z", "palm_yaw"),
             finger_joints=tuple(joints),
             finger_bodies=tuple(bodies),
             finger_length=length.pop(),
@@ -184,25 +182,37 @@ class RadialHand:
         return np.array(self.opening_axes, dtype=float)
 
     def closing_directions_W(self, yaw: float) -> np.ndarray:
-        """(n, 3) closing directions -R_z(yaw) u_i in W of a palm yawed by ``yaw``."""
-        return -(self.opening_axes_P() @ _rz(float(yaw)).T)
+        """(n, 3) closing directions in W of the top-down palm yawed by ``yaw``."""
+        return self.closing_directions(rotation_z(float(yaw)) @ self.top_down_rotation())
 
-    def check_squeeze(self, force: float, name: str = "squeeze_force") -> float:
-        """``force`` [N per finger] if the fingers can apply it, else GraspInputError naming
-        the limit (a squeeze is never clipped silently)."""
-        value = as_nonnegative_float(force, name)
-        if value > self.max_force:
-            raise GraspInputError(
-                f"{name} {value:g} N exceeds the {self.name} finger force limit "
-                f"{self.max_force:g} N"
-            )
-        return value
+    def closing_directions(self, R_WH) -> np.ndarray:
+        """(n, 3) closing directions -R_WH u_i in W of the hand at orientation ``R_WH``."""
+        return -(self.opening_axes_P() @ np.asarray(R_WH, dtype=float).T)
+
+    def signs(self) -> np.ndarray:
+        """Per finger, the sign of its joint coordinate's opening direction."""
+        if not self.finger_signs:
+            return np.ones(self.num_fingers)
+        return np.asarray(self.finger_signs, dtype=float)
+
+    # -- the Hand interface -------------------------------------------------------------------
+    def top_down_rotation(self) -> np.ndarray:
+        """R_WH of the top-down grasp at yaw 0: P itself (z up, fingers hang along -P_z)."""
+        return np.eye(3)
+
+    def grasp_centre_H(self) -> np.ndarray:
+        return np.asarray(self.p_PF, dtype=float)
+
+    def approach_direction_H(self) -> np.ndarray:
+        """The fingers hang along -P_z: the palm moves onto the object along -P_z."""
+        return np.array([0.0, 0.0, -1.0])
 
     def palm_pose_for_midpoint(self, p_WF, yaw: float) -> np.ndarray:
-        """Palm joint coordinates [x, y, z, yaw] that put F at ``p_WF``: the palm only yaws
-        about the vertical, so p_WP = p_WF + (0, 0, finger_length)."""
+        """Carriage coordinates [x, y, z, yaw, pitch, roll] of the top-down grasp (the carriage
+        turned to :meth:`top_down_rotation`) that put F at ``p_WF`` yawed by ``yaw``."""
         p = as_finite_array(p_WF, "p_WF", (3,))
-        return np.array([p[0], p[1], p[2] + self.finger_length, float(yaw)])
+        p_WH, _ = self.top_down_hand_pose(p, yaw)
+        return np.array([*p_WH, float(yaw), 0.0, 0.0])
 
     def _centre_for_yaw(self, targets: np.ndarray, yaw: float) -> tuple[np.ndarray, float]:
         """Least-squares F for a fixed yaw: the closing line of finger i is

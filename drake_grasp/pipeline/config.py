@@ -88,6 +88,8 @@ class PipelineConfig:
     policy: str | None = None
     simulate: bool = True
     hand: str = DEFAULT_HAND
+    #: The simulated scene of every trial: "table" or "free" (drake_grasp.sim.scene).
+    scene: str = "table"
     #: Mesh units to metres for a mesh-file object.
     scale: float = 1.0
     friction: float | None = None
@@ -125,6 +127,7 @@ class PipelineConfig:
         self.grasp_object()
         load_hand(self.hand)
         choose(self.cone, "cone", ("lorentz", "pyramid"))
+        choose(self.scene, "scene", ("table", "free"))
         choose(self.force_only_model, "force_only_model", ("points", "pad", "soft_finger"))
         choose(self.combined_model, "combined_model", ("pad", "soft_finger"))
         for name in ("trial_time_step", "trial_lift_duration", "trial_log_period"):
@@ -168,6 +171,7 @@ class PipelineConfig:
         return {
             "object": self.object,
             "hand": self.hand,
+            "scene": self.scene,
             "scale": self.scale,
             "mass": self.mass,
             "friction": self.friction,
@@ -240,9 +244,21 @@ def _validate_fields(config: PipelineConfig) -> None:
 
 
 @dataclass
+class HandPose:
+    """A 6-DoF initial grasp: X_OH (4 x 4, the hand frame in the object frame at rest, in
+    ``convention``: "hand" or one the hand knows, e.g. "acronym") and the squeeze per finger."""
+
+    X_OH: np.ndarray
+    squeeze_force: float
+    convention: str = "hand"
+
+
+@dataclass
 class GraspJob:
-    """One unit of work: an initial pose (simulated or kinematic closing) or given contacts."""
+    """One unit of work: an initial pose (simulated or kinematic closing), a 6-DoF hand pose
+    (simulated closing from any direction) or given contacts."""
 
     grasp_id: int | str
     pose: InitialPose | None = None
     contacts: InitialGrasp | None = None
+    hand_pose: HandPose | None = None

@@ -44,7 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_grasp.errors import InfeasibleGraspError
+from drake_grasp.errors import GraspInputError, InfeasibleGraspError
 from drake_grasp.force.closing_lines import closing_line_squeeze
 from drake_grasp.force.edge_sweep import force_against_edges
 from drake_grasp.force.point_models import (
@@ -239,6 +239,8 @@ def initial_grasp(state: GraspState) -> None:
             state.grasp_object.shape, job.contacts.positions, job.contacts.normals
         )
         state.initial = job.contacts
+    elif job.hand_pose is not None:
+        _initial_grasp_6dof(state)
     elif state.simulation is not None:
         result = state.trial(
             "initial",
@@ -279,6 +281,41 @@ def initial_grasp(state: GraspState) -> None:
     row["initial_source"] = state.initial.source
     row.update(per_finger("normal_force_initial", state.initial.normal_forces))
     row.update(contacts_columns("initial", state.initial.positions, state.initial.normals))
+
+
+def _initial_grasp_6dof(state: GraspState) -> None:
+    """A 6-DoF initial grasp (GraspJob.hand_pose): a simulated closing from its direction. Its
+    hand pose (in the hand frame) is the reference of the regrasp's approach."""
+    job, hand = state.job, state.hand
+    if state.simulation is None:
+        raise GraspInputError("a 6-DoF hand pose is closed in simulation; run with simulation")
+    if not hasattr(hand, "hand_pose_for_targets"):
+        raise GraspInputError(
+            f"6-DoF hand poses are refined for two-finger hands, not the {hand.name}"
+        )
+    X_OH = hand.hand_frame_of(job.hand_pose.X_OH, job.hand_pose.convention)
+    state.extra["reference_X_OH"] = X_OH
+    result = state.trial(
+        "initial",
+        hand_pose=np.asarray(X_OH, dtype=float).tolist(),
+        squeeze_force=job.hand_pose.squeeze_force,
+        replay_path=state.replay("initial"),
+    )
+    state.row["held_initial"] = bool(result.held)
+    state.row["slip_initial"] = float(result.slip)
+    state.row["squeeze_initial"] = float(job.hand_pose.squeeze_force)
+    _check(result, "initial")
+    state.initial = initial_grasp_from_trial(result, job.grasp_id)
+
+
+def _target_grasp(state: GraspState) -> dict:
+    """The trial fields that put the fingers on ``state.targets``: contact targets for a
+    top-down grasp, or the hand pose closing on them from the 6-DoF grasp's direction."""
+    reference = state.extra.get("reference_X_OH")
+    if reference is None:
+        return {"contact_targets": state.targets.tolist()}
+    X_OH = state.hand.hand_pose_for_targets(state.targets, reference)
+    return {"hand_pose": X_OH.tolist()}
 
 
 def residuals_and_quality_initial(state: GraspState) -> None:
@@ -420,14 +457,11 @@ def _choose_targets(state: GraspState, positions, normals):
 
 
 def regrasp(state: GraspState) -> None:
-    pose = state.job.pose
+    pose = state.job.pose or state.job.hand_pose
     squeeze = float(pose.squeeze_force) if pose is not None else 100.0
     if state.simulation is not None:
         result = state.trial(
-            "regrasp",
-            state.config.regrasp_options,
-            contact_targets=state.targets.tolist(),
-            squeeze_force=squeeze,
+            "regrasp", state.config.regrasp_options, squeeze_force=squeeze, **_target_grasp(state)
         )
         state.row["held_regrasp"] = bool(result.held)
         state.row["target_residual_regrasp"] = float(result.target_residual)
@@ -500,17 +534,18 @@ def validation_force_only(state: GraspState) -> None:
     squeeze = _force_only_squeeze(state)
     if squeeze is not None:
         state.row["squeeze_force_only"] = squeeze * margin
-    if state.simulation is None or state.job.pose is None or squeeze is None:
+    job = state.job
+    if state.simulation is None or squeeze is None or (job.pose is None and job.hand_pose is None):
         return
     if state.row["squeeze_force_only"] > state.hand.max_force:
         # A result: these contacts need more than the fingers can give (never clipped).
         state.row["force_only_trial"] = f"not run: exceeds the {state.hand.max_force:g} N limit"
         return
-    result = state.trial(
-        "force_only",
-        initial_gripper_pose=[float(v) for v in state.job.pose.pose],
-        squeeze_force=state.row["squeeze_force_only"],
-    )
+    if job.hand_pose is not None:
+        grasp = {"hand_pose": np.asarray(state.extra["reference_X_OH"], dtype=float).tolist()}
+    else:
+        grasp = {"initial_gripper_pose": [float(v) for v in job.pose.pose]}
+    result = state.trial("force_only", squeeze_force=state.row["squeeze_force_only"], **grasp)
     state.row["held_force_only"] = bool(result.held)
     state.row["slip_force_only"] = float(result.slip)
     _check(result, "force-only")
@@ -536,9 +571,9 @@ def validation_combined(state: GraspState) -> None:
         return
     result = state.trial(
         "combined",
-        contact_targets=state.targets.tolist(),
         squeeze_force=row["squeeze_combined"],
         replay_path=state.replay("combined"),
+        **_target_grasp(state),
     )
     row["held_combined"] = bool(result.held)
     row["slip_combined"] = float(result.slip)

@@ -36,6 +36,9 @@ class GripperCommand(LeafSystem):
         finger_actuators: per finger, its row in ``actuation`` (default the same).
         num_positions, num_actuators: the instance's sizes (default 6, 6).
         open_offset: the initial targets [m] (fingers held open).
+        finger_signs: per finger, +1 if its joint coordinate grows as it opens, -1 if it
+            shrinks: the pad offset is sign * q and the force along the opening axis is
+            applied as sign * u (default all +1).
     """
 
     def __init__(
@@ -48,6 +51,7 @@ class GripperCommand(LeafSystem):
         num_positions: int = 6,
         num_actuators: int = 6,
         open_offset: float = 0.04,
+        finger_signs=None,
     ):
         super().__init__()
         self._kp, self._kd, self._max = float(kp), float(kd), float(max_force)
@@ -55,6 +59,7 @@ class GripperCommand(LeafSystem):
         self._u_index = [int(i) for i in finger_actuators]
         self._nq, self._nu = int(num_positions), int(num_actuators)
         fingers = len(self._q_index)
+        self._sign = [1.0] * fingers if finger_signs is None else [float(v) for v in finger_signs]
         # [q_d per finger, follow_opening]; default: fingers held open.
         self.DeclareNumericParameter(BasicVector([float(open_offset)] * fingers + [0.0]))
         self.state_input = self.DeclareVectorInputPort("state", 2 * self._nq)
@@ -75,7 +80,8 @@ class GripperCommand(LeafSystem):
             half = 0.5 * float(self.finger_opening_input.Eval(context)[0])
             targets = [t + half for t in targets]
         u = np.zeros(self._nu)
-        for target, i, row in zip(targets, self._q_index, self._u_index):
-            force = self._kp * (target - x[i]) - self._kd * x[self._nq + i]
-            u[row] = min(max(force, -self._max), self._max)
+        for target, i, row, sign in zip(targets, self._q_index, self._u_index, self._sign):
+            offset, rate = sign * x[i], sign * x[self._nq + i]
+            force = self._kp * (target - offset) - self._kd * rate
+            u[row] = sign * min(max(force, -self._max), self._max)
         output.SetFromVector(u)

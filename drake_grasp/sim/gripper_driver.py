@@ -42,15 +42,19 @@ class GripperDriver:
         diagram: the scene's Diagram.
         hand: its hand description (finger count, force limit).
         finger_actuators: per finger, its row in the gripper instance's actuation.
-        num_actuators, num_positions: the gripper instance's sizes.
+        num_actuators: the gripper instance's actuator count.
+        palm_actuators: the rows of the carriage's six joints ([x, y, z, yaw, pitch, roll],
+            :mod:`~drake_grasp.sim.palm_carriage`) in actuation and desired-state order.
     """
 
-    def __init__(self, diagram, hand, finger_actuators, num_actuators: int, num_positions: int):
+    def __init__(self, diagram, hand, finger_actuators, num_actuators: int, palm_actuators):
         self._diagram = diagram
         self._hand = hand
         self._rows = [int(r) for r in finger_actuators]
-        self._nu, self._nq = int(num_actuators), int(num_positions)
-        self._segment = (np.zeros(4), np.zeros(4), 0.0, 1.0)
+        self._signs = hand.signs()
+        self._nu = int(num_actuators)
+        self._palm = [int(r) for r in palm_actuators]
+        self._segment = (np.zeros(6), np.zeros(6), 0.0, 1.0)
 
     def _system(self, name: str):
         return self._diagram.GetSubsystemByName(name)
@@ -67,7 +71,7 @@ class GripperDriver:
             self._ctx(root, switch), system.GetInputPort(port).get_index()
         )
 
-    def hold(self, root, palm=(0.0, 0.0, 0.0, 0.0), opening=None) -> None:
+    def hold(self, root, palm=(0.0,) * 6, opening=None) -> None:
         """Hold the palm at ``palm`` and every pad at offset ``opening`` (default the full
         travel): call this (or the setters below) on a fresh context before simulating, since
         the switches' selectors are unset until then."""
@@ -76,18 +80,19 @@ class GripperDriver:
         self.set_fingers(root, FINGER_POSITION, (opening,) * self._hand.num_fingers)
 
     def set_palm_segment(self, root, start, end, t0: float, t1: float) -> None:
-        """Palm follows sigma((t - t0) / (t1 - t0)) from ``start`` to ``end`` ([x, y, z, yaw]),
-        sigma the minimum-jerk blend, then holds ``end``."""
+        """Palm follows sigma((t - t0) / (t1 - t0)) from ``start`` to ``end`` (carriage
+        coordinates [x, y, z, yaw, pitch, roll]; a 4-vector [x, y, z, yaw] leaves pitch and
+        roll at 0), sigma the minimum-jerk blend, then holds ``end``."""
         from pydrake.trajectories import PiecewisePolynomial
 
-        start, end = np.asarray(start, float), np.asarray(end, float)
+        start, end = _palm6(start), _palm6(end)
         t1 = max(float(t1), float(t0) + 1e-6)
         times = np.linspace(t0, t1, _SEGMENT_KNOTS)
         blend = np.array([min_jerk((t - t0) / (t1 - t0)) for t in times])
-        q = np.zeros((self._nq, len(times)))
-        v = np.zeros((self._nq, len(times)))
-        q[:4] = start[:, None] + (end - start)[:, None] * blend[:, 0]
-        v[:4] = (end - start)[:, None] * blend[:, 1] / (t1 - t0)
+        q = np.zeros((self._nu, len(times)))
+        v = np.zeros((self._nu, len(times)))
+        q[self._palm] = start[:, None] + (end - start)[:, None] * blend[:, 0]
+        v[self._palm] = (end - start)[:, None] * blend[:, 1] / (t1 - t0)
         trajectory = PiecewisePolynomial.CubicHermite(times, q, v)
         self._system("palm_trajectory").UpdateTrajectory(trajectory)
         self._segment = (start, end, float(t0), t1)
@@ -107,11 +112,11 @@ class GripperDriver:
         return int(selector) == int(switch.GetInputPort("residual").get_index())
 
     def palm_reference(self, root) -> np.ndarray:
-        """The palm's current desired joint positions [x, y, z, yaw]."""
+        """The palm's current desired carriage coordinates [x, y, z, yaw, pitch, roll]."""
         if self.palm_residual_active(root):
             residual = self._system("residual_grasp_controller")
             port = residual.GetOutputPort("gripper_pose")
-            return np.array(port.Eval(residual.GetMyContextFromRoot(root)))
+            return _palm6(port.Eval(residual.GetMyContextFromRoot(root)))
         start, end, t0, t1 = self._segment
         sigma, _ = min_jerk((root.get_time() - t0) / (t1 - t0))
         return start + sigma * (end - start)
@@ -129,8 +134,8 @@ class GripperDriver:
             if len(values) != len(self._rows):
                 raise GraspInputError(f"expected {len(self._rows)} squeeze forces, got {values}")
             u = np.zeros(self._nu)
-            for row, force in zip(self._rows, values):
-                u[row] = -self._hand.check_squeeze(force)
+            for row, force, sign in zip(self._rows, values, self._signs):
+                u[row] = -sign * self._hand.check_squeeze(force)
             source = self._system("squeeze")
             source.get_mutable_source_value(self._ctx(root, "squeeze")).SetFromVector(u)
             self._select(root, "finger_switch", "force")
@@ -145,4 +150,10 @@ class GripperDriver:
         """The squeeze per finger [N] the plant receives now (-u of the finger actuators)."""
         switch = self._system("finger_switch")
         u = switch.get_output_port(0).Eval(switch.GetMyContextFromRoot(root))
-        return -np.array([u[row] for row in self._rows], dtype=float)
+        return -np.array([s * u[row] for row, s in zip(self._rows, self._signs)], dtype=float)
+
+
+def _palm6(pose) -> np.ndarray:
+    """Carriage coordinates from [x, y, z, yaw] (pitch = roll = 0) or the six of them."""
+    pose = np.asarray(pose, dtype=float).reshape(-1)
+    return pose if len(pose) == 6 else np.concatenate([pose, np.zeros(6 - len(pose))])

@@ -69,6 +69,7 @@ from drake_grasp.sim.gripper_driver import (
     min_jerk,
 )
 from drake_grasp.sim.object_wrench import ObjectWrench
+from drake_grasp.sim.palm_carriage import PALM_JOINTS, add_palm_carriage
 
 __all__ = [
     "FINGER_FORCE",
@@ -89,6 +90,8 @@ __all__ = [
 ]
 
 TABLE_URL = "package://drake_grasp/table.sdf"
+#: The scene kinds: with the table, or the object alone in the air.
+SCENE_KINDS = ("table", "free")
 
 
 def configure_parser(parser: Parser) -> Parser:
@@ -139,6 +142,9 @@ class SceneConfig:
     mass: float | None = None
     friction: float | None = None
     object_pose: list[float] | None = None
+    #: ``"table"``: the object rests on the table; ``"free"``: no table, the object is held in
+    #: place (its floating joint locked) until the fingers have closed (docs/simulation.md).
+    kind: str = "table"
     time_step: float = 1e-3
     discrete_contact_approximation: str = "sap"
     gravity: float = GRAVITY
@@ -172,15 +178,17 @@ class SceneConfig:
             as_finite_array(self.object_pose, "object_pose", shape=(6,))
         as_positive_float(self.time_step, "time_step")
         choose(self.discrete_contact_approximation, "discrete_contact_approximation", {"sap"})
+        choose(self.kind, "scene", set(SCENE_KINDS))
         for name in ("gravity", "finger_kp", "finger_kd"):
             as_nonnegative_float(getattr(self, name), name)
         as_positive_float(self.log_period, "log_period")
         return self
 
 
-def model_directives(grasp_object, hand, object_pose=None):
+def model_directives(grasp_object, hand, object_pose=None, kind: str = "table"):
     """The scene's models as Drake ``ModelDirectives``: the hand (instance ``hand``), the
-    table (``table``) and the object (``object``) with its default free-body pose."""
+    table (``table``, in the table scene) and the object (``object``) with its default
+    free-body pose."""
     from pydrake.common.schema import Rotation, Transform
     from pydrake.multibody.parsing import AddModel, ModelDirective, ModelDirectives
 
@@ -188,10 +196,11 @@ def model_directives(grasp_object, hand, object_pose=None):
     X = Transform()
     X.translation = pose[:3]
     X.rotation = Rotation(RollPitchYaw(pose[3:]))
+    table = [ModelDirective(add_model=AddModel(name="table", file=TABLE_URL))]
     return ModelDirectives(
         directives=[
             ModelDirective(add_model=AddModel(name="hand", file=hand.model_url)),
-            ModelDirective(add_model=AddModel(name="table", file=TABLE_URL)),
+            *(table if kind == "table" else []),
             ModelDirective(
                 add_model=AddModel(
                     name="object",
@@ -239,6 +248,14 @@ class Scene:
     finger_bodies: list
     finger_positions: list[int]
     driver: GripperDriver
+    #: The carriage's joints' indices in the hand instance's q ([x, y, z, yaw, pitch, roll]).
+    palm_positions: list[int]
+    #: The object's floating joint (locked while the free scene's fingers close).
+    object_joint: object
+    #: Rows of the carriage's and the fingers' actuators in the hand instance's actuation
+    #: (and of their q_d in its desired state, [q_d; v_d] in actuator order).
+    palm_actuators: list[int]
+    finger_actuators: list[int]
     meshcat: Meshcat | None = None
     visualizer: object | None = None
 
@@ -307,8 +324,11 @@ def build_scene(
     from pydrake.multibody.parsing import ProcessModelDirectives
 
     parser = configure_parser(Parser(plant))
-    ProcessModelDirectives(model_directives(grasp_object, hand, config.object_pose), parser)
+    ProcessModelDirectives(
+        model_directives(grasp_object, hand, config.object_pose, config.kind), parser
+    )
     gripper = plant.GetModelInstanceByName("hand")
+    add_palm_carriage(plant, gripper, plant.GetBodyByName(hand.base_body, gripper))
     object_instance = plant.GetModelInstanceByName("object")
     # The hand stands for a gravity-compensated arm: its own weight is not the question.
     plant.mutable_gravity_field().set_enabled(gripper, False)
@@ -319,12 +339,16 @@ def build_scene(
 
     position_names = plant.GetPositionNames(gripper, add_model_instance_prefix=False)
     actuator_names = plant.GetActuatorNames(gripper, add_model_instance_prefix=False)
-    finger_positions = [
-        next(i for i, n in enumerate(position_names) if n.rsplit("_", 1)[0] == joint)
-        for joint in hand.finger_joints
-    ]
-    finger_actuators = [actuator_names.index(joint) for joint in hand.finger_joints]
+
+    def position_of(joint):
+        return next(i for i, n in enumerate(position_names) if n.rsplit("_", 1)[0] == joint)
+
+    finger_positions = [position_of(joint) for joint in hand.finger_joints]
+    palm_positions = [position_of(joint) for joint in PALM_JOINTS]
+    finger_actuators = [_actuator_row(plant, gripper, joint) for joint in hand.finger_joints]
+    palm_actuators = [_actuator_row(plant, gripper, joint) for joint in PALM_JOINTS]
     nq, nu = len(position_names), len(actuator_names)
+    signs = hand.signs()
 
     command = builder.AddNamedSystem(
         "gripper_command",
@@ -337,18 +361,19 @@ def build_scene(
             nq,
             nu,
             hand.finger_travel,
+            signs,
         ),
     )
     builder.Connect(plant.get_state_output_port(gripper), command.state_input)
     palm_trajectory = builder.AddNamedSystem(
         "palm_trajectory",
         TrajectorySource(
-            PiecewisePolynomial(np.zeros((nq, 1))),
+            PiecewisePolynomial(np.zeros((nu, 1))),
             output_derivative_order=1,
             zero_derivatives_beyond_limits=True,
         ),
     )
-    palm_switch = builder.AddNamedSystem("palm_switch", PortSwitch(2 * nq))
+    palm_switch = builder.AddNamedSystem("palm_switch", PortSwitch(2 * nu))
     builder.Connect(palm_trajectory.get_output_port(), palm_switch.DeclareInputPort("scripted"))
     builder.Connect(palm_switch.get_output_port(0), plant.get_desired_state_input_port(gripper))
     finger_switch = builder.AddNamedSystem("finger_switch", PortSwitch(nu))
@@ -376,7 +401,7 @@ def build_scene(
         builder.Connect(object_pose, force_controller.GetInputPort("object_pose"))
         gain = np.zeros((nu, hand.num_fingers))  # u = -f on the finger actuators
         for finger, row in enumerate(finger_actuators):
-            gain[row, finger] = -1.0
+            gain[row, finger] = -signs[finger]
         force_gain = builder.AddNamedSystem("finger_force_gain", MatrixGain(gain))
         builder.Connect(force_controller.GetOutputPort("finger_force"), force_gain.get_input_port())
         builder.Connect(force_gain.get_output_port(), finger_switch.DeclareInputPort("controller"))
@@ -386,9 +411,10 @@ def build_scene(
             "residual_grasp_controller", residual_controller_factory()
         )
         builder.Connect(object_pose, residual.GetInputPort("object_pose"))
-        # desired state = [palm pose (4), fingers (ignored), v = 0].
-        selector = np.zeros((2 * nq, 4))
-        selector[:4, :4] = np.eye(4)
+        # desired state (actuator order) = palm [x, y, z, yaw], the rest (ignored) and v = 0.
+        selector = np.zeros((2 * nu, 4))
+        for k, row in enumerate(palm_actuators[:4]):
+            selector[row, k] = 1.0
         pose_gain = builder.AddNamedSystem("gripper_pose_gain", MatrixGain(selector))
         builder.Connect(residual.GetOutputPort("gripper_pose"), pose_gain.get_input_port())
         builder.Connect(pose_gain.get_output_port(), palm_switch.DeclareInputPort("residual"))
@@ -423,10 +449,32 @@ def build_scene(
         object_body=object_body,
         finger_bodies=finger_bodies,
         finger_positions=finger_positions,
-        driver=GripperDriver(diagram, hand, finger_actuators, nu, nq),
+        driver=GripperDriver(diagram, hand, finger_actuators, nu, palm_actuators),
+        palm_positions=palm_positions,
+        object_joint=_floating_joint(plant, object_body),
+        palm_actuators=palm_actuators,
+        finger_actuators=finger_actuators,
         meshcat=meshcat,
         visualizer=visualizer,
     )
+
+
+def _actuator_row(plant, instance, joint_name: str) -> int:
+    """The row of ``joint_name``'s actuator in ``instance``'s actuation (actuator order)."""
+    joint = plant.GetJointByName(joint_name, instance)
+    joints = [
+        plant.get_joint_actuator(i).joint().index() for i in plant.GetJointActuatorIndices(instance)
+    ]
+    return joints.index(joint.index())
+
+
+def _floating_joint(plant, body):
+    """The joint that makes ``body`` free (Drake adds one per free body at Finalize)."""
+    for index in plant.GetJointIndices(body.model_instance()):
+        joint = plant.get_joint(index)
+        if joint.child_body().index() == body.index() and joint.num_velocities() == 6:
+            return joint
+    return None
 
 
 _MESHCAT: Meshcat | None = None

@@ -37,15 +37,19 @@ from drake_grasp._validation import (
     as_finite_array,
     as_nonnegative_float,
     as_positive_float,
+    check_rigid_transform,
+    choose,
 )
 from drake_grasp.errors import GraspInputError
 from drake_grasp.geometry.rays import exit_distance
 from drake_grasp.geometry.transforms import heading
 from drake_grasp.hands import DEFAULT_HAND
+from drake_grasp.sim.palm_carriage import set_hand_orientation
 from drake_grasp.sim.scene import (
     FINGER_FORCE,
     FINGER_FORCE_INPUT,
     FINGER_POSITION,
+    SCENE_KINDS,
     Scene,
     SceneConfig,
     build_scene,
@@ -91,6 +95,13 @@ class GraspTrial:
     mass: float | None = None
     initial_gripper_pose: list[float] | None = None
     contact_targets: list[list[float]] | None = None
+    #: X_OH (4 x 4): the hand frame in the object frame at rest (``pose_convention`` says
+    #: which gripper frame it is); any orientation. The grasp of the field's 6-DoF tools.
+    hand_pose: list[list[float]] | None = None
+    #: ``"hand"`` (the hand's own frame H) or a convention the hand knows (``"acronym"``).
+    pose_convention: str = "hand"
+    #: ``"table"`` or ``"free"`` (:data:`drake_grasp.sim.scene.SCENE_KINDS`).
+    scene: str = "table"
     squeeze_force: float = 40.0
     lift_height: float = 0.10
     lift_duration: float = 2.0
@@ -124,8 +135,25 @@ class GraspTrial:
         self.grasp_object()
         hand = load_hand(self.hand)
         hand.check_squeeze(self.squeeze_force)
-        if self.initial_gripper_pose is not None and self.contact_targets is not None:
-            raise GraspInputError("give initial_gripper_pose or contact_targets, not both")
+        given = [
+            name
+            for name in ("initial_gripper_pose", "contact_targets", "hand_pose")
+            if getattr(self, name) is not None
+        ]
+        if len(given) > 1:
+            raise GraspInputError(f"give one of {given}, not several")
+        choose(self.scene, "scene", set(SCENE_KINDS))
+        if self.hand_pose is not None:
+            pose = as_finite_array(self.hand_pose, "hand_pose", shape=(4, 4))
+            check_rigid_transform(pose, "hand_pose")
+            hand.hand_frame_of(pose, self.pose_convention)
+        elif self.pose_convention != "hand":
+            raise GraspInputError("pose_convention applies to hand_pose only")
+        if self.use_residual_controller and (self.hand_pose is not None or self.scene != "table"):
+            raise GraspInputError(
+                "use_residual_controller moves a top-down palm over the table; "
+                "it takes no hand_pose and no free scene"
+            )
         if self.initial_gripper_pose is not None:
             as_finite_array(self.initial_gripper_pose, "initial_gripper_pose", shape=(4,))
         if self.contact_targets is not None:
@@ -254,6 +282,7 @@ class _TrialRunner:
         self.plant_context = plant.GetMyMutableContextFromRoot(self.root)
         self.sensor_context = scene.sensor.GetMyContextFromRoot(self.root)
         self.rows: list[dict] = []
+        self.drop_reference = 0.0
         self.phase = "init"
         self.sim_wall = 0.0
         self.sim_cpu = 0.0
@@ -264,7 +293,19 @@ class _TrialRunner:
 
     # -- measurement ------------------------------------------------------------------------
     def palm_q(self) -> np.ndarray:
+        """The hand instance's positions (carriage at ``scene.palm_positions``)."""
         return self.scene.plant.GetPositions(self.plant_context, self.scene.gripper)
+
+    def object_height_above_fingers(self) -> float:
+        """(p_WO - p_WM) . W_z: the object's height above the fingers' mean position."""
+        plant, ctx = self.scene.plant, self.plant_context
+        p_WO = plant.EvalBodyPoseInWorld(ctx, self.scene.object_body).translation()
+        poses = [plant.EvalBodyPoseInWorld(ctx, b) for b in self.scene.finger_bodies]
+        return float(p_WO[2] - np.mean([X.translation()[2] for X in poses]))
+
+    def mark_drop_reference(self) -> None:
+        """Remember the object's height above the fingers as the lift starts."""
+        self.drop_reference = self.object_height_above_fingers()
 
     def p_MO_and_R(self):
         plant, ctx = self.scene.plant, self.plant_context
@@ -306,8 +347,10 @@ class _TrialRunner:
         p_MO, _ = self.p_MO_and_R()
         p = X_WO.translation()
         fingers = {}
-        for label, i in zip(self.scene.hand.finger_labels, self.scene.finger_positions):
-            fingers[f"{label}_opening"] = q[i]
+        hand = self.scene.hand
+        for label, i, sign in zip(hand.finger_labels, self.scene.finger_positions, hand.signs()):
+            fingers[f"{label}_opening"] = sign * q[i]
+        palm = q[self.scene.palm_positions]
         for suffix, values in (("normal_force", forces), ("command", cmd)):
             for label, value in zip(self.scene.hand.finger_labels, values):
                 fingers[f"{label}_{suffix}"] = value
@@ -320,10 +363,12 @@ class _TrialRunner:
                 "object_z": p[2],
                 "object_yaw": float(X_WO.rotation().ToRollPitchYaw().yaw_angle()),
                 "object_speed": speed,
-                "palm_x": q[0],
-                "palm_y": q[1],
-                "palm_z": q[2],
-                "palm_yaw": q[3],
+                "palm_x": palm[0],
+                "palm_y": palm[1],
+                "palm_z": palm[2],
+                "palm_yaw": palm[3],
+                "palm_pitch": palm[4],
+                "palm_roll": palm[5],
                 **fingers,
                 "p_MO_x": p_MO[0],
                 "p_MO_y": p_MO[1],
@@ -358,10 +403,11 @@ class _TrialRunner:
         return False
 
     def dropped(self) -> bool:
-        """Object fell out of the hand: it is > 2 cm below the pad midpoint, or both fingers
-        have lost contact."""
-        p_MO, _ = self.p_MO_and_R()
-        return p_MO[2] < -0.02 or not np.any(self.normal_forces() > 0.5)
+        """Object fell out of the hand: it sank > 2 cm relative to the fingers since the lift
+        started (along W_z, whatever the hand's orientation), or every finger has lost
+        contact."""
+        sank = self.drop_reference - self.object_height_above_fingers() > DROP_DISTANCE
+        return sank or not np.any(self.normal_forces() > 0.5)
 
     def palm_reference(self) -> np.ndarray:
         return self.scene.driver.palm_reference(self.root)
@@ -377,6 +423,81 @@ def _initial_pad_pose(trial: GraspTrial, X_WO, grasp_object) -> tuple[np.ndarray
 
     p_WF, yaw, _ = _initial_grasp_centre(trial, X_WO, grasp_object, load_hand(trial.hand))
     return p_WF, yaw
+
+
+@dataclass
+class _GraspPose:
+    """Where the hand grasps: carriage coordinates ``q_palm`` at the grasp for the carriage
+    orientation ``R_WH0`` (:mod:`~drake_grasp.sim.palm_carriage`), the hand's orientation
+    ``R_WH`` there, the grasp centre ``p_WF``, the top-down yaw (0 for a 6-DoF pose) and the
+    contact-target fit's residual [m]."""
+
+    q_palm: np.ndarray
+    R_WH0: np.ndarray
+    R_WH: np.ndarray
+    p_WF: np.ndarray
+    yaw: float
+    target_residual: float
+
+
+def _grasp_pose(trial: GraspTrial, X_WO, grasp_object, hand) -> _GraspPose:
+    """The trial's grasp: its ``hand_pose`` (any orientation: the carriage is turned to it,
+    its joints all zero at the grasp) or, for a top-down grasp (``initial_gripper_pose``,
+    ``contact_targets``), the hand's top-down rotation with the yaw on the yaw joint."""
+    if trial.hand_pose is not None:
+        X_OH = hand.hand_frame_of(np.asarray(trial.hand_pose, dtype=float), trial.pose_convention)
+        X_WH = X_WO.GetAsMatrix4() @ X_OH
+        R_WH, p_WH = X_WH[:3, :3], X_WH[:3, 3]
+        q_palm = np.array([*p_WH, 0.0, 0.0, 0.0])
+        return _GraspPose(q_palm, R_WH, R_WH, p_WH + R_WH @ hand.grasp_centre_H(), 0.0, 0.0)
+    p_WF, yaw, residual = _initial_grasp_centre(trial, X_WO, grasp_object, hand)
+    q_palm = hand.palm_pose_for_midpoint(p_WF, yaw)
+    R_td = hand.top_down_rotation()
+    R_WH = _rotation_z(yaw) @ R_td
+    return _GraspPose(q_palm, R_td, R_WH, np.asarray(p_WF, dtype=float), float(yaw), residual)
+
+
+def _check_table_clearance(scene: Scene, plant_context, grasp_q, q0) -> None:
+    """GraspInputError when the open hand at the grasp would be inside the table, naming the
+    clearance (the signed distance of the hand's nearest collision geometry to the table)."""
+    plant = scene.plant
+    q = np.array(q0, dtype=float)
+    q[scene.palm_positions] = grasp_q
+    plant.SetPositions(plant_context, scene.gripper, q)
+    query = plant.get_geometry_query_input_port().Eval(plant_context)
+    inspector = query.inspector()
+    table = plant.GetModelInstanceByName("table")
+    table_ids = [
+        g
+        for b in plant.GetBodyIndices(table)
+        for g in plant.GetCollisionGeometriesForBody(plant.get_body(b))
+    ]
+    hand_ids = [
+        g
+        for b in plant.GetBodyIndices(scene.gripper)
+        for g in plant.GetCollisionGeometriesForBody(plant.get_body(b))
+    ]
+    clearance = min(
+        (
+            query.ComputeSignedDistancePairClosestPoints(a, b).distance
+            for a in hand_ids
+            for b in table_ids
+        ),
+        default=float("inf"),
+    )
+    del inspector
+    if clearance < 0.0:
+        raise GraspInputError(
+            f"the {scene.hand.name} would be {-clearance * 1e3:.1f} mm inside the table at "
+            f"this hand pose (clearance {clearance:.4f} m); approach from above the table or "
+            "use scene='free'"
+        )
+
+
+def _rotation_z(yaw: float) -> np.ndarray:
+    from drake_grasp.hands.base import rotation_z
+
+    return rotation_z(yaw)
 
 
 def _initial_grasp_centre(trial: GraspTrial, X_WO, grasp_object, hand):
@@ -442,6 +563,7 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
 
     hand = load_hand(trial.hand)
     scene_config = SceneConfig(
+        kind=trial.scene,
         object=trial.object,
         hand=trial.hand,
         scale=trial.scale,
@@ -470,8 +592,9 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
             )
 
     X_WO = object_pose_transform(scene_config.rest_pose())
-    p_WF, yaw, target_residual = _initial_grasp_centre(trial, X_WO, grasp_object, hand)
-    half_width = _closing_half_width(grasp_object, X_WO, p_WF, hand.closing_directions_W(yaw))
+    grasp = _grasp_pose(trial, X_WO, grasp_object, hand)
+    p_WF, yaw, target_residual = grasp.p_WF, grasp.yaw, grasp.target_residual
+    half_width = _closing_half_width(grasp_object, X_WO, p_WF, hand.closing_directions(grasp.R_WH))
     if half_width >= hand.finger_travel:
         raise GraspInputError(
             f"the {hand.name} cannot open for this grasp: the object is "
@@ -500,15 +623,22 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
         )
     runner = _TrialRunner(trial, scene)
     driver, root = scene.driver, runner.root
-    grasp_q = hand.palm_pose_for_midpoint(p_WF, yaw)
-    above_q = grasp_q + np.array([0.0, 0.0, trial.approach_height, 0.0])
+    grasp_q = grasp.q_palm
+    above_q = grasp_q.copy()
+    above_q[:3] -= trial.approach_height * (grasp.R_WH @ hand.approach_direction_H())
     open_q = min(half_width + trial.opening_clearance, hand.finger_travel)
 
     plant, pctx = scene.plant, runner.plant_context
+    set_hand_orientation(plant, pctx, grasp.R_WH0)
     q0 = plant.GetPositions(pctx, scene.gripper)
-    q0[:4] = above_q
-    q0[scene.finger_positions] = open_q
+    q0[scene.palm_positions] = above_q
+    q0[scene.finger_positions] = hand.signs() * open_q
     plant.SetPositions(pctx, scene.gripper, q0)
+    if scene_config.kind == "table":
+        _check_table_clearance(scene, pctx, grasp_q, q0)
+        plant.SetPositions(pctx, scene.gripper, q0)
+    elif scene.object_joint is not None:
+        scene.object_joint.Lock(pctx)
     driver.hold(root, above_q, open_q)
     if scene.visualizer is not None:
         scene.visualizer.StartRecording()
@@ -524,6 +654,9 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
         runner.advance("approach", trial.approach_duration)
         driver.set_fingers(root, FINGER_FORCE, (trial.squeeze_force,) * len(scene.finger_bodies))
         runner.advance("close", close_time(trial, scene, hand.finger_joints, open_q))
+        if scene.object_joint is not None and scene.object_joint.is_locked(pctx):
+            scene.object_joint.Unlock(pctx)
+            runner.advance("release", RELEASE_SETTLE)
         contacts = list(runner.finger_contacts())
         if trial.use_residual_controller:
             regrasp = _regrasp(runner, contacts)
@@ -531,7 +664,8 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
         if trial.use_force_controller:
             driver.set_fingers(root, FINGER_FORCE_INPUT)
             runner.advance("force_control", trial.force_settle_duration)
-        lift_q = runner.palm_reference() + np.array([0.0, 0.0, trial.lift_height, 0.0])
+        lift_q = runner.palm_reference() + np.array([0.0, 0.0, trial.lift_height, 0, 0, 0])
+        runner.mark_drop_reference()
         runner.move_palm(lift_q, trial.lift_duration)
         runner.advance("lift", trial.lift_duration, check_drop=True)
         hold_start = runner.p_MO_and_R()
@@ -655,6 +789,11 @@ def _closing_axis_W(yaw: float) -> np.ndarray:
     return np.array([-math.sin(yaw), math.cos(yaw), 0.0])
 
 
+#: How far [m] the object may sink relative to the fingers during the lift and hold.
+DROP_DISTANCE = 0.02
+#: Time [s] the free scene's object settles in the fingers after its release, before the lift.
+RELEASE_SETTLE = 0.1
+
 #: Time left after a weak squeeze's fingers have arrived (the contact force settles in a few
 #: milliseconds: finger mass 0.05 kg on 4 pad spheres of 2e5 N/m).
 CLOSE_SETTLE = 0.1
@@ -721,7 +860,8 @@ def _regrasp(runner: _TrialRunner, contacts: list) -> RegraspResult:
     ctx.get_mutable_discrete_state(0).SetFromVector(targets)
     q = runner.palm_q()
     clearance = trial.opening_clearance
-    openings = [q[i] + clearance for i in scene.finger_positions]
+    signs = scene.hand.signs()
+    openings = [s * q[i] + clearance for i, s in zip(scene.finger_positions, signs)]
     driver.set_fingers(root, FINGER_POSITION, openings)
     runner.advance("regrasp_open", 0.15)
     driver.set_fingers(root, FINGER_POSITION, (clearance,) * len(openings), follow_opening=True)

@@ -1,0 +1,96 @@
+"""The hand interface: what the scene, the trial and the pipeline ask of a hand (docs/hands.md).
+
+A hand is a description read from its model file (the one source of its limits). The scene
+loads ``model_url``, attaches the body ``base_body`` (its frame is the hand frame H) to the free
+palm carriage (:mod:`drake_grasp.sim.palm_carriage`) and sets the friction of ``finger_bodies``;
+everything else the code needs of a hand goes through the members below, so that nothing
+outside ``hands/`` names one. A grasp is a hand pose X_OH (the hand frame in the object frame)
+plus the opening and the squeeze; ``pose_conventions`` maps other conventions' gripper frames to
+H (e.g. ACRONYM's for the Panda hand).
+
+Frames: H the hand frame (the base body's), F the grasp centre (between the fingertips when they
+close), ``p_HF`` in H. ``top_down_rotation`` is R_WH of the hand's top-down grasp at yaw 0
+(fingers pointing down, closing along W_y): the special case of the table scene's
+``[x, y, z, yaw]`` poses.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from typing import ClassVar
+
+import numpy as np
+
+from drake_grasp._validation import as_nonnegative_float
+from drake_grasp.errors import GraspInputError
+
+
+def rotation_z(yaw: float) -> np.ndarray:
+    """R_z(yaw), 3 x 3."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+class Hand(ABC):
+    """The interface every hand implements (module docstring).
+
+    Data members each hand provides: ``name``, ``model_url``, ``base_body``, ``finger_joints``,
+    ``finger_bodies``, ``finger_labels`` (log-column prefixes), ``max_force`` [N],
+    ``finger_travel`` [m], ``contact_model`` (the force optimiser's model of one fingertip),
+    ``drive`` (which list of pipeline stages: ``"radial"`` or ``"fingertips"``).
+    """
+
+    #: Frames of other grasp conventions: name -> X_HA (4 x 4) of that convention's gripper
+    #: frame A in H. "hand" (A = H) is always accepted.
+    pose_conventions: ClassVar[dict] = {}
+
+    @property
+    @abstractmethod
+    def num_fingers(self) -> int:
+        """How many fingers touch the object."""
+
+    @abstractmethod
+    def top_down_rotation(self) -> np.ndarray:
+        """R_WH (3 x 3) of the top-down grasp at yaw 0."""
+
+    @abstractmethod
+    def grasp_centre_H(self) -> np.ndarray:
+        """p_HF [m]: the grasp centre in the hand frame."""
+
+    @abstractmethod
+    def approach_direction_H(self) -> np.ndarray:
+        """The unit direction (in H) along which the hand moves onto the object."""
+
+    def check_squeeze(self, force: float, name: str = "squeeze_force") -> float:
+        """``force`` [N per finger] if the fingers can apply it, else GraspInputError naming
+        the limit (a squeeze is never clipped silently)."""
+        value = as_nonnegative_float(force, name)
+        if value > self.max_force:
+            raise GraspInputError(
+                f"{name} {value:g} N exceeds the {self.name} finger force limit "
+                f"{self.max_force:g} N"
+            )
+        return value
+
+    def hand_frame_of(self, X_OA, convention: str = "hand") -> np.ndarray:
+        """X_OH (4 x 4) of a gripper pose X_OA given in ``convention``."""
+        X_OA = np.asarray(X_OA, dtype=float)
+        if convention == "hand":
+            return X_OA
+        if convention not in self.pose_conventions:
+            known = ["hand", *sorted(self.pose_conventions)]
+            raise GraspInputError(
+                f"the {self.name} hand has no pose convention {convention!r}; it takes {known}"
+            )
+        X_HA = np.asarray(self.pose_conventions[convention], dtype=float)
+        return X_OA @ np.linalg.inv(X_HA)
+
+    def top_down_hand_pose(self, p_WF, yaw: float) -> tuple[np.ndarray, np.ndarray]:
+        """(p_WH, R_WH) of the top-down grasp with its grasp centre at ``p_WF``, yawed."""
+        R_WH = rotation_z(float(yaw)) @ self.top_down_rotation()
+        p_WH = np.asarray(p_WF, dtype=float) - R_WH @ self.grasp_centre_H()
+        return p_WH, R_WH
+
+
+__all__ = ["Hand", "rotation_z"]

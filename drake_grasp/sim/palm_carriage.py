@@ -1,0 +1,108 @@
+"""The free palm: a six-joint carriage that drives any hand's base in SE(3).
+
+Every hand model is a hand only (its base body is free in its file); the scene attaches the
+base to the world through this carriage, so every hand gets the same pose controller:
+
+    world ─palm_x─▶ ─palm_y─▶ ─palm_z─▶ ─palm_yaw─▶ ─palm_pitch─▶ ─palm_roll─▶ C ═ H
+
+Three prismatic joints along W_x, W_y, W_z carry the hand origin's position p_WH; three revolute
+joints about W_z, then the turned y, then the turned x (yaw, pitch, roll: R = R_z R_y R_x) turn
+about the hand origin; the last joint's child frame C is a frame on the hand base H whose pose
+X_HC is a *parameter* of the plant context (:func:`set_hand_orientation`). A trial sets
+R_HC = R_WH0^T for its grasp orientation R_WH0, so the carriage's joints are all zero at the grasp
+and stay near zero while it approaches, lifts and shakes: the yaw-pitch-roll chart is far from
+its singularity (pitch = +-90 degrees) whatever the grasp's orientation, and one built scene
+serves every orientation (the scene is reused, only the parameter changes). A top-down grasp is
+the special case R_WH0 = the hand's top-down rotation, the yaw joint carrying the yaw.
+
+The joints are actuated with PD gains that SAP integrates implicitly (GUIDE §4): stiff, and no
+smaller time step. Gains: 40,000 N/m and 1,200 N s/m per translation, 2,000 N m/rad and 40 N m s
+per rotation (the values of the four-joint carriage the parallel jaw had; their stiffness under
+load is measured in benchmarks/RESULTS.md "free palm"). The carriage bodies weigh 0.2 kg
+(translation stages) and 0.01 kg (the two intermediate rotation links); the hand instance's
+gravity is off (the hand stands for a gravity-compensated arm).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.tree import (
+    FixedOffsetFrame,
+    PdControllerGains,
+    PrismaticJoint,
+    RevoluteJoint,
+    SpatialInertia,
+)
+
+#: The carriage's joints, in the order of the palm coordinates q_palm.
+PALM_JOINTS = ("palm_x", "palm_y", "palm_z", "palm_yaw", "palm_pitch", "palm_roll")
+_AXES = ((1, 0, 0), (0, 1, 0), (0, 0, 1), (0, 0, 1), (0, 1, 0), (1, 0, 0))
+#: PD gains (p, d) per joint: translations [N/m, N s/m], rotations [N m/rad, N m s/rad].
+TRANSLATION_GAINS = (40000.0, 1200.0)
+ROTATION_GAINS = (2000.0, 40.0)
+_STAGE_MASS, _LINK_MASS = 0.2, 0.01
+#: Joint limits [m] of the translation stages (the workspace around the world origin).
+_TRAVEL = 2.0
+HAND_MOUNT = "hand_mount"
+
+
+def add_palm_carriage(plant, instance, base_body) -> FixedOffsetFrame:
+    """Add the carriage (module docstring) to ``plant`` in model ``instance``, ending on
+    ``base_body`` (the hand's base H); return the frame C on H (pose X_HC a parameter)."""
+    links = [
+        plant.AddRigidBody(
+            f"{name}_stage",
+            instance,
+            SpatialInertia.SolidSphereWithMass(_STAGE_MASS if k < 3 else _LINK_MASS, 0.01),
+        )
+        for k, name in enumerate(PALM_JOINTS[:-1])
+    ]
+    mount = plant.AddFrame(FixedOffsetFrame(HAND_MOUNT, base_body.body_frame(), RigidTransform()))
+    frames = [plant.world_frame()] + [link.body_frame() for link in links] + [mount]
+    for k, name in enumerate(PALM_JOINTS):
+        if k < 3:
+            joint = PrismaticJoint(
+                name, frames[k], frames[k + 1], _AXES[k], -_TRAVEL, _TRAVEL, damping=0.0
+            )
+            gains = TRANSLATION_GAINS
+        else:
+            joint = RevoluteJoint(name, frames[k], frames[k + 1], _AXES[k], damping=0.0)
+            gains = ROTATION_GAINS
+        joint = plant.AddJoint(joint)
+        actuator = plant.AddJointActuator(name, joint)
+        actuator.set_controller_gains(PdControllerGains(p=gains[0], d=gains[1]))
+    return mount
+
+
+def carriage_rotation(q_palm) -> np.ndarray:
+    """R_z(yaw) R_y(pitch) R_x(roll) of the carriage's rotation joints (q_palm[3:6])."""
+    from pydrake.math import RollPitchYaw
+
+    yaw, pitch, roll = (float(v) for v in np.asarray(q_palm, dtype=float)[3:6])
+    return RollPitchYaw(roll, pitch, yaw).ToRotationMatrix().matrix()
+
+
+def set_hand_orientation(plant, plant_context, R_WH0) -> None:
+    """Make the carriage's zero rotation put the hand at orientation ``R_WH0`` (3 x 3)."""
+    mount = plant.GetFrameByName(HAND_MOUNT)
+    R = RotationMatrix(np.asarray(R_WH0, dtype=float))
+    mount.SetPoseInParentFrame(plant_context, RigidTransform(R.inverse(), np.zeros(3)))
+
+
+def hand_pose_in_world(R_WH0, q_palm) -> RigidTransform:
+    """X_WH of the hand for carriage coordinates ``q_palm`` and grasp orientation ``R_WH0``."""
+    q = np.asarray(q_palm, dtype=float)
+    return RigidTransform(RotationMatrix(carriage_rotation(q) @ np.asarray(R_WH0)), q[:3])
+
+
+__all__ = [
+    "HAND_MOUNT",
+    "PALM_JOINTS",
+    "ROTATION_GAINS",
+    "TRANSLATION_GAINS",
+    "add_palm_carriage",
+    "carriage_rotation",
+    "hand_pose_in_world",
+    "set_hand_orientation",
+]
