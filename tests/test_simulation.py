@@ -356,15 +356,15 @@ def test_contact_targets_map_to_the_systems_gripper_pose(x1, z1, x2, z2, object_
     from pydrake.math import RigidTransform, RollPitchYaw
 
     from drake_grasp.hands import load_hand
+    from drake_grasp.sim.grasp_pose import initial_pad_pose
     from drake_grasp.sim.residual_controller import (
         ParallelJawGeometry,
         gripper_command_from_targets,
     )
-    from drake_grasp.sim.trial import _initial_pad_pose
 
     targets = [[x1, 0.025, z1], [x2, -0.025, z2]]
     X_WO = RigidTransform(RollPitchYaw(0, 0, object_yaw), [0.1, 0.0, 0.0255])
-    p_WF, yaw = _initial_pad_pose(GraspTrial(contact_targets=targets), X_WO, CUBE)
+    p_WF, yaw = initial_pad_pose(GraspTrial(contact_targets=targets), X_WO, CUBE)
     pose, _ = gripper_command_from_targets(
         X_WO, targets, ParallelJawGeometry(p_PF=(0, 0, -0.1), reference_yaw=yaw)
     )

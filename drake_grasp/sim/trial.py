@@ -41,9 +41,13 @@ from drake_grasp._validation import (
     choose,
 )
 from drake_grasp.errors import GraspInputError
-from drake_grasp.geometry.rays import exit_distance
-from drake_grasp.geometry.transforms import heading
 from drake_grasp.hands import DEFAULT_HAND
+from drake_grasp.sim.grasp_pose import (
+    check_table_clearance,
+    closing_half_width,
+    expected_contacts,
+    grasp_pose,
+)
 from drake_grasp.sim.palm_carriage import set_hand_orientation
 from drake_grasp.sim.scene import (
     FINGER_FORCE,
@@ -55,6 +59,7 @@ from drake_grasp.sim.scene import (
     build_scene,
     object_pose_transform,
 )
+from drake_grasp.sim.trial_runner import Dropped, PhysicsFailure, TrialRunner
 
 
 @dataclass
@@ -261,261 +266,6 @@ class TrialResult:
         }
 
 
-class _PhysicsFailure(Exception):
-    pass
-
-
-class _Dropped(Exception):
-    pass
-
-
-class _TrialRunner:
-    """Steps one trial's Diagram phase by phase; keeps logs; detects failures."""
-
-    def __init__(self, trial: GraspTrial, scene: Scene):
-        from pydrake.systems.analysis import Simulator
-
-        self.trial, self.scene = trial, scene
-        self.simulator = Simulator(scene.diagram)
-        self.root = self.simulator.get_mutable_context()
-        plant = scene.plant
-        self.plant_context = plant.GetMyMutableContextFromRoot(self.root)
-        self.sensor_context = scene.sensor.GetMyContextFromRoot(self.root)
-        self.rows: list[dict] = []
-        self.drop_reference = 0.0
-        self.phase = "init"
-        self.sim_wall = 0.0
-        self.sim_cpu = 0.0
-        scene.apply_parameters(self.root)
-        self.z0 = float(
-            plant.EvalBodyPoseInWorld(self.plant_context, scene.object_body).translation()[2]
-        )
-
-    # -- measurement ------------------------------------------------------------------------
-    def palm_q(self) -> np.ndarray:
-        """The hand instance's positions (carriage at ``scene.palm_positions``)."""
-        return self.scene.plant.GetPositions(self.plant_context, self.scene.gripper)
-
-    def object_height_above_fingers(self) -> float:
-        """(p_WO - p_WM) . W_z: the object's height above the fingers' mean position."""
-        plant, ctx = self.scene.plant, self.plant_context
-        p_WO = plant.EvalBodyPoseInWorld(ctx, self.scene.object_body).translation()
-        poses = [plant.EvalBodyPoseInWorld(ctx, b) for b in self.scene.finger_bodies]
-        return float(p_WO[2] - np.mean([X.translation()[2] for X in poses]))
-
-    def mark_drop_reference(self) -> None:
-        """Remember the object's height above the fingers as the lift starts."""
-        self.drop_reference = self.object_height_above_fingers()
-
-    def p_MO_and_R(self):
-        plant, ctx = self.scene.plant, self.plant_context
-        X_WO = plant.EvalBodyPoseInWorld(ctx, self.scene.object_body)
-        poses = [plant.EvalBodyPoseInWorld(ctx, b) for b in self.scene.finger_bodies]
-        if len(poses) == 2:
-            p_WM = 0.5 * (poses[0].translation() + poses[1].translation())
-        else:
-            p_WM = sum(X.translation() for X in poses) / len(poses)
-        R_WM = poses[0].rotation()
-        return R_WM.inverse() @ (X_WO.translation() - p_WM), (R_WM.inverse() @ X_WO.rotation())
-
-    def finger_contacts(self) -> list:
-        return self.scene.sensor.GetOutputPort("finger_contacts").Eval(self.sensor_context)
-
-    def normal_forces(self) -> np.ndarray:
-        port = self.scene.sensor.GetOutputPort("finger_normal_forces")
-        return np.array(port.Eval(self.sensor_context), dtype=float)
-
-    def commanded(self) -> np.ndarray:
-        return self.scene.driver.commanded_forces(self.root)
-
-    def record(self) -> None:
-        plant, ctx = self.scene.plant, self.plant_context
-        X_WO = plant.EvalBodyPoseInWorld(ctx, self.scene.object_body)
-        V_WO = plant.EvalBodySpatialVelocityInWorld(ctx, self.scene.object_body)
-        state = plant.GetPositionsAndVelocities(ctx)
-        if not np.all(np.isfinite(state)):
-            raise _PhysicsFailure(f"diverged: non-finite state at t={ctx.get_time():.3f} s")
-        speed = float(np.linalg.norm(V_WO.translational()))
-        if speed > self.trial.max_object_speed:
-            raise _PhysicsFailure(
-                f"diverged: object speed {speed:.2f} m/s > {self.trial.max_object_speed} m/s "
-                f"at t={ctx.get_time():.3f} s"
-            )
-        q = self.palm_q()
-        forces = self.normal_forces()
-        cmd = self.commanded()
-        p_MO, _ = self.p_MO_and_R()
-        p = X_WO.translation()
-        fingers = {}
-        hand = self.scene.hand
-        for label, i, sign in zip(hand.finger_labels, self.scene.finger_positions, hand.signs()):
-            fingers[f"{label}_opening"] = sign * q[i]
-        palm = q[self.scene.palm_positions]
-        for suffix, values in (("normal_force", forces), ("command", cmd)):
-            for label, value in zip(self.scene.hand.finger_labels, values):
-                fingers[f"{label}_{suffix}"] = value
-        self.rows.append(
-            {
-                "time": ctx.get_time(),
-                "phase": self.phase,
-                "object_x": p[0],
-                "object_y": p[1],
-                "object_z": p[2],
-                "object_yaw": float(X_WO.rotation().ToRollPitchYaw().yaw_angle()),
-                "object_speed": speed,
-                "palm_x": palm[0],
-                "palm_y": palm[1],
-                "palm_z": palm[2],
-                "palm_yaw": palm[3],
-                "palm_pitch": palm[4],
-                "palm_roll": palm[5],
-                **fingers,
-                "p_MO_x": p_MO[0],
-                "p_MO_y": p_MO[1],
-                "p_MO_z": p_MO[2],
-            }
-        )
-
-    # -- stepping ---------------------------------------------------------------------------
-    def advance(self, phase: str, duration: float, until=None, check_drop: bool = False) -> bool:
-        """Advance ``duration`` seconds in log_period chunks; stop early when ``until()``."""
-        self.phase = phase
-        t_end = self.root.get_time() + duration
-        dt = self.trial.log_period
-        while self.root.get_time() < t_end - 1e-9:
-            t_next = min(self.root.get_time() + dt, t_end)
-            start, cpu = time.perf_counter(), time.process_time()
-            try:
-                self.simulator.AdvanceTo(t_next)
-            except Exception as exc:  # solver failure, or a system's callback raised
-                raise _PhysicsFailure(
-                    f"simulator error at t={self.root.get_time():.3f} s: "
-                    f"{type(exc).__name__}: {exc}"
-                ) from exc
-            finally:
-                self.sim_wall += time.perf_counter() - start
-                self.sim_cpu += time.process_time() - cpu
-            self.record()
-            if check_drop and self.trial.stop_on_drop and self.dropped():
-                raise _Dropped
-            if until is not None and until():
-                return True
-        return False
-
-    def dropped(self) -> bool:
-        """Object fell out of the hand: it sank > 2 cm relative to the fingers since the lift
-        started (along W_z, whatever the hand's orientation), or every finger has lost
-        contact."""
-        sank = self.drop_reference - self.object_height_above_fingers() > DROP_DISTANCE
-        return sank or not np.any(self.normal_forces() > 0.5)
-
-    def palm_reference(self) -> np.ndarray:
-        return self.scene.driver.palm_reference(self.root)
-
-    def move_palm(self, end, duration: float) -> None:
-        t = self.root.get_time()
-        self.scene.driver.set_palm_segment(self.root, self.palm_reference(), end, t, t + duration)
-
-
-def _initial_pad_pose(trial: GraspTrial, X_WO, grasp_object) -> tuple[np.ndarray, float]:
-    """(p_WF, yaw) of the grasp centre F (the pad midpoint) for the trial's initial grasp."""
-    from drake_grasp.hands import load_hand
-
-    p_WF, yaw, _ = _initial_grasp_centre(trial, X_WO, grasp_object, load_hand(trial.hand))
-    return p_WF, yaw
-
-
-@dataclass
-class _GraspPose:
-    """Where the hand grasps: carriage coordinates ``q_palm`` at the grasp for the carriage
-    orientation ``R_WH0`` (:mod:`~drake_grasp.sim.palm_carriage`), the hand's orientation
-    ``R_WH`` there, the grasp centre ``p_WF``, the top-down yaw (0 for a 6-DoF pose) and the
-    contact-target fit's residual [m]."""
-
-    q_palm: np.ndarray
-    R_WH0: np.ndarray
-    R_WH: np.ndarray
-    p_WF: np.ndarray
-    yaw: float
-    target_residual: float
-
-
-def _grasp_pose(trial: GraspTrial, X_WO, grasp_object, hand) -> _GraspPose:
-    """The trial's grasp: its ``hand_pose`` (any orientation: the carriage is turned to it,
-    its joints all zero at the grasp) or, for a top-down grasp (``initial_gripper_pose``,
-    ``contact_targets``), the hand's top-down rotation with the yaw on the yaw joint."""
-    if trial.hand_pose is not None:
-        X_OH = hand.hand_frame_of(np.asarray(trial.hand_pose, dtype=float), trial.pose_convention)
-        X_WH = X_WO.GetAsMatrix4() @ X_OH
-        R_WH, p_WH = X_WH[:3, :3], X_WH[:3, 3]
-        q_palm = np.array([*p_WH, 0.0, 0.0, 0.0])
-        return _GraspPose(q_palm, R_WH, R_WH, p_WH + R_WH @ hand.grasp_centre_H(), 0.0, 0.0)
-    p_WF, yaw, residual = _initial_grasp_centre(trial, X_WO, grasp_object, hand)
-    q_palm = hand.palm_pose_for_midpoint(p_WF, yaw)
-    R_td = hand.top_down_rotation()
-    R_WH = _rotation_z(yaw) @ R_td
-    return _GraspPose(q_palm, R_td, R_WH, np.asarray(p_WF, dtype=float), float(yaw), residual)
-
-
-def _check_table_clearance(scene: Scene, plant_context, grasp_q, q0) -> None:
-    """GraspInputError when the open hand at the grasp would be inside the table, naming the
-    clearance (the signed distance of the hand's nearest collision geometry to the table)."""
-    plant = scene.plant
-    q = np.array(q0, dtype=float)
-    q[scene.palm_positions] = grasp_q
-    plant.SetPositions(plant_context, scene.gripper, q)
-    query = plant.get_geometry_query_input_port().Eval(plant_context)
-    inspector = query.inspector()
-    table = plant.GetModelInstanceByName("table")
-    table_ids = [
-        g
-        for b in plant.GetBodyIndices(table)
-        for g in plant.GetCollisionGeometriesForBody(plant.get_body(b))
-    ]
-    hand_ids = [
-        g
-        for b in plant.GetBodyIndices(scene.gripper)
-        for g in plant.GetCollisionGeometriesForBody(plant.get_body(b))
-    ]
-    clearance = min(
-        (
-            query.ComputeSignedDistancePairClosestPoints(a, b).distance
-            for a in hand_ids
-            for b in table_ids
-        ),
-        default=float("inf"),
-    )
-    del inspector
-    if clearance < 0.0:
-        raise GraspInputError(
-            f"the {scene.hand.name} would be {-clearance * 1e3:.1f} mm inside the table at "
-            f"this hand pose (clearance {clearance:.4f} m); approach from above the table or "
-            "use scene='free'"
-        )
-
-
-def _rotation_z(yaw: float) -> np.ndarray:
-    from drake_grasp.hands.base import rotation_z
-
-    return rotation_z(yaw)
-
-
-def _initial_grasp_centre(trial: GraspTrial, X_WO, grasp_object, hand):
-    """(p_WF, yaw, residual) of the grasp centre F for the trial's initial grasp (the
-    residual of the contact-target fit, 0 for a pose)."""
-    if trial.contact_targets is not None:
-        targets = np.asarray(trial.contact_targets, dtype=float)
-        yaw_O = heading(X_WO.rotation().matrix(), grasp_object.rest_rotation)
-        return hand.grasp_centre_for_targets(X_WO, targets, yaw_O + grasp_object.grasp_yaw)
-    pose = (
-        np.zeros(4)
-        if trial.initial_gripper_pose is None
-        else np.asarray(trial.initial_gripper_pose, float)
-    )
-    yaw_O = heading(X_WO.rotation().matrix(), grasp_object.rest_rotation)
-    return X_WO @ pose[:3], yaw_O + grasp_object.grasp_yaw + pose[3], 0.0
-
-
 #: Scenes built in this process, by configuration: a trial without controllers or Meshcat
 #: reuses one (a new Simulator, so a fresh context: every trial sets its state, parameters,
 #: palm segment and finger commands before simulating) instead of rebuilding the diagram. A
@@ -592,9 +342,9 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
             )
 
     X_WO = object_pose_transform(scene_config.rest_pose())
-    grasp = _grasp_pose(trial, X_WO, grasp_object, hand)
+    grasp = grasp_pose(trial, X_WO, grasp_object, hand)
     p_WF, yaw, target_residual = grasp.p_WF, grasp.yaw, grasp.target_residual
-    half_width = _closing_half_width(grasp_object, X_WO, p_WF, hand.closing_directions(grasp.R_WH))
+    half_width = closing_half_width(grasp_object, X_WO, p_WF, hand.closing_directions(grasp.R_WH))
     if half_width >= hand.finger_travel:
         raise GraspInputError(
             f"the {hand.name} cannot open for this grasp: the object is "
@@ -606,7 +356,7 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
         from drake_grasp.sim.residual_controller import ParallelJawGeometry, ResidualGraspController
 
         geometry = ParallelJawGeometry(p_PF=hand.p_PF, reference_yaw=yaw)
-        expected = _expected_contacts(trial, X_WO, p_WF, yaw, half_width)
+        expected = expected_contacts(trial, X_WO, p_WF, yaw, half_width)
 
         def residual_factory():
             return ResidualGraspController(
@@ -621,7 +371,7 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
             force_controller_factory=force_factory,
             residual_controller_factory=residual_factory,
         )
-    runner = _TrialRunner(trial, scene)
+    runner = TrialRunner(trial, scene)
     driver, root = scene.driver, runner.root
     grasp_q = grasp.q_palm
     above_q = grasp_q.copy()
@@ -635,7 +385,7 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
     q0[scene.finger_positions] = hand.signs() * open_q
     plant.SetPositions(pctx, scene.gripper, q0)
     if scene_config.kind == "table":
-        _check_table_clearance(scene, pctx, grasp_q, q0)
+        check_table_clearance(scene, pctx, grasp_q, q0)
         plant.SetPositions(pctx, scene.gripper, q0)
     elif scene.object_joint is not None:
         scene.object_joint.Lock(pctx)
@@ -675,9 +425,9 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
             hold_contacts = list(runner.finger_contacts())
         if trial.disturbance is not None:
             _apply_disturbance(runner, trial.disturbance)
-    except _PhysicsFailure as exc:
+    except PhysicsFailure as exc:
         status = str(exc)
-    except _Dropped:
+    except Dropped:
         dropped = True
     finally:
         if scene.visualizer is not None and trial.replay_path is not None:
@@ -784,13 +534,6 @@ def frame_camera(meshcat, grasp_object, X_WO, lift_height: float) -> None:
     meshcat.SetCameraPose(target + distance * direction, target)
 
 
-def _closing_axis_W(yaw: float) -> np.ndarray:
-    """The palm's closing axis P_y in W for a palm yawed by ``yaw``."""
-    return np.array([-math.sin(yaw), math.cos(yaw), 0.0])
-
-
-#: How far [m] the object may sink relative to the fingers during the lift and hold.
-DROP_DISTANCE = 0.02
 #: Time [s] the free scene's object settles in the fingers after its release, before the lift.
 RELEASE_SETTLE = 0.1
 
@@ -818,37 +561,14 @@ def close_time(trial: GraspTrial, scene: Scene, finger_joints, opening: float) -
     return max(float(trial.close_duration), travel + CLOSE_SETTLE)
 
 
-def _closing_half_width(grasp_object, X_WO, p_WF, closing_W) -> float:
-    """How far the fingertips are from the grasp centre when they first touch: the largest
-    distance at which a finger's line through p_WF, outward (against its closing direction
-    ``closing_W`` (n, 3)), leaves the object's shape (the centre clipped into the object)."""
-    X_OW = X_WO.inverse()
-    c = X_OW @ np.asarray(p_WF, dtype=float)
-    shape = grasp_object.shape
-    if float(shape.signed_distance(c)) >= 0.0:
-        c = np.asarray(grasp_object.center_of_mass, dtype=float)
-    return max(exit_distance(shape, c, X_OW.rotation() @ -d) for d in closing_W)
-
-
-def _expected_contacts(trial: GraspTrial, X_WO, p_WF, yaw: float, half: float) -> np.ndarray:
-    """Where the pads will first touch (2 x 3, in O): p_WF -+ the closing half-width along
-    the closing axis P_y, finger 1 (left, +P_y) first; a kinematic guess replaced by the
-    measured contacts when the regrasp starts."""
-    if trial.contact_targets is not None:
-        return np.asarray(trial.contact_targets, dtype=float)
-    y_W = _closing_axis_W(yaw)
-    X_OW = X_WO.inverse()
-    return np.array([X_OW @ (p_WF + half * y_W), X_OW @ (p_WF - half * y_W)])
-
-
-def _regrasp(runner: _TrialRunner, contacts: list) -> RegraspResult:
+def _regrasp(runner: TrialRunner, contacts: list) -> RegraspResult:
     """Open the fingers, let the ResidualGraspController move the palm (its targets start at
     the measured contacts and take one controller step per period), close again on the
     converged targets. The object rests on the table meanwhile."""
     trial, scene = runner.trial, runner.scene
     controller, driver, root = scene.residual_controller, scene.driver, runner.root
     if not all(c.in_contact for c in contacts):
-        raise _PhysicsFailure("regrasp: a finger is not in contact after closing")
+        raise PhysicsFailure("regrasp: a finger is not in contact after closing")
     measured = np.array([c.position for c in contacts])
     ctx = controller.GetMyMutableContextFromRoot(runner.root)
     fresh = controller.CreateDefaultContext()
@@ -891,7 +611,7 @@ def _regrasp(runner: _TrialRunner, contacts: list) -> RegraspResult:
     )
 
 
-def _apply_disturbance(runner: _TrialRunner, disturbance: Disturbance) -> None:
+def _apply_disturbance(runner: TrialRunner, disturbance: Disturbance) -> None:
     """Apply the disturbance wrench for its duration, then let the grasp settle."""
     wrench = runner.scene.wrench
     ctx = wrench.GetMyMutableContextFromRoot(runner.root)

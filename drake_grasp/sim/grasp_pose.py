@@ -1,0 +1,153 @@
+"""Where a trial's hand grasps: the hand pose, the opening and the table clearance.
+
+A grasp is a hand pose X_OH (any orientation; ``GraspTrial.hand_pose``) or a top-down grasp
+(``initial_gripper_pose`` [x, y, z, yaw] of the grasp centre F, or ``contact_targets`` fitted by
+the hand). :func:`grasp_pose` turns either into the carriage coordinates and orientation of
+:mod:`drake_grasp.sim.palm_carriage`; :func:`closing_half_width` says how far the fingers must
+open; :func:`check_table_clearance` refuses a pose that would put the hand into the table.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from drake_grasp.errors import GraspInputError
+from drake_grasp.geometry.rays import exit_distance
+from drake_grasp.geometry.transforms import heading
+from drake_grasp.hands.base import rotation_z
+
+
+def initial_pad_pose(trial, X_WO, grasp_object) -> tuple[np.ndarray, float]:
+    """(p_WF, yaw) of the grasp centre F (the pad midpoint) for the trial's initial grasp."""
+    from drake_grasp.hands import load_hand
+
+    p_WF, yaw, _ = initial_grasp_centre(trial, X_WO, grasp_object, load_hand(trial.hand))
+    return p_WF, yaw
+
+
+@dataclass
+class GraspPose:
+    """Where the hand grasps: carriage coordinates ``q_palm`` at the grasp for the carriage
+    orientation ``R_WH0`` (:mod:`~drake_grasp.sim.palm_carriage`), the hand's orientation
+    ``R_WH`` there, the grasp centre ``p_WF``, the top-down yaw (0 for a 6-DoF pose) and the
+    contact-target fit's residual [m]."""
+
+    q_palm: np.ndarray
+    R_WH0: np.ndarray
+    R_WH: np.ndarray
+    p_WF: np.ndarray
+    yaw: float
+    target_residual: float
+
+
+def grasp_pose(trial, X_WO, grasp_object, hand) -> GraspPose:
+    """The trial's grasp: its ``hand_pose`` (any orientation: the carriage is turned to it,
+    its joints all zero at the grasp) or, for a top-down grasp (``initial_gripper_pose``,
+    ``contact_targets``), the hand's top-down rotation with the yaw on the yaw joint."""
+    if trial.hand_pose is not None:
+        X_OH = hand.hand_frame_of(np.asarray(trial.hand_pose, dtype=float), trial.pose_convention)
+        X_WH = X_WO.GetAsMatrix4() @ X_OH
+        R_WH, p_WH = X_WH[:3, :3], X_WH[:3, 3]
+        q_palm = np.array([*p_WH, 0.0, 0.0, 0.0])
+        return GraspPose(q_palm, R_WH, R_WH, p_WH + R_WH @ hand.grasp_centre_H(), 0.0, 0.0)
+    p_WF, yaw, residual = initial_grasp_centre(trial, X_WO, grasp_object, hand)
+    q_palm = hand.palm_pose_for_midpoint(p_WF, yaw)
+    R_td = hand.top_down_rotation()
+    R_WH = rotation_z(yaw) @ R_td
+    return GraspPose(q_palm, R_td, R_WH, np.asarray(p_WF, dtype=float), float(yaw), residual)
+
+
+def check_table_clearance(scene, plant_context, grasp_q, q0) -> None:
+    """GraspInputError when the open hand at the grasp would be inside the table, naming the
+    clearance (the signed distance of the hand's nearest collision geometry to the table)."""
+    plant = scene.plant
+    q = np.array(q0, dtype=float)
+    q[scene.palm_positions] = grasp_q
+    plant.SetPositions(plant_context, scene.gripper, q)
+    query = plant.get_geometry_query_input_port().Eval(plant_context)
+    inspector = query.inspector()
+    table = plant.GetModelInstanceByName("table")
+    table_ids = [
+        g
+        for b in plant.GetBodyIndices(table)
+        for g in plant.GetCollisionGeometriesForBody(plant.get_body(b))
+    ]
+    hand_ids = [
+        g
+        for b in plant.GetBodyIndices(scene.gripper)
+        for g in plant.GetCollisionGeometriesForBody(plant.get_body(b))
+    ]
+    clearance = min(
+        (
+            query.ComputeSignedDistancePairClosestPoints(a, b).distance
+            for a in hand_ids
+            for b in table_ids
+        ),
+        default=float("inf"),
+    )
+    del inspector
+    if clearance < 0.0:
+        raise GraspInputError(
+            f"the {scene.hand.name} would be {-clearance * 1e3:.1f} mm inside the table at "
+            f"this hand pose (clearance {clearance:.4f} m); approach from above the table or "
+            "use scene='free'"
+        )
+
+
+def initial_grasp_centre(trial, X_WO, grasp_object, hand):
+    """(p_WF, yaw, residual) of the grasp centre F for the trial's initial grasp (the
+    residual of the contact-target fit, 0 for a pose)."""
+    if trial.contact_targets is not None:
+        targets = np.asarray(trial.contact_targets, dtype=float)
+        yaw_O = heading(X_WO.rotation().matrix(), grasp_object.rest_rotation)
+        return hand.grasp_centre_for_targets(X_WO, targets, yaw_O + grasp_object.grasp_yaw)
+    pose = (
+        np.zeros(4)
+        if trial.initial_gripper_pose is None
+        else np.asarray(trial.initial_gripper_pose, float)
+    )
+    yaw_O = heading(X_WO.rotation().matrix(), grasp_object.rest_rotation)
+    return X_WO @ pose[:3], yaw_O + grasp_object.grasp_yaw + pose[3], 0.0
+
+
+def closing_axis_W(yaw: float) -> np.ndarray:
+    """The palm's closing axis P_y in W for a palm yawed by ``yaw``."""
+    return np.array([-math.sin(yaw), math.cos(yaw), 0.0])
+
+
+def closing_half_width(grasp_object, X_WO, p_WF, closing_W) -> float:
+    """How far the fingertips are from the grasp centre when they first touch: the largest
+    distance at which a finger's line through p_WF, outward (against its closing direction
+    ``closing_W`` (n, 3)), leaves the object's shape (the centre clipped into the object)."""
+    X_OW = X_WO.inverse()
+    c = X_OW @ np.asarray(p_WF, dtype=float)
+    shape = grasp_object.shape
+    if float(shape.signed_distance(c)) >= 0.0:
+        c = np.asarray(grasp_object.center_of_mass, dtype=float)
+    return max(exit_distance(shape, c, X_OW.rotation() @ -d) for d in closing_W)
+
+
+def expected_contacts(trial, X_WO, p_WF, yaw: float, half: float) -> np.ndarray:
+    """Where the pads will first touch (2 x 3, in O): p_WF -+ the closing half-width along
+    the closing axis P_y, finger 1 (left, +P_y) first; a kinematic guess replaced by the
+    measured contacts when the regrasp starts."""
+    if trial.contact_targets is not None:
+        return np.asarray(trial.contact_targets, dtype=float)
+    y_W = closing_axis_W(yaw)
+    X_OW = X_WO.inverse()
+    return np.array([X_OW @ (p_WF + half * y_W), X_OW @ (p_WF - half * y_W)])
+
+
+__all__ = [
+    "GraspPose",
+    "check_table_clearance",
+    "closing_axis_W",
+    "closing_half_width",
+    "expected_contacts",
+    "grasp_pose",
+    "initial_grasp_centre",
+    "initial_pad_pose",
+]
