@@ -180,6 +180,7 @@ class PipelineConfig:
             "hold_duration": self.trial_hold_duration,
             "log_period": self.trial_log_period,
             "reuse_scene": True,
+            "max_back_off": 0.02,
             **self.trial_options,
         }
 

@@ -141,6 +141,32 @@ def expected_contacts(trial, X_WO, p_WF, yaw: float, half: float) -> np.ndarray:
     return np.array([X_OW @ (p_WF + half * y_W), X_OW @ (p_WF - half * y_W)])
 
 
+def hand_object_penetration(scene, plant_context, grasp_q, q0) -> float:
+    """How deep [m] the open hand at the grasp (carriage ``grasp_q``, fingers as in ``q0``)
+    overlaps the object: the deepest hand-object point pair of Drake's penetration query (0
+    when they are apart). Leaves the hand at the grasp pose."""
+    plant = scene.plant
+    q = np.array(q0, dtype=float)
+    q[scene.palm_positions] = grasp_q
+    plant.SetPositions(plant_context, scene.gripper, q)
+    query = plant.get_geometry_query_input_port().Eval(plant_context)
+    hand = _collision_ids(plant, scene.gripper)
+    obj = set(plant.GetCollisionGeometriesForBody(scene.object_body))
+    depth = 0.0
+    for pair in query.ComputePointPairPenetration():
+        if (pair.id_A in hand and pair.id_B in obj) or (pair.id_B in hand and pair.id_A in obj):
+            depth = max(depth, float(pair.depth))
+    return depth
+
+
+def _collision_ids(plant, instance) -> set:
+    return {
+        g
+        for b in plant.GetBodyIndices(instance)
+        for g in plant.GetCollisionGeometriesForBody(plant.get_body(b))
+    }
+
+
 __all__ = [
     "GraspPose",
     "check_table_clearance",
@@ -148,6 +174,7 @@ __all__ = [
     "closing_half_width",
     "expected_contacts",
     "grasp_pose",
+    "hand_object_penetration",
     "initial_grasp_centre",
     "initial_pad_pose",
 ]

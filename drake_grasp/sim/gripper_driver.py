@@ -98,6 +98,22 @@ class GripperDriver:
         self._segment = (start, end, float(t0), t1)
         self._select(root, "palm_switch", "scripted")
 
+    def set_palm_samples(self, root, times, q, v) -> None:
+        """Palm follows the cubic Hermite curve through carriage coordinates ``q`` (6 x T) with
+        velocities ``v`` at ``times`` (T), then holds the last sample."""
+        from pydrake.trajectories import PiecewisePolynomial
+
+        times = np.asarray(times, dtype=float)
+        q_all = np.zeros((self._nu, len(times)))
+        v_all = np.zeros((self._nu, len(times)))
+        q_all[self._palm], v_all[self._palm] = np.asarray(q, float), np.asarray(v, float)
+        self._system("palm_trajectory").UpdateTrajectory(
+            PiecewisePolynomial.CubicHermite(times, q_all, v_all)
+        )
+        end = np.asarray(q, dtype=float)[:, -1]
+        self._segment = (end, end, float(times[0]), float(times[-1]))
+        self._select(root, "palm_switch", "scripted")
+
     def set_palm_residual(self, root) -> None:
         """Palm follows the residual controller's ``gripper_pose``."""
         if not self.has("residual_grasp_controller"):

@@ -42,13 +42,25 @@ from drake_grasp._validation import (
 )
 from drake_grasp.errors import GraspInputError
 from drake_grasp.hands import DEFAULT_HAND
+from drake_grasp.mechanics.wrenches import GRAVITY
 from drake_grasp.sim.grasp_pose import (
     check_table_clearance,
     closing_half_width,
     expected_contacts,
     grasp_pose,
+    hand_object_penetration,
 )
 from drake_grasp.sim.palm_carriage import set_hand_orientation
+from drake_grasp.sim.protocols import (
+    Disturb6,
+    ProtocolOutcome,
+    Shake,
+    check_protocol,
+    disturb6,
+    object_in_hand,
+    relative_motion,
+    shake,
+)
 from drake_grasp.sim.scene import (
     FINGER_FORCE,
     FINGER_FORCE_INPUT,
@@ -107,6 +119,19 @@ class GraspTrial:
     pose_convention: str = "hand"
     #: ``"table"`` or ``"free"`` (:data:`drake_grasp.sim.scene.SCENE_KINDS`).
     scene: str = "table"
+    #: What follows the closing: ``"lift"``, ``"shake"`` or ``"disturb6"``
+    #: (:mod:`drake_grasp.sim.protocols`; disturb6 needs the free scene).
+    protocol: str = "lift"
+    shake: Shake = field(default_factory=Shake)
+    disturb6: Disturb6 = field(default_factory=Disturb6)
+    #: The open hand may overlap the object by this much [m] at the grasp pose; deeper, the
+    #: grasp is not simulated (its ``status`` says so).
+    max_initial_penetration: float = 0.005
+    #: Back the hand off along its approach by up to this much [m] (0.5 mm steps) until the
+    #: open hand clears the object at the grasp (0: take the pose as given, as a labeller
+    #: must). The pipeline allows 2 cm: the Panda's palm would otherwise touch a 5 cm cube
+    #: grasped at its centre (docs/hands.md).
+    max_back_off: float = 0.0
     squeeze_force: float = 40.0
     lift_height: float = 0.10
     lift_duration: float = 2.0
@@ -148,6 +173,16 @@ class GraspTrial:
         if len(given) > 1:
             raise GraspInputError(f"give one of {given}, not several")
         choose(self.scene, "scene", set(SCENE_KINDS))
+        check_protocol(self.protocol)
+        self.shake.validated()
+        self.disturb6.validated()
+        if self.protocol == "disturb6" and (self.scene != "free" or self.disturbance is not None):
+            raise GraspInputError(
+                "protocol 'disturb6' turns gravity off and pushes the object itself: it needs "
+                "scene='free' and no disturbance"
+            )
+        as_nonnegative_float(self.max_initial_penetration, "max_initial_penetration")
+        as_nonnegative_float(self.max_back_off, "max_back_off")
         if self.hand_pose is not None:
             pose = as_finite_array(self.hand_pose, "hand_pose", shape=(4, 4))
             check_rigid_transform(pose, "hand_pose")
@@ -246,6 +281,14 @@ class TrialResult:
     cpu_real_time_rate: float = float("nan")
     #: RMS distance [m] of ``contact_targets`` from the fingers' closing lines (0 without).
     target_residual: float = 0.0
+    #: The protocol run after the closing and the object's motion relative to the hand from
+    #: its start to its end or failure (:class:`~drake_grasp.sim.protocols.ProtocolOutcome`).
+    protocol: str = "lift"
+    outcome: ProtocolOutcome = field(default_factory=ProtocolOutcome)
+    #: How deep [m] the open hand overlapped the object at the grasp pose (0: clear), after
+    #: the hand was backed off by ``back_off`` [m] along its approach (``max_back_off``).
+    penetration_initial: float = 0.0
+    back_off: float = 0.0
 
     def summary(self) -> dict:
         """Plain-number summary (JSON-serialisable)."""
@@ -263,6 +306,11 @@ class TrialResult:
             "wall_time_s": float(self.wall_time_s),
             "simulated_time_s": float(self.simulated_time_s),
             "regrasp_converged": None if self.regrasp is None else bool(self.regrasp.converged),
+            "protocol": self.protocol,
+            "displacement_m": float(self.outcome.displacement),
+            "rotation_rad": float(self.outcome.rotation),
+            "failed_at": self.outcome.failed_at,
+            "penetration_initial_m": float(self.penetration_initial),
         }
 
 
@@ -322,7 +370,8 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
         time_step=trial.time_step,
         log_period=trial.log_period,
         meshcat=trial.meshcat or trial.replay_path is not None,
-        object_wrench=trial.disturbance is not None,
+        object_wrench=trial.disturbance is not None or trial.protocol == "disturb6",
+        gravity=0.0 if trial.protocol == "disturb6" else GRAVITY,
     )
     force_factory = None
     if trial.use_force_controller:
@@ -386,8 +435,28 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
     plant.SetPositions(pctx, scene.gripper, q0)
     if scene_config.kind == "table":
         check_table_clearance(scene, pctx, grasp_q, q0)
-        plant.SetPositions(pctx, scene.gripper, q0)
-    elif scene.object_joint is not None:
+    penetration = hand_object_penetration(scene, pctx, grasp_q, q0)
+    approach_W = grasp.R_WH @ hand.approach_direction_H()
+    back_off = 0.0
+    while penetration > 0.0 and back_off + BACK_OFF_STEP <= trial.max_back_off + 1e-12:
+        back_off += BACK_OFF_STEP
+        penetration = hand_object_penetration(
+            scene, pctx, _backed_off(grasp_q, approach_W, back_off), q0
+        )
+    grasp_q = _backed_off(grasp_q, approach_W, back_off)
+    above_q = _backed_off(above_q, approach_W, back_off)
+    q0[scene.palm_positions] = above_q
+    plant.SetPositions(pctx, scene.gripper, q0)
+    if penetration > trial.max_initial_penetration:
+        return _not_simulated(
+            trial,
+            hand,
+            f"deep penetration at the start: the open hand is {penetration * 1e3:.1f} mm inside "
+            f"the object at the grasp pose (at most {trial.max_initial_penetration * 1e3:g} mm)",
+            penetration,
+            wall_start,
+        )
+    if scene_config.kind == "free" and scene.object_joint is not None:
         scene.object_joint.Lock(pctx)
     driver.hold(root, above_q, open_q)
     if scene.visualizer is not None:
@@ -397,6 +466,7 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
     hold_contacts: list = []
     hold_start = None
     dropped = False
+    outcome, in_hand = ProtocolOutcome(), None
     try:
         runner.simulator.Initialize()
         runner.record()
@@ -414,21 +484,29 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
         if trial.use_force_controller:
             driver.set_fingers(root, FINGER_FORCE_INPUT)
             runner.advance("force_control", trial.force_settle_duration)
-        lift_q = runner.palm_reference() + np.array([0.0, 0.0, trial.lift_height, 0, 0, 0])
-        runner.mark_drop_reference()
-        runner.move_palm(lift_q, trial.lift_duration)
-        runner.advance("lift", trial.lift_duration, check_drop=True)
-        hold_start = runner.p_MO_and_R()
-        runner.advance("hold", trial.hold_duration, check_drop=True)
-        hold_end = runner.p_MO_and_R()
-        if trial.hold_duration > 0.0:
-            hold_contacts = list(runner.finger_contacts())
-        if trial.disturbance is not None:
-            _apply_disturbance(runner, trial.disturbance)
+        in_hand = object_in_hand(runner)
+        if trial.protocol == "disturb6":
+            runner.advance("squeeze", DISTURB_SETTLE)
+            outcome = disturb6(runner, trial.disturb6, grasp_object.mass)
+        else:
+            lift_q = runner.palm_reference() + np.array([0.0, 0.0, trial.lift_height, 0, 0, 0])
+            runner.mark_drop_reference()
+            runner.move_palm(lift_q, trial.lift_duration)
+            runner.advance("lift", trial.lift_duration, check_drop=True)
+            hold_start = runner.p_MO_and_R()
+            runner.advance("hold", trial.hold_duration, check_drop=True)
+            hold_end = runner.p_MO_and_R()
+            if trial.hold_duration > 0.0:
+                hold_contacts = list(runner.finger_contacts())
+            if trial.protocol == "shake":
+                outcome = shake(runner, trial.shake, grasp.R_WH)
+            if trial.disturbance is not None:
+                _apply_disturbance(runner, trial.disturbance)
     except PhysicsFailure as exc:
         status = str(exc)
     except Dropped:
         dropped = True
+        outcome.failed_at = runner.phase
     finally:
         if scene.visualizer is not None and trial.replay_path is not None:
             scene.visualizer.StopRecording()
@@ -436,6 +514,8 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
             frame_camera(scene.meshcat, grasp_object, X_WO, trial.lift_height)
             Path(trial.replay_path).parent.mkdir(parents=True, exist_ok=True)
             Path(trial.replay_path).write_text(scene.meshcat.StaticHtml())
+    if in_hand is not None:  # from the release to the end or the failure, in the hand frame
+        outcome.displacement, outcome.rotation = relative_motion(in_hand, object_in_hand(runner))
 
     logs = pd.DataFrame(runner.rows)
     slip = slip_angle = float("nan")
@@ -454,11 +534,13 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
         lift = float(logs["object_z"].iloc[-1] - runner.z0)
     else:
         peak, lift = np.full(hand.num_fingers, np.nan), float("nan")
+    lifted = trial.protocol == "disturb6" or lift >= trial.lift_height - trial.held_tolerance
     held = bool(
         status == "ok"
         and not dropped
+        and outcome.failed_at is None
         and np.all(normal_forces > 0.5)
-        and lift >= trial.lift_height - trial.held_tolerance
+        and lifted
     )
     sim_time = runner.root.get_time()
     return TrialResult(
@@ -479,6 +561,40 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
         simulated_time_s=sim_time,
         cpu_real_time_rate=sim_time / runner.sim_cpu if runner.sim_cpu > 0 else float("nan"),
         target_residual=float(target_residual),
+        protocol=trial.protocol,
+        outcome=outcome,
+        penetration_initial=float(penetration),
+        back_off=back_off,
+    )
+
+
+#: The step [m] of the back-off that clears the open hand of the object.
+BACK_OFF_STEP = 5e-4
+
+
+def _backed_off(q_palm, approach_W, distance: float) -> np.ndarray:
+    """Carriage coordinates moved back by ``distance`` against the approach direction."""
+    q = np.array(q_palm, dtype=float)
+    q[:3] -= distance * np.asarray(approach_W, dtype=float)
+    return q
+
+
+def _not_simulated(trial, hand, status: str, penetration: float, wall_start: float):
+    """The result of a grasp refused before simulation (``status`` says why)."""
+    empty = np.full(hand.num_fingers, np.nan)
+    return TrialResult(
+        held=False,
+        slip=float("nan"),
+        contacts=[],
+        normal_forces=empty,
+        peak_forces=empty,
+        commanded_forces=empty,
+        real_time_rate=float("nan"),
+        wall_time_s=time.perf_counter() - wall_start,
+        status=status,
+        logs=pd.DataFrame(),
+        protocol=trial.protocol,
+        penetration_initial=float(penetration),
     )
 
 
@@ -536,6 +652,8 @@ def frame_camera(meshcat, grasp_object, X_WO, lift_height: float) -> None:
 
 #: Time [s] the free scene's object settles in the fingers after its release, before the lift.
 RELEASE_SETTLE = 0.1
+#: How long [s] the disturb6 protocol squeezes before the first push.
+DISTURB_SETTLE = 0.2
 
 #: Time left after a weak squeeze's fingers have arrived (the contact force settles in a few
 #: milliseconds: finger mass 0.05 kg on 4 pad spheres of 2e5 N/m).
