@@ -17,8 +17,8 @@ the special case R_WH0 = the hand's top-down rotation, the yaw joint carrying th
 
 The joints are actuated with PD gains that SAP integrates implicitly (GUIDE §4): stiff, and no
 smaller time step. Gains: 40,000 N/m and 1,200 N s/m per translation, 2,000 N m/rad and 40 N m s
-per rotation (the values of the four-joint carriage the parallel jaw had; their stiffness under
-load is measured in benchmarks/RESULTS.md "free palm"). The carriage bodies weigh 0.2 kg
+per rotation, effort limits 2,000 N and 200 N m (the parallel jaw's palm gains; their stiffness
+under load is measured in benchmarks/RESULTS.md "free palm"). The carriage bodies weigh 0.2 kg
 (translation stages) and 0.01 kg (the two intermediate rotation links); the hand instance's
 gravity is off (the hand stands for a gravity-compensated arm).
 """
@@ -38,9 +38,11 @@ from pydrake.multibody.tree import (
 #: The carriage's joints, in the order of the palm coordinates q_palm.
 PALM_JOINTS = ("palm_x", "palm_y", "palm_z", "palm_yaw", "palm_pitch", "palm_roll")
 _AXES = ((1, 0, 0), (0, 1, 0), (0, 0, 1), (0, 0, 1), (0, 1, 0), (1, 0, 0))
-#: PD gains (p, d) per joint: translations [N/m, N s/m], rotations [N m/rad, N m s/rad].
+#: PD gains (p, d) per joint: translations [N/m, N s/m], rotations [N m/rad, N m s/rad],
+#: and the actuators' effort limits [N, N m].
 TRANSLATION_GAINS = (40000.0, 1200.0)
 ROTATION_GAINS = (2000.0, 40.0)
+EFFORT_LIMITS = (2000.0, 200.0)
 _STAGE_MASS, _LINK_MASS = 0.2, 0.01
 #: Joint limits [m] of the translation stages (the workspace around the world origin).
 _TRAVEL = 2.0
@@ -65,12 +67,12 @@ def add_palm_carriage(plant, instance, base_body) -> FixedOffsetFrame:
             joint = PrismaticJoint(
                 name, frames[k], frames[k + 1], _AXES[k], -_TRAVEL, _TRAVEL, damping=0.0
             )
-            gains = TRANSLATION_GAINS
+            gains, limit = TRANSLATION_GAINS, EFFORT_LIMITS[0]
         else:
             joint = RevoluteJoint(name, frames[k], frames[k + 1], _AXES[k], damping=0.0)
-            gains = ROTATION_GAINS
+            gains, limit = ROTATION_GAINS, EFFORT_LIMITS[1]
         joint = plant.AddJoint(joint)
-        actuator = plant.AddJointActuator(name, joint)
+        actuator = plant.AddJointActuator(name, joint, effort_limit=limit)
         actuator.set_controller_gains(PdControllerGains(p=gains[0], d=gains[1]))
     return mount
 
