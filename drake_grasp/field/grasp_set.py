@@ -1,0 +1,281 @@
+"""GraspSet: the field's grasps in one convention, and the checks every reader shares.
+
+Every reader of :mod:`drake_grasp.field` returns a :class:`GraspSet`: hand poses X_OH as an
+(N, 4, 4) array in ONE convention, ``"acronym"`` (docs/labelling.md):
+
+* the gripper frame H of ACRONYM's Panda gripper (NVlabs/acronym ``acronym_tools/acronym.py``,
+  ``create_gripper_marker``): origin at the hand base (the flange side of the hand), **z the
+  approach axis** (from the base towards the fingertips), **x the closing axis** (the fingers
+  at x = +-:data:`FINGER_X` when open), y = z x x; the finger pads span
+  z = :data:`PAD_Z_MIN` .. :data:`PAD_Z_MAX`;
+* O the frame of the object's model file, scaled (``frame="mesh"``: ACRONYM's "frame of the
+  scaled mesh"; for a mesh file the simulation's object frame is this frame shifted to the
+  centre of mass, :func:`drake_grasp.field.label.object_frame_offset`).
+
+The checks (:func:`check_transforms`) refuse a wrong shape, a non-finite entry, a last row that
+is not [0, 0, 0, 1] and a rotation that is not orthonormal beyond :data:`ORTHONORMAL_TOLERANCE`
+(or is a reflection), with a :class:`~drake_grasp.errors.GraspInputError` naming the file, the
+key and the index; a rotation off by at most the tolerance is re-orthonormalised (the nearest
+rotation, U V^T of its SVD) and counted in :attr:`GraspSet.reorthonormalised`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from drake_grasp.errors import GraspInputError
+
+#: The one pose convention of a GraspSet (module docstring).
+CONVENTION = "acronym"
+#: ACRONYM's Panda gripper frame (create_gripper_marker): fingers at x = +-0.041 m when open,
+#: the pads from z = 0.066 m to z = 0.11217 m (the fingertips) above the hand base.
+FINGER_X = 0.041
+PAD_Z_MIN = 0.066
+PAD_Z_MAX = 0.11217
+#: Largest |R^T R - I| entry re-orthonormalised; beyond it a rotation is refused.
+ORTHONORMAL_TOLERANCE = 1e-6
+#: |last row - [0, 0, 0, 1]| accepted.
+LAST_ROW_TOLERANCE = 1e-6
+
+
+@dataclass(frozen=True)
+class ObjectReference:
+    """The object a file's grasps belong to, as far as the file says.
+
+    Attributes:
+        mesh_path: the resolved model or mesh file (None when the file names none).
+        scale: mesh units to metres (ACRONYM ``object/scale``); 1.0 when unknown.
+        mass: kg, when the file has it (ACRONYM ``object/mass``), else None.
+        friction: mu, when the file has it (ACRONYM ``object/friction``), else None.
+        name: the file's name for the object (ACRONYM ``object/file`` as written).
+    """
+
+    mesh_path: Path | None = None
+    scale: float = 1.0
+    mass: float | None = None
+    friction: float | None = None
+    name: str | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class GraspSet:
+    """Grasps read from one file (module docstring for the convention).
+
+    Attributes:
+        poses: (N, 4, 4) X_OH, the ACRONYM Panda gripper frame in the object's model frame.
+        source_path: the file read.
+        source_format: ``"acronym"``, ``"contact_graspnet"``, ``"graspnet"``, ``"csv"`` or
+            ``"results"``.
+        grasp_ids: (N,) the grasps' identifiers in the file (their index for array formats).
+        source_labels: (N,) 0/1 labels of the file (ACRONYM's FleX ``object_in_gripper``),
+            or None.
+        scores: (N,) the file's scores (Contact-GraspNet, graspnetAPI), or None.
+        object: what the file says of the object (None: nothing).
+        notes: (N,) per-grasp validity notes ("" when none): a width beyond the Panda's
+            stroke, a re-orthonormalised rotation, ...
+        reorthonormalised: how many rotations were re-orthonormalised (off by at most
+            :data:`ORTHONORMAL_TOLERANCE`).
+        extra: further per-grasp arrays a format carries (segment ids, contact points, widths).
+    """
+
+    poses: np.ndarray
+    source_path: Path
+    source_format: str
+    grasp_ids: np.ndarray
+    source_labels: np.ndarray | None = None
+    scores: np.ndarray | None = None
+    object: ObjectReference | None = None
+    notes: tuple[str, ...] = ()
+    reorthonormalised: int = 0
+    extra: dict = field(default_factory=dict)
+    convention: str = CONVENTION
+
+    def __post_init__(self):
+        n = len(self.poses)
+        if not self.notes:
+            object.__setattr__(self, "notes", ("",) * n)
+        for name in ("grasp_ids", "source_labels", "scores", "notes"):
+            value = getattr(self, name)
+            if value is not None and len(value) != n:
+                raise GraspInputError(
+                    f"{self.source_path}: {name} has {len(value)} entries for {n} grasps"
+                )
+
+    def __len__(self) -> int:
+        return len(self.poses)
+
+    def subset(self, indices) -> GraspSet:
+        """The grasps at ``indices`` (positions in this set), in that order."""
+        idx = np.asarray(indices, dtype=int)
+
+        def pick(a):
+            return None if a is None else np.asarray(a)[idx]
+
+        return replace(
+            self,
+            poses=self.poses[idx],
+            grasp_ids=self.grasp_ids[idx],
+            source_labels=pick(self.source_labels),
+            scores=pick(self.scores),
+            notes=tuple(self.notes[i] for i in idx),
+            extra={k: np.asarray(v)[idx] for k, v in self.extra.items()},
+        )
+
+    def sample(self, count: int | None, seed: int = 0) -> GraspSet:
+        """A seeded random ``count`` of the grasps without repetition (all of them, in file
+        order, when ``count`` is None or not smaller than the set), kept in file order."""
+        if count is None or count >= len(self):
+            return self
+        if count < 1:
+            raise GraspInputError(f"grasps must be >= 1, got {count}")
+        chosen = np.random.default_rng(seed).choice(len(self), size=int(count), replace=False)
+        return self.subset(np.sort(chosen))
+
+
+def _where(path, key: str, index=None) -> str:
+    at = "" if index is None else f"[{index}]"
+    return f"{str(path)!r}: {key}{at}"
+
+
+def check_transforms(values, path, key: str, index_names=None) -> tuple[np.ndarray, int]:
+    """``values`` as an (N, 4, 4) float array of proper rigid transforms, and the number of
+    rotations re-orthonormalised (module docstring). ``index_names`` (N,) names each entry in
+    messages (default: its position)."""
+    try:
+        X = np.array(values, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise GraspInputError(f"{_where(path, key)}: not numeric ({exc})") from exc
+    if X.ndim != 3 or X.shape[1:] != (4, 4):
+        raise GraspInputError(f"{_where(path, key)}: expected shape (N, 4, 4), got {X.shape}")
+    if len(X) == 0:
+        raise GraspInputError(f"{_where(path, key)}: no grasps")
+
+    def name(i):
+        return i if index_names is None else index_names[i]
+
+    bad = np.flatnonzero(~np.isfinite(X).all(axis=(1, 2)))
+    if bad.size:
+        raise GraspInputError(f"{_where(path, key, name(bad[0]))}: non-finite entry (NaN or inf)")
+    last = np.abs(X[:, 3, :] - [0.0, 0.0, 0.0, 1.0]).max(axis=1)
+    bad = np.flatnonzero(last > LAST_ROW_TOLERANCE)
+    if bad.size:
+        i = bad[0]
+        raise GraspInputError(
+            f"{_where(path, key, name(i))}: last row must be [0, 0, 0, 1], got {X[i, 3].tolist()}"
+        )
+    X[:, 3, :] = [0.0, 0.0, 0.0, 1.0]
+    R = X[:, :3, :3]
+    deviation = np.abs(np.einsum("nji,njk->nik", R, R) - np.eye(3)).max(axis=(1, 2))
+    det = np.linalg.det(R)
+    bad = np.flatnonzero((deviation > ORTHONORMAL_TOLERANCE) | (det <= 0.0))
+    if bad.size:
+        i = bad[0]
+        what = "a reflection (det < 0)" if det[i] <= 0.0 else "not orthonormal"
+        raise GraspInputError(
+            f"{_where(path, key, name(i))}: rotation {what}: max |R^T R - I| = "
+            f"{deviation[i]:.3g} > {ORTHONORMAL_TOLERANCE:g}"
+        )
+    fix = np.flatnonzero(deviation > 0.0)
+    if fix.size:
+        U, _, Vt = np.linalg.svd(R[fix])
+        X[fix, :3, :3] = U @ Vt
+    return X, int(fix.size)
+
+
+def check_vector(values, path, key: str, n: int, *, labels: bool = False) -> np.ndarray:
+    """A per-grasp (n,) finite array (``labels``: each 0 or 1)."""
+    try:
+        v = np.array(values, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise GraspInputError(f"{_where(path, key)}: not numeric ({exc})") from exc
+    if v.ndim != 1 or len(v) != n:
+        raise GraspInputError(f"{_where(path, key)}: expected shape ({n},), got {v.shape}")
+    bad = np.flatnonzero(~np.isfinite(v))
+    if bad.size:
+        raise GraspInputError(f"{_where(path, key, bad[0])}: non-finite entry (NaN or inf)")
+    if labels:
+        bad = np.flatnonzero((v != 0.0) & (v != 1.0))
+        if bad.size:
+            i = bad[0]
+            raise GraspInputError(f"{_where(path, key, i)}: a label must be 0 or 1, got {v[i]!r}")
+        return v.astype(np.int8)
+    return v
+
+
+def pose_matrix(text_or_path, name: str) -> np.ndarray:
+    """A 4x4 pose from ``"x,y,z,roll,pitch,yaw"`` [m, rad] (R = R_z(yaw) R_y(pitch) R_x(roll),
+    Drake's RollPitchYaw) or from a ``.npy`` file holding a 4x4 array (read without pickle),
+    checked as :func:`check_transforms` does."""
+    from drake_grasp.geometry.transforms import rotation_from_rpy
+
+    text = str(text_or_path).strip()
+    if text.lower().endswith(".npy"):
+        path = Path(text)
+        if not path.is_file():
+            raise GraspInputError(f"{name}: no such file: {text!r}")
+        try:
+            value = np.load(path, allow_pickle=False)
+        except (ValueError, OSError) as exc:
+            first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise GraspInputError(f"{name}: cannot read {text!r} as a 4x4 array: {first}") from exc
+        X, _ = check_transforms(np.asarray(value)[None], text, name)
+        return X[0]
+    parts = [p for p in text.replace(" ", ",").split(",") if p]
+    try:
+        numbers = [float(p) for p in parts]
+    except ValueError:
+        numbers = []
+    if len(numbers) != 6 or not all(math.isfinite(v) for v in numbers):
+        raise GraspInputError(
+            f"{name}: expected 'x,y,z,roll,pitch,yaw' (m, rad) or a .npy 4x4 file, got {text!r}"
+        )
+    X = np.eye(4)
+    X[:3, :3] = rotation_from_rpy(*numbers[3:])
+    X[:3, 3] = numbers[:3]
+    return X
+
+
+def invert(X: np.ndarray) -> np.ndarray:
+    """The inverse of a rigid transform (or a stack of them)."""
+    X = np.asarray(X, dtype=float)
+    R = np.swapaxes(X[..., :3, :3], -1, -2)
+    out = np.zeros_like(X)
+    out[..., :3, :3] = R
+    out[..., :3, 3] = -np.einsum("...ij,...j->...i", R, X[..., :3, 3])
+    out[..., 3, 3] = 1.0
+    return out
+
+
+def camera_in_object(path, camera_pose=None, object_pose=None) -> np.ndarray:
+    """X_OC for grasps given in a camera frame C: ``inv(X_WO) X_WC`` from ``camera_pose`` X_WC
+    and ``object_pose`` X_WO (each text or .npy for :func:`pose_matrix`; a missing one is the
+    identity: W is that frame). At least one is required: without either the object frame is
+    unknown."""
+    if camera_pose is None and object_pose is None:
+        raise GraspInputError(
+            f"{str(path)!r}: its grasps are in the camera frame; give --camera-pose X_WC "
+            "and/or --object-pose X_WO (x,y,z,roll,pitch,yaw or a .npy 4x4)"
+        )
+    X_WC = np.eye(4) if camera_pose is None else pose_matrix(camera_pose, "--camera-pose")
+    X_WO = np.eye(4) if object_pose is None else pose_matrix(object_pose, "--object-pose")
+    return invert(X_WO) @ X_WC
+
+
+__all__ = [
+    "CONVENTION",
+    "FINGER_X",
+    "ORTHONORMAL_TOLERANCE",
+    "PAD_Z_MAX",
+    "PAD_Z_MIN",
+    "GraspSet",
+    "ObjectReference",
+    "camera_in_object",
+    "check_transforms",
+    "check_vector",
+    "invert",
+    "pose_matrix",
+]
