@@ -9,6 +9,11 @@ Subcommands::
                     [--contacts FILE | --poses FILE | --policy learned|standin|PATH.onnx]
     drake-grasp trial [--object ...] [--squeeze N] [--pose x y z yaw] [--out DIR] [--meshcat]
     drake-grasp train [--steps N] [--seed S] [--out policy.onnx] [--workers K]
+    drake-grasp label GRASPS [--object MESH|SDF|URL --mass KG --scale S] [--mesh-root DIR]
+                    [--camera-pose P] [--object-pose P] [--hand NAME]
+                    [--protocol lift|shake|disturb6] [--grasps N --seed S] [--squeeze F]
+                    [--refine] [--check] --out DIR [--workers K] [--backend process|ray]
+                    [--address ADDR] [--resume [--force] | --overwrite]
 
 Imports of numpy, pandas and pydrake happen inside the subcommands so that ``--help`` is
 instant.
@@ -55,7 +60,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Turn a rough robotic grasp into a good one: residual position control, "
         "friction-cone force optimisation and a Drake simulation that proves it.",
     )
-    sub = parser.add_subparsers(dest="command", metavar="{demo,run,trial,train}")
+    sub = parser.add_subparsers(dest="command", metavar="{demo,run,trial,train,label}")
 
     demo = sub.add_parser(
         "demo", help="optimal forces on the thesis cube and the Table 4.1 analogue"
@@ -198,7 +203,151 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument(
         "--eval-episodes", type=_nonnegative_int, default=20, help="final evaluation (20)"
     )
+    _add_label_parser(sub)
     return parser
+
+
+def _add_label_parser(sub) -> None:
+    label = sub.add_parser(
+        "label",
+        help="label the field's grasps (ACRONYM, Contact-GraspNet, graspnetAPI, 4x4 CSV) in "
+        "physics",
+        description="Simulate every grasp of GRASPS (or a seeded random --grasps N of them) "
+        "under --protocol and write results.parquet, results.csv, summary.md (with the "
+        "confusion matrix against the file's labels), figures/ and, for ACRONYM input, a "
+        "copy of the h5 with grasps/qualities/drake/<protocol> (docs/labelling.md).",
+    )
+    label.add_argument("grasps_file", metavar="GRASPS", help=".h5, .npz, .npy, .csv or .parquet")
+    label.add_argument(
+        "--object", default=None, help="the model to simulate (default: the file's object/file)"
+    )
+    label.add_argument("--mass", type=_positive_float, default=None, help="kg override")
+    label.add_argument("--friction", type=_positive_float, default=None, help="mu override")
+    label.add_argument(
+        "--scale", type=_positive_float, default=None, help="mesh units to metres override"
+    )
+    label.add_argument("--mesh-root", default=None, help="ACRONYM's dataset root for object/file")
+    label.add_argument(
+        "--camera-pose", default=None, help="X_WC as x,y,z,roll,pitch,yaw (m, rad) or a .npy 4x4"
+    )
+    label.add_argument(
+        "--object-pose", default=None, help="X_WO as x,y,z,roll,pitch,yaw (m, rad) or a .npy 4x4"
+    )
+    label.add_argument("--segment", default=None, help="Contact-GraspNet: one segment id only")
+    label.add_argument("--object-id", type=int, default=None, help="graspnetAPI: one object id")
+    label.add_argument("--hand", default="panda", help="hand name (panda)")
+    label.add_argument("--protocol", choices=["lift", "shake", "disturb6"], default="lift")
+    label.add_argument(
+        "--grasps", type=_positive_int, default=None, help="a seeded random N (default: all)"
+    )
+    label.add_argument("--seed", type=_nonnegative_int, default=0, help="sample seed (0)")
+    label.add_argument(
+        "--squeeze",
+        type=_positive_float,
+        default=None,
+        help="N per finger (default: the hand's effort limit)",
+    )
+    label.add_argument(
+        "--refine",
+        action="store_true",
+        help="also refine each proposal (force optimisation) and label it again",
+    )
+    label.add_argument(
+        "--check", action="store_true", help="read and validate only; print what would run"
+    )
+    label.add_argument("--out", default="drake_grasp_labels", help="output directory")
+    label.add_argument("--workers", type=_positive_int, default=None, help="worker processes")
+    label.add_argument("--backend", choices=["process", "ray"], default="process")
+    label.add_argument("--address", default=None, help="a Ray cluster (needs --backend ray)")
+    existing = label.add_mutually_exclusive_group()
+    existing.add_argument("--resume", action="store_true", help="continue the results in --out")
+    existing.add_argument(
+        "--overwrite", action="store_true", help="remove the results in --out first"
+    )
+    label.add_argument(
+        "--force", action="store_true", help="--resume even if the stored run differs"
+    )
+
+
+def _label(args) -> int:
+    from drake_grasp.errors import GraspInputError
+    from drake_grasp.field import grasp_format, read_grasps
+    from drake_grasp.field.label import LabelOptions, build_tasks, label_grasps
+    from drake_grasp.pipeline.executors import BatchInterrupted
+
+    def fail(message) -> int:
+        print(f"drake-grasp label: error: {' '.join(str(message).split())}", file=sys.stderr)
+        return 2
+
+    if args.force and not args.resume:
+        return fail("--force only applies to --resume")
+    options = LabelOptions(
+        protocol=args.protocol,
+        hand=args.hand,
+        object=args.object,
+        mass=args.mass,
+        friction=args.friction,
+        scale=args.scale,
+        squeeze=args.squeeze,
+        refine=args.refine,
+        out=args.out,
+        workers=args.workers,
+        backend=args.backend,
+        address=args.address,
+        resume=args.resume,
+        overwrite=args.overwrite,
+        force=args.force,
+        progress=True,
+    )
+    try:
+        acronym = grasp_format(args.grasps_file) == "acronym" if args.object else False
+        grasps = read_grasps(
+            args.grasps_file,
+            mesh_root=args.mesh_root,
+            require_mesh=False if acronym else None,
+            camera_pose=args.camera_pose,
+            object_pose=args.object_pose,
+            segment=args.segment,
+            object_id=args.object_id,
+        ).sample(args.grasps, args.seed)
+        if args.check:
+            tasks = build_tasks(grasps, options)
+            labelled = "with" if grasps.source_labels is not None else "without"
+            print(
+                f"{len(tasks)} grasps ({grasps.source_format}, {labelled} source labels, "
+                f"{grasps.reorthonormalised} rotations re-orthonormalised) of {tasks[0].object} "
+                f"(scale {tasks[0].scale:g}); hand {tasks[0].hand}, squeeze "
+                f"{tasks[0].squeeze:g} N, protocol {args.protocol}"
+            )
+            return 0
+        _check_writable_label(args, build_tasks, grasps, options)
+        rows = label_grasps(grasps, options)
+    except GraspInputError as exc:
+        return fail(exc)
+    except BatchInterrupted as exc:
+        print(f"drake-grasp label: {exc.message}", file=sys.stderr)
+        print(f"resume with: {_resume_command(args.argv)}", file=sys.stderr)
+        return 130
+    column = f"held_{args.protocol}"
+    held = sum(1 for r in rows if r.get(column) is True)
+    ok = sum(1 for r in rows if r.get("status") == "ok")
+    print(f"{held}/{ok} held ({len(rows)} grasps); results in {args.out}/ (summary.md)")
+    return 0
+
+
+def _check_writable_label(args, build_tasks, grasps, options) -> None:
+    """Everything is validated before --out is created: the tasks first, then the folder."""
+    from drake_grasp.field.label import simulation_missing
+
+    build_tasks(grasps, options)
+    missing = simulation_missing(options.protocol)
+    if missing:
+        from drake_grasp.errors import GraspInputError
+
+        raise GraspInputError(
+            f"this build cannot simulate grasps on a free palm yet (missing: {', '.join(missing)})"
+        )
+    _check_writable(args.out)
 
 
 def _demo(args) -> int:
@@ -380,7 +529,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 1
-    handler = {"demo": _demo, "run": _run, "trial": _trial, "train": _train}[args.command]
+    handler = {"demo": _demo, "run": _run, "trial": _trial, "train": _train, "label": _label}
+    handler = handler[args.command]
     return handler(args)
 
 

@@ -164,6 +164,7 @@ def write_labelled_copy(source, target, protocol: str, labels) -> Path:
     if source.resolve() == target.resolve():
         raise GraspInputError(f"the labelled copy must not be the input file {str(source)!r}")
     labels = np.asarray(labels, dtype=np.int8)
+    target.parent.mkdir(parents=True, exist_ok=True)
     tmp = target.with_name(f".{target.name}.tmp")
     shutil.copyfile(source, tmp)
     with h5py.File(tmp, "r+") as h5:

@@ -223,6 +223,11 @@ class ResultsJournal:
         }
         _write_atomically(self.out / MANIFEST, json.dumps(manifest, indent=1, sort_keys=True))
 
+    def write_manifest_data(self, manifest: dict) -> None:
+        """Store a manifest built elsewhere (``drake-grasp label``'s), written then renamed."""
+        text = json.dumps(manifest, indent=1, sort_keys=True, default=_plain)
+        _write_atomically(self.out / MANIFEST, text)
+
     def check_resume(self, config) -> list[str]:
         """The differences between ``config`` and the stored manifest, one line each ("seed:
         stored 0, now 1"); empty when they agree or when there is no manifest."""

@@ -1,0 +1,509 @@
+"""Label the field's grasps in physics: one simulated protocol per grasp, one row per grasp.
+
+:func:`label_grasps` is the one entry point (``drake-grasp label`` calls it): it turns a
+:class:`~drake_grasp.field.grasp_set.GraspSet` into :class:`LabelTask` s, runs them through
+the batch machinery of ``drake-grasp run`` (:func:`drake_grasp.pipeline.run.run_jobs`: worker
+processes or Ray actors, a dead worker costs one grasp, Ctrl-C stops cleanly), keeps every row
+in the output folder's journal the moment it exists (``--resume`` re-runs only the grasps
+without a row or whose worker died or was interrupted) and writes the outputs
+(:mod:`drake_grasp.field.outputs`).
+
+The per-grasp work is :func:`label_one`. Its simulation is the interface of issue 17 (the free
+6-DoF palm):
+
+* ``GraspTrial(object=..., scale=..., mass=..., friction=..., hand=..., scene="free",
+  hand_pose=X_OH (4 x 4 list), pose_convention="acronym", squeeze_force=F, lift_height=...,
+  lift_duration=..., hold_duration=..., reuse_scene=True)``;
+* ``lift``: :func:`drake_grasp.sim.trial.run_grasp_trial`; ``shake`` / ``disturb6``:
+  ``drake_grasp.sim.protocols.run_protocol(trial, spec)`` with the
+  :class:`~drake_grasp.field.protocols.ProtocolSpec`;
+* the result: ``TrialResult`` with ``held``, ``status``, ``contacts`` (the closing's
+  FingerContacts, in O), ``commanded_forces`` and three fields the rows need:
+  ``object_displacement`` [m] and ``object_rotation`` [rad] (the object's motion relative to
+  the hand from the end of the squeeze to the end of the protocol or the failure) and
+  ``initial_penetration`` [m] (the deepest hand-object penetration at the start pose).
+
+:func:`simulation_missing` says what of that interface this build lacks; :func:`label_grasps`
+refuses to start (GraspInputError) rather than write rows without a simulation behind them.
+
+Frames: a GraspSet's poses are in the frame of the object's model file (ACRONYM: the scaled
+mesh). A bare mesh's object frame O is the mesh frame shifted to its centre of mass
+(:mod:`drake_grasp.objects`), so :func:`object_frame_offset` gives X_OM and the tasks carry
+X_OH = X_OM X_MH; for an SDF/URDF model O is the body frame and X_OM = I.
+
+``--refine`` (:func:`refine_squeeze`): the squeeze the measured contacts need, by force
+optimisation (:func:`drake_grasp.force.optimizer.optimize_grasp_forces`, exact cones) against
+the protocol's load on the object (its weight for ``lift`` and ``shake``, each k m g force for
+``disturb6``), with the trial's safety margin, then the same protocol again with that squeeze.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+
+from drake_grasp.errors import GraspInputError, InfeasibleGraspError
+from drake_grasp.field.grasp_set import GraspSet
+from drake_grasp.field.protocols import ProtocolSpec, load_protocol
+from drake_grasp.field.tables import POSE_COLUMNS
+
+#: The GraspTrial fields label_one sets beyond today's trial.
+TRIAL_FIELDS = ("scene", "hand_pose", "pose_convention")
+#: The TrialResult fields a row needs beyond today's (label_one reads them strictly).
+RESULT_FIELDS = ("object_displacement", "object_rotation", "initial_penetration")
+#: Relative margin on the refined squeeze (the pipeline's default safety margin).
+REFINE_MARGIN = 0.08
+
+
+@dataclass
+class LabelOptions:
+    """What ``drake-grasp label`` was asked (the CLI's flags; None: the default).
+
+    ``object``: the model or mesh to simulate (default: the file's ``object/file``);
+    ``mass``, ``friction``, ``scale``: overrides (default: the file's, else the object's);
+    ``squeeze``: N per finger (default: the hand's effort limit).
+    """
+
+    protocol: str = "lift"
+    hand: str = "panda"
+    object: str | None = None
+    mass: float | None = None
+    friction: float | None = None
+    scale: float | None = None
+    squeeze: float | None = None
+    refine: bool = False
+    out: str | None = None
+    workers: int | None = None
+    backend: str = "process"
+    address: str | None = None
+    resume: bool = False
+    overwrite: bool = False
+    force: bool = False
+    progress: bool = False
+
+
+@dataclass
+class LabelTask:
+    """One grasp to label: everything :func:`label_one` needs (picklable, plain values).
+
+    ``X_OH``: the hand pose in the simulation's object frame O (4 x 4 nested list, the ACRONYM
+    convention); ``grasp_index``: the grasp's position in the input; ``source_label``: 0/1 or
+    None; ``mass`` / ``friction``: None keeps the object's own.
+    """
+
+    grasp_id: object
+    grasp_index: int
+    X_OH: list
+    source_label: int | None
+    object: str
+    scale: float
+    mass: float | None
+    friction: float | None
+    hand: str
+    protocol: str
+    squeeze: float
+    refine: bool = False
+    note: str = ""
+    extra: dict = field(default_factory=dict)
+
+
+# ----------------------------------------------------------------------------- interface
+
+
+def simulation_missing(protocol: str = "lift") -> list[str]:
+    """What this build lacks to simulate ``protocol`` on a free palm (empty: nothing)."""
+    from drake_grasp.sim.trial import GraspTrial
+
+    have = {f.name for f in fields(GraspTrial)}
+    missing = [f"GraspTrial.{name}" for name in TRIAL_FIELDS if name not in have]
+    if protocol != "lift":
+        try:
+            from drake_grasp.sim import protocols as sim_protocols
+        except ImportError:
+            sim_protocols = None
+        if not hasattr(sim_protocols, "run_protocol"):
+            missing.append("drake_grasp.sim.protocols.run_protocol")
+    return missing
+
+
+def _trial_for(task: LabelTask, spec: ProtocolSpec, squeeze: float):
+    from drake_grasp.sim.trial import GraspTrial
+
+    return GraspTrial(
+        object=task.object,
+        scale=task.scale,
+        mass=task.mass,
+        friction=task.friction,
+        hand=task.hand,
+        scene="free",
+        hand_pose=task.X_OH,
+        pose_convention="acronym",
+        squeeze_force=float(squeeze),
+        lift_height=spec.lift_height,
+        lift_duration=spec.lift_duration if spec.lift_duration > 0.0 else 0.01,
+        hold_duration=spec.hold_duration,
+        reuse_scene=True,
+    )
+
+
+def _simulate(trial, spec: ProtocolSpec):
+    if spec.name == "lift":
+        from drake_grasp.sim.trial import run_grasp_trial
+
+        return run_grasp_trial(trial)
+    from drake_grasp.sim.protocols import run_protocol
+
+    return run_protocol(trial, spec)
+
+
+# ----------------------------------------------------------------------------- one grasp
+
+
+def contact_quality(result, grasp_object) -> dict:
+    """``q_msv``, ``epsilon`` and ``force_closure`` of the closing's contacts (each None when
+    a finger is not in contact)."""
+    from drake_grasp.initial.standin import initial_grasp_from_trial
+    from drake_grasp.mechanics import quality
+    from drake_grasp.mechanics.grasp import Grasp
+
+    try:
+        measured = initial_grasp_from_trial(result, None)
+    except RuntimeError:
+        return {"q_msv": None, "epsilon": None, "force_closure": None}
+    grasp = Grasp.from_arrays(
+        measured.positions,
+        measured.normals,
+        grasp_object.friction,
+        grasp_object.torsional_friction,
+        center_of_mass=grasp_object.center_of_mass,
+    )
+    return {
+        "q_msv": float(quality.minimum_singular_value(grasp)),
+        "epsilon": float(quality.epsilon_metric(grasp)),
+        "force_closure": bool(quality.is_force_closure(grasp)),
+    }
+
+
+def row_from_result(task: LabelTask, spec: ProtocolSpec, result, grasp_object, squeeze) -> dict:
+    """A results row from a trial's result (module docstring for the fields read)."""
+    missing = [name for name in RESULT_FIELDS if not hasattr(result, name)]
+    if missing:
+        raise AttributeError(f"TrialResult lacks {missing} (drake_grasp.field.label)")
+    ok = result.status == "ok"
+    held = bool(result.held) if ok else None
+    displacement = float(result.object_displacement)
+    rotation = float(result.object_rotation)
+    if ok and spec.failed(displacement, rotation):
+        held = False
+    row = {
+        "grasp_index": task.grasp_index,
+        "grasp_id": task.grasp_id,
+        "source_label": task.source_label,
+        spec.column: held,
+        "status": str(result.status),
+        "squeeze_force": float(squeeze),
+        "object_displacement": displacement,
+        "object_rotation": rotation,
+        "penetration_start": float(result.initial_penetration),
+        **contact_quality(result, grasp_object),
+    }
+    if task.note:
+        row["note"] = task.note
+    return row
+
+
+def protocol_wrenches(spec: ProtocolSpec, grasp_object) -> list[np.ndarray]:
+    """The loads on the object, [force; torque] in O at rest, that ``spec`` asks a grasp to
+    resist: k m g along each direction (``disturb6``), else the weight."""
+    if spec.force_directions:
+        R = grasp_object.rest_rotation
+        return [
+            np.concatenate([R.T @ f, np.zeros(3)])
+            for f in spec.disturbance_forces(grasp_object.mass)
+        ]
+    return [grasp_object.weight_wrench()]
+
+
+def refine_squeeze(result, spec: ProtocolSpec, grasp_object, limit: float) -> float:
+    """The squeeze per finger the closing's contacts need against ``spec``'s loads: the
+    largest optimised normal force over the loads, times 1 + :data:`REFINE_MARGIN`, at most
+    ``limit``. InfeasibleGraspError when no admissible forces exist."""
+    from drake_grasp.force.optimizer import optimize_grasp_forces
+    from drake_grasp.initial.standin import initial_grasp_from_trial
+    from drake_grasp.mechanics.grasp import Grasp
+
+    try:
+        measured = initial_grasp_from_trial(result, None)
+    except RuntimeError as exc:
+        raise InfeasibleGraspError(str(exc)) from exc
+    grasp = Grasp.from_arrays(
+        measured.positions,
+        measured.normals,
+        grasp_object.friction,
+        grasp_object.torsional_friction,
+        center_of_mass=grasp_object.center_of_mass,
+    )
+    need = max(
+        float(np.max(optimize_grasp_forces(grasp, w, objective="normal_sum").normal_forces))
+        for w in protocol_wrenches(spec, grasp_object)
+    )
+    return min(float(limit), need * (1.0 + REFINE_MARGIN))
+
+
+def label_one(task: LabelTask) -> dict:
+    """Simulate ``task``'s protocol and return its row (a failure is a row, not a raise)."""
+    from drake_grasp.hands import load_hand
+
+    spec = load_protocol(task.protocol)
+    trial = _trial_for(task, spec, task.squeeze)
+    grasp_object = trial.grasp_object()
+    result = _simulate(trial, spec)
+    row = row_from_result(task, spec, result, grasp_object, task.squeeze)
+    row.update({c: float(v) for c, v in zip(POSE_COLUMNS, np.asarray(task.X_OH).reshape(-1))})
+    if task.refine and result.status == "ok":
+        try:
+            squeeze = refine_squeeze(result, spec, grasp_object, load_hand(task.hand).max_force)
+        except InfeasibleGraspError as exc:
+            row["status_refined"] = f"refine failed: {str(exc).splitlines()[0][:120]}"
+        else:
+            again = row_from_result(
+                task, spec, _simulate(_trial_for(task, spec, squeeze), spec), grasp_object, squeeze
+            )
+            row[f"{spec.column}_refined"] = again[spec.column]
+            row["squeeze_force_refined"] = squeeze
+            row["status_refined"] = again["status"]
+    return row
+
+
+def _label_work(task, _options, _replay_dir) -> dict:
+    """The executors' ``work(job, config, replay_dir)``: the task is the job."""
+    return label_one(task)
+
+
+# ----------------------------------------------------------------------------- the batch
+
+
+def object_frame_offset(source: str, scale: float = 1.0) -> np.ndarray:
+    """X_OM: the simulation's object frame O in the frame M of the model file ``source``. A
+    bare mesh's O is M shifted to the centre of mass of the scaled mesh (X_OM = translation
+    by -p_M,com); a model file's O is its body frame (identity)."""
+    from drake_grasp.grasp_object import MESH_SUFFIXES
+
+    X = np.eye(4)
+    if Path(str(source)).suffix.lower() in MESH_SUFFIXES:
+        from drake_grasp.geometry.mesh import MeshShape
+
+        X[:3, 3] = -MeshShape.from_file(source, scale=scale).center_of_mass
+    return X
+
+
+def object_source(grasp_set: GraspSet, options: LabelOptions) -> tuple[str, float]:
+    """The model to simulate and its scale: ``--object`` / ``--scale``, else the file's."""
+    reference = grasp_set.object
+    source = options.object
+    if source is None and reference is not None and reference.mesh_path is not None:
+        source = str(reference.mesh_path)
+    if source is None:
+        raise GraspInputError(
+            f"{str(grasp_set.source_path)!r} names no object: give --object MESH|SDF|URL"
+        )
+    scale = options.scale
+    if scale is None:
+        from_file = options.object is None and reference is not None
+        scale = reference.scale if from_file else 1.0
+    return source, float(scale)
+
+
+def build_tasks(grasp_set: GraspSet, options: LabelOptions) -> list[LabelTask]:
+    """One :class:`LabelTask` per grasp (module docstring for the frames); checks the object,
+    the hand and the squeeze (GraspInputError)."""
+    from drake_grasp.hands import load_hand
+    from drake_grasp.objects import load_object
+
+    load_protocol(options.protocol)
+    hand = load_hand(options.hand)
+    source, scale = object_source(grasp_set, options)
+    reference = grasp_set.object
+    mass = options.mass if options.mass is not None else getattr(reference, "mass", None)
+    friction = options.friction
+    if friction is None:
+        friction = getattr(reference, "friction", None)
+    load_object(source, mass=mass, friction=friction, scale=scale)
+    squeeze = hand.max_force if options.squeeze is None else float(options.squeeze)
+    hand.check_squeeze(squeeze)
+    X_OM = object_frame_offset(source, scale)
+    labels = grasp_set.source_labels
+    tasks = []
+    for i in range(len(grasp_set)):
+        grasp_id = grasp_set.grasp_ids[i]
+        grasp_id = grasp_id.item() if hasattr(grasp_id, "item") else grasp_id
+        index = int(grasp_id) if grasp_set.source_format in ("acronym", "graspnet") else i
+        tasks.append(
+            LabelTask(
+                grasp_id=grasp_id,
+                grasp_index=index,
+                X_OH=(X_OM @ grasp_set.poses[i]).tolist(),
+                source_label=None if labels is None else int(labels[i]),
+                object=source,
+                scale=scale,
+                mass=mass,
+                friction=friction,
+                hand=hand.name,
+                protocol=options.protocol,
+                squeeze=squeeze,
+                refine=options.refine,
+                note=grasp_set.notes[i],
+            )
+        )
+    return tasks
+
+
+def _digest(path) -> str | None:
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError:
+        return None
+
+
+def label_identity(grasp_set: GraspSet, tasks: list[LabelTask], options: LabelOptions) -> dict:
+    """The settings that decide a label run's rows (a ``--resume`` must agree on them)."""
+    first = tasks[0] if tasks else None
+    identity = {
+        "command": "label",
+        "source": str(Path(grasp_set.source_path).resolve()),
+        "source_sha256": _digest(grasp_set.source_path),
+        "protocol": options.protocol,
+        "hand": None if first is None else first.hand,
+        "object": None if first is None else first.object,
+        "scale": None if first is None else first.scale,
+        "mass": None if first is None else first.mass,
+        "friction": None if first is None else first.friction,
+        "squeeze": None if first is None else first.squeeze,
+        "refine": options.refine,
+    }
+    return json.loads(json.dumps(identity, default=str))
+
+
+def label_grasps(grasp_set: GraspSet, options: LabelOptions) -> list[dict]:
+    """Label every grasp of ``grasp_set`` (already the sample to label) and return the rows
+    in grasp order; with ``options.out`` keep them in its journal and write the outputs
+    (module docstring). Raises GraspInputError before anything runs when the input, the
+    folder or this build's simulation (:func:`simulation_missing`) is not right, and
+    :class:`~drake_grasp.pipeline.executors.BatchInterrupted` after Ctrl-C (the outputs
+    written)."""
+    from drake_grasp.pipeline.executors import BatchInterrupted
+    from drake_grasp.pipeline.journal import (
+        ResultsExistError,
+        ResultsJournal,
+        ResumeMismatchError,
+        grasp_key,
+        is_infrastructure_failure,
+    )
+    from drake_grasp.pipeline.run import run_jobs
+
+    if options.resume and options.overwrite:
+        raise GraspInputError("resume and overwrite exclude each other: choose one")
+    tasks = build_tasks(grasp_set, options)
+    missing = simulation_missing(options.protocol)
+    if missing:
+        raise GraspInputError(
+            f"this build cannot simulate grasps on a free palm yet (missing: {', '.join(missing)})"
+        )
+    run = {"backend": options.backend, "address": options.address, "work": _label_work}
+    if options.out is None:
+        return run_jobs(tasks, options, options.workers, options.progress, **run)
+    out = Path(options.out)
+    identity = label_identity(grasp_set, tasks, options)
+    with ResultsJournal(out) as journal:
+        if journal.holds_results():
+            if options.overwrite:
+                journal.clear()
+            elif not options.resume:
+                raise ResultsExistError(
+                    f"{out} already holds results: --resume to continue them, --overwrite to "
+                    "replace them, or another --out"
+                )
+        stored = (journal.manifest() or {}).get("identity") if options.resume else None
+        if stored is not None and stored != identity and not options.force:
+            changed = sorted(k for k in identity if stored.get(k) != identity[k])
+            raise ResumeMismatchError(
+                f"--resume with other settings than the results in {out} were made with "
+                f"({', '.join(changed)}): --force to resume anyway"
+            )
+        previous = journal.rows()
+        keep = {
+            grasp_key(r["grasp_id"]) for r in previous if not is_infrastructure_failure(r["status"])
+        }
+        todo = [t for t in tasks if grasp_key(t.grasp_id) not in keep]
+        journal.write_manifest_data({"identity": identity, "backend": options.backend})
+        interrupted = None
+        try:
+            run_jobs(todo, options, options.workers, options.progress, on_row=journal.append, **run)
+        except BatchInterrupted as exc:
+            interrupted = exc
+        rows = journal.rows()
+        write_label_outputs(rows, out, grasp_set, options.protocol, figures=interrupted is None)
+    if interrupted is not None:
+        raise BatchInterrupted(
+            f"{interrupted.message}; their rows are in {out}", rows, interrupted.immediate
+        )
+    order = {grasp_key(t.grasp_id): i for i, t in enumerate(tasks)}
+    return sorted(rows, key=lambda r: order.get(grasp_key(r["grasp_id"]), len(order)))
+
+
+def write_label_outputs(rows, out, grasp_set: GraspSet, protocol: str, figures=True) -> None:
+    """results.parquet / .csv, summary.md, figures/confusion.png (with source labels) and,
+    for ACRONYM input, ``<name>.drake.h5``: a copy with ``grasps/qualities/drake/<protocol>``."""
+    from drake_grasp.field import outputs
+
+    out = Path(out)
+    frame = outputs.results_frame(list(rows), protocol)
+    outputs.write_results(frame, out)
+    figure = None
+    result = outputs.frame_agreement(frame, protocol)
+    if figures and result is not None:
+        outputs.confusion_figure(result, out / "figures" / "confusion.png", protocol)
+        figure = "figures/confusion.png"
+    title = f"drake-grasp label {Path(grasp_set.source_path).name}"
+    (out / "summary.md").write_text(outputs.summary_markdown(frame, protocol, title, figure))
+    if grasp_set.source_format == "acronym":
+        from drake_grasp.field.acronym import labels_column, write_labelled_copy
+
+        with_index = [r for r in rows if "grasp_index" in r]
+        n = _acronym_count(grasp_set.source_path)
+        labels = labels_column(
+            n,
+            [r["grasp_index"] for r in with_index],
+            [r.get(f"held_{protocol}") for r in with_index],
+        )
+        stem = Path(grasp_set.source_path).stem
+        write_labelled_copy(grasp_set.source_path, out / f"{stem}.drake.h5", protocol, labels)
+
+
+def _acronym_count(path) -> int:
+    import h5py
+
+    from drake_grasp.field.acronym import TRANSFORMS
+
+    with h5py.File(path, "r") as h5:
+        return int(h5[TRANSFORMS].shape[0])
+
+
+__all__ = [
+    "LabelOptions",
+    "LabelTask",
+    "build_tasks",
+    "contact_quality",
+    "label_grasps",
+    "label_one",
+    "object_frame_offset",
+    "protocol_wrenches",
+    "refine_squeeze",
+    "row_from_result",
+    "simulation_missing",
+    "write_label_outputs",
+]

@@ -1,0 +1,273 @@
+"""What ``drake-grasp label`` writes: the results table, summary.md with the confusion matrix
+against the source labels, its figure, the labelled ACRONYM copy and the --refine summary.
+
+All functions here are pure functions of the rows (dicts, one per grasp) and write only into
+the output folder. Row columns (:data:`LABEL_COLUMNS`, with ``<p>`` the protocol's name):
+
+==========================  =============================================================
+``grasp_index``             the grasp's position in the input file (array formats) or row
+``grasp_id``                its identifier in the file
+``source_label``            the file's 0/1 label (ACRONYM's FleX ``object_in_gripper``), or
+                            empty
+``held_<p>``                our label: the object held through the protocol (empty when the
+                            row failed before a verdict)
+``status``                  ``"ok"``, or why there is no verdict (``"deep penetration at the
+                            start: ..."``, ``"simulation failed: ..."``, ``"worker died: ..."``)
+``squeeze_force``           N per finger used
+``object_displacement``     m, the object's motion relative to the hand at the end or at
+                            the failure
+``object_rotation``         rad, the same for its orientation
+``penetration_start``       m, the deepest hand-object penetration at the start pose
+``q_msv``, ``epsilon``,     quality of the contacts after the closing (Q_MSV, the L1
+``force_closure``           epsilon metric with 8 edges, force closure)
+``pose_m00`` .. ``pose_m33``  X_OH simulated (so the table can be read back as grasps)
+==========================  =============================================================
+
+With ``--refine`` each row also has ``held_<p>_refined`` and ``squeeze_force_refined``.
+
+Agreement with the source labels (:func:`agreement`): the confusion matrix
+``[[TN, FP], [FN, TP]]`` (rows: the source's 0 / 1, columns: ours), accuracy
+``(TP + TN) / n`` and Cohen's kappa ``(p_o - p_e) / (1 - p_e)`` with ``p_o`` the accuracy and
+``p_e = ((TP + FN)(TP + FP) + (TN + FP)(TN + FN)) / n^2`` the agreement expected by chance
+from the two label rates (p_e = 1 only when both label sets are the same constant: kappa is
+then 1).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from drake_grasp.field.tables import POSE_COLUMNS
+
+
+def label_columns(protocol: str) -> tuple[str, ...]:
+    """The first columns of a results table, in order (module docstring)."""
+    return (
+        "grasp_index",
+        "grasp_id",
+        "source_label",
+        f"held_{protocol}",
+        "status",
+        "squeeze_force",
+        "object_displacement",
+        "object_rotation",
+        "penetration_start",
+        "q_msv",
+        "epsilon",
+        "force_closure",
+    )
+
+
+def results_frame(rows: list[dict], protocol: str) -> pd.DataFrame:
+    """Rows -> DataFrame: :func:`label_columns` first (missing ones empty), then the refined
+    columns, the pose, then anything else, sorted by ``grasp_index``."""
+    frame = pd.DataFrame(rows)
+    first = list(label_columns(protocol))
+    for column in first:
+        if column not in frame.columns:
+            frame[column] = None
+    refined = [c for c in (f"held_{protocol}_refined", "squeeze_force_refined") if c in frame]
+    pose = [c for c in POSE_COLUMNS if c in frame.columns]
+    rest = [c for c in frame.columns if c not in first + refined + pose]
+    frame = frame[first + refined + pose + rest]
+    if len(frame):
+        frame = frame.sort_values("grasp_index", kind="stable").reset_index(drop=True)
+    return frame
+
+
+def write_results(frame: pd.DataFrame, out) -> None:
+    """``results.parquet`` and ``results.csv`` (each written then renamed)."""
+    from drake_grasp.pipeline.journal import write_table
+
+    write_table(frame, Path(out))
+
+
+@dataclass(frozen=True)
+class Agreement:
+    """Our labels against the source's (module docstring)."""
+
+    matrix: np.ndarray  # [[TN, FP], [FN, TP]]
+    accuracy: float
+    kappa: float
+
+    @property
+    def count(self) -> int:
+        return int(self.matrix.sum())
+
+
+def _binary(values) -> np.ndarray | None:
+    out = []
+    for v in values:
+        if v is None or (isinstance(v, float) and math.isnan(v)) or pd.isna(v):
+            return None
+        out.append(int(bool(v)))
+    return np.array(out, dtype=int)
+
+
+def agreement(source_labels, our_labels) -> Agreement:
+    """Confusion matrix, accuracy and Cohen's kappa of two 0/1 sequences of equal length."""
+    a = np.asarray(source_labels, dtype=int)
+    b = np.asarray(our_labels, dtype=int)
+    if a.shape != b.shape or a.ndim != 1 or a.size == 0:
+        raise ValueError(
+            f"need two non-empty label sequences of one length, got {a.shape}, {b.shape}"
+        )
+    tn = int(np.sum((a == 0) & (b == 0)))
+    fp = int(np.sum((a == 0) & (b == 1)))
+    fn = int(np.sum((a == 1) & (b == 0)))
+    tp = int(np.sum((a == 1) & (b == 1)))
+    n = a.size
+    p_o = (tp + tn) / n
+    p_e = ((tp + fn) * (tp + fp) + (tn + fp) * (tn + fn)) / n**2
+    kappa = 1.0 if p_e == 1.0 else (p_o - p_e) / (1.0 - p_e)
+    return Agreement(np.array([[tn, fp], [fn, tp]]), p_o, kappa)
+
+
+def frame_agreement(frame: pd.DataFrame, protocol: str) -> Agreement | None:
+    """:func:`agreement` over the rows with both a source label and our verdict (None when
+    there are none)."""
+    column = f"held_{protocol}"
+    if "source_label" not in frame or column not in frame:
+        return None
+    both = frame[frame["source_label"].notna() & frame[column].notna()]
+    if both.empty:
+        return None
+    return agreement(_binary(both["source_label"]), _binary(both[column]))
+
+
+def confusion_figure(result: Agreement, path, protocol: str) -> Path:
+    """A PNG of the confusion matrix (counts in the cells)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(4.2, 3.6))
+    ax.imshow(result.matrix, cmap="Blues")
+    for (i, j), count in np.ndenumerate(result.matrix):
+        colour = "white" if count > result.matrix.max() / 2 else "black"
+        ax.text(j, i, str(count), ha="center", va="center", color=colour, fontsize=14)
+    ax.set_xticks([0, 1], [f"not held ({protocol})", f"held ({protocol})"])
+    ax.set_yticks([0, 1], ["source 0", "source 1"])
+    ax.set_title(f"accuracy {result.accuracy:.2f}, kappa {result.kappa:.2f}")
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+@dataclass(frozen=True)
+class RefineSummary:
+    """What ``--refine`` did (rows with both verdicts only).
+
+    Attributes:
+        failing, holding: proposals that failed / held as given.
+        rescued: failing proposals that held after refinement.
+        kept: holding proposals that still held after refinement.
+        lost: holding proposals that did not.
+        squeeze_saved: mean of (squeeze - refined squeeze) / squeeze over the grasps held
+            after refinement (NaN when none).
+    """
+
+    failing: int
+    holding: int
+    rescued: int
+    kept: int
+    lost: int
+    squeeze_saved: float
+
+
+def refine_summary(rows, protocol: str) -> RefineSummary | None:
+    """:class:`RefineSummary` of label rows with ``held_<p>_refined`` (None without any)."""
+    held, refined = f"held_{protocol}", f"held_{protocol}_refined"
+    pairs = [
+        r
+        for r in rows
+        if isinstance(r.get(held), bool | np.bool_) and isinstance(r.get(refined), bool | np.bool_)
+    ]
+    if not pairs:
+        return None
+    failing = [r for r in pairs if not r[held]]
+    holding = [r for r in pairs if r[held]]
+    savings = [
+        (r["squeeze_force"] - r["squeeze_force_refined"]) / r["squeeze_force"]
+        for r in pairs
+        if r[refined] and r.get("squeeze_force") and r.get("squeeze_force_refined") is not None
+    ]
+    return RefineSummary(
+        failing=len(failing),
+        holding=len(holding),
+        rescued=sum(1 for r in failing if r[refined]),
+        kept=sum(1 for r in holding if r[refined]),
+        lost=sum(1 for r in holding if not r[refined]),
+        squeeze_saved=float(np.mean(savings)) if savings else math.nan,
+    )
+
+
+def summary_markdown(frame: pd.DataFrame, protocol: str, title: str, figure: str | None) -> str:
+    """summary.md: the verdicts, the agreement with the source labels, the refine summary."""
+    column = f"held_{protocol}"
+    n = len(frame)
+    ok = frame[frame["status"] == "ok"] if n else frame
+    lines = [f"# {title}", ""]
+    if len(ok):
+        held = sum(1 for v in ok[column] if isinstance(v, bool | np.bool_) and v)
+        lines.append(
+            f"Protocol `{protocol}`: {n} grasps, {len(ok)} with a verdict, {held} held "
+            f"({held / len(ok):.0%} of those)."
+        )
+    else:
+        lines.append(f"Protocol `{protocol}`: {n} grasps, none with a verdict.")
+    failures = frame[frame["status"] != "ok"]["status"].astype(str) if n else []
+    if len(failures):
+        lines += ["", "| status | grasps |", "| --- | --- |"]
+        for status, count in failures.str.split(":").str[0].value_counts().items():
+            lines.append(f"| {status} | {count} |")
+    result = frame_agreement(frame, protocol)
+    if result is not None:
+        (tn, fp), (fn, tp) = result.matrix.tolist()
+        lines += [
+            "",
+            f"## Against the source labels ({result.count} grasps with both)",
+            "",
+            "| source \\ ours | not held | held |",
+            "| --- | --- | --- |",
+            f"| 0 | {tn} | {fp} |",
+            f"| 1 | {fn} | {tp} |",
+            "",
+            f"Accuracy {result.accuracy:.3f}, Cohen's kappa {result.kappa:.3f}.",
+        ]
+        if figure:
+            lines += ["", f"![confusion matrix]({figure})"]
+    refine = refine_summary(frame.to_dict("records"), protocol)
+    if refine is not None:
+        lines += [
+            "",
+            "## --refine",
+            "",
+            f"Rescued {refine.rescued} of {refine.failing} failing proposals; kept "
+            f"{refine.kept} of {refine.holding} holding ones ({refine.lost} lost); squeeze "
+            f"saved {refine.squeeze_saved:.0%} on average over the grasps held after refinement.",
+        ]
+    return "\n".join(lines) + "\n"
+
+
+__all__ = [
+    "Agreement",
+    "RefineSummary",
+    "agreement",
+    "confusion_figure",
+    "frame_agreement",
+    "label_columns",
+    "refine_summary",
+    "results_frame",
+    "summary_markdown",
+    "write_results",
+]
