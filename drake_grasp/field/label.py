@@ -388,13 +388,14 @@ def label_identity(grasp_set: GraspSet, tasks: list[LabelTask], options: LabelOp
     return json.loads(json.dumps(identity, default=str))
 
 
-def label_grasps(grasp_set: GraspSet, options: LabelOptions) -> list[dict]:
+def label_grasps(grasp_set: GraspSet, options: LabelOptions, *, work=None) -> list[dict]:
     """Label every grasp of ``grasp_set`` (already the sample to label) and return the rows
     in grasp order; with ``options.out`` keep them in its journal and write the outputs
     (module docstring). Raises GraspInputError before anything runs when the input, the
     folder or this build's simulation (:func:`simulation_missing`) is not right, and
     :class:`~drake_grasp.pipeline.executors.BatchInterrupted` after Ctrl-C (the outputs
-    written)."""
+    written). ``work`` replaces the per-grasp function (a module-level
+    ``work(task, options, replay_dir) -> row``; tests of the batch machinery)."""
     from drake_grasp.pipeline.executors import BatchInterrupted
     from drake_grasp.pipeline.journal import (
         ResultsExistError,
@@ -408,12 +409,12 @@ def label_grasps(grasp_set: GraspSet, options: LabelOptions) -> list[dict]:
     if options.resume and options.overwrite:
         raise GraspInputError("resume and overwrite exclude each other: choose one")
     tasks = build_tasks(grasp_set, options)
-    missing = simulation_missing(options.protocol)
+    missing = simulation_missing(options.protocol) if work is None else []
     if missing:
         raise GraspInputError(
             f"this build cannot simulate grasps on a free palm yet (missing: {', '.join(missing)})"
         )
-    run = {"backend": options.backend, "address": options.address, "work": _label_work}
+    run = {"backend": options.backend, "address": options.address, "work": work or _label_work}
     if options.out is None:
         return run_jobs(tasks, options, options.workers, options.progress, **run)
     out = Path(options.out)
