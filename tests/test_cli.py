@@ -20,7 +20,7 @@ def test_help_is_instant_and_lists_the_subcommands():
     )
     elapsed = time.perf_counter() - start
     assert out.returncode == 0
-    assert "{demo,run,trial,train}" in out.stdout
+    assert "{demo,run,trial,train,label}" in out.stdout
     # No numpy/pandas/pydrake at import: well under the ~1 s pydrake import alone.
     code = (
         "import sys, drake_grasp.cli; "
