@@ -419,3 +419,49 @@ def test_sample_is_seeded_without_repetition(tmp_path):
     assert picked == sorted(set(picked)) and len(picked) == 10
     assert [f"g{i}" for i in picked] == a.grasp_ids.tolist()  # poses follow their ids
     assert grasps.sample(50, seed=0) is grasps and grasps.sample(None) is grasps
+
+
+# ----------------------------------------------------------------------------- safe npz
+
+
+@settings(max_examples=25, deadline=None, derandomize=True)
+@given(
+    keys=st.lists(
+        st.one_of(st.integers(-5, 50), st.sampled_from(["a", "seg"])), min_size=1, max_size=4
+    ),
+    dtype=st.sampled_from([np.float32, np.float64, np.int64, np.uint8]),
+    n=st.integers(0, 5),
+)
+def test_restricted_reader_matches_numpy_on_our_own_files(tmp_path_factory, keys, dtype, n):
+    """On a file this test wrote (trusted), the restricted reader returns what
+    np.load(allow_pickle=True) returns: dicts with numpy-scalar or plain keys, lists, arrays."""
+    from drake_grasp.field.safe_npz import read_npz
+
+    path = tmp_path_factory.mktemp("npz") / "f.npz"
+    rng = np.random.default_rng(len(keys) * 7 + n)
+    table = {
+        np.int64(k) if isinstance(k, int) else k: rng.random((n, 3)).astype(dtype) for k in keys
+    }
+    listed = [rng.random(2), np.arange(n)]
+    np.savez(path, table=table, listed=np.array(listed, dtype=object), plain=rng.random((n, 4)))
+    ours = read_npz(path)
+    reference = np.load(path, allow_pickle=True)
+    assert sorted(ours) == sorted(reference.files)
+    np.testing.assert_array_equal(ours["plain"], reference["plain"])
+    a, b = ours["table"].item(), reference["table"].item()
+    assert list(a) == list(b)
+    for key in a:
+        assert a[key].dtype == b[key].dtype
+        np.testing.assert_array_equal(a[key], b[key])
+    for x, y in zip(ours["listed"], reference["listed"]):
+        np.testing.assert_array_equal(x, y)
+
+
+@pytest.mark.parametrize("payload", [eval, getattr, np.load, pd.read_pickle])
+def test_restricted_reader_refuses_other_globals(tmp_path, payload):
+    from drake_grasp.field.safe_npz import read_npz
+
+    path = tmp_path / "f.npz"
+    np.savez(path, x=np.array([payload], dtype=object))
+    with pytest.raises(GraspInputError, match=r"x: refusing to unpickle"):
+        read_npz(path)
