@@ -106,6 +106,9 @@ def test_journal_outputs_resume_and_overwrite(acronym_box, tmp_path, monkeypatch
 # ----------------------------------------------------------------------------- simulation
 
 
+_CRACKER = "package://drake_models/ycb/003_cracker_box.sdf"
+
+
 def _require_free_palm():
     have = {f.name for f in fields(GraspTrial)}
     missing = [name for name in TRIAL_FIELDS if name not in have]
@@ -115,38 +118,34 @@ def _require_free_palm():
 
 def _ycb_grasps(path: Path, count: int, seed: int) -> Path:
     """An ACRONYM-layout file of Panda grasps sampled on the YCB cracker box's body frame:
-    approach straight down onto its top, closing across its thinnest side, the pads 2 cm
-    over the top, offsets along the long side and yaw jitter drawn with ``seed``."""
+    closing across its thinnest side (7.2 cm, inside the 8.2 cm opening), approaching along
+    its middle axis from the + side with the fingertips 2 cm past the edge, offsets along the
+    long axis and a tilt about the closing axis drawn with ``seed``."""
     from drake_grasp.field.grasp_set import PAD_Z_MAX
     from drake_grasp.objects import load_object
 
-    url = "package://drake_models/ycb/003_cracker_box.sdf"
-    box = load_object(url)
+    box = load_object(_CRACKER)
     vertices = np.asarray(box.shape.vertices)
     low, high = vertices.min(axis=0), vertices.max(axis=0)
-    extent = high - low
-    thin, long = int(np.argmin(extent[:2])), int(np.argmax(extent[:2]))
+    thin, mid, long = np.argsort(high - low)
     rng = np.random.default_rng(seed)
     poses = []
     for _ in range(count):
-        closing = np.zeros(3)
-        closing[thin] = 1.0
-        approach = np.array([0.0, 0.0, -1.0])
-        yaw = rng.uniform(-0.2, 0.2)
-        c, s = np.cos(yaw), np.sin(yaw)
-        closing = np.array([c * closing[0] - s * closing[1], s * closing[0] + c * closing[1], 0])
+        closing = np.eye(3)[thin]
+        tilt = rng.uniform(-0.15, 0.15)
+        approach = -np.cos(tilt) * np.eye(3)[mid] + np.sin(tilt) * np.eye(3)[long]
         X = np.eye(4)
         X[:3, 0], X[:3, 2] = closing, approach
         X[:3, 1] = np.cross(approach, closing)
-        centre = (low + high) / 2
-        centre[long] += rng.uniform(-0.3, 0.3) * extent[long] / 2
-        tips = np.array([centre[0], centre[1], high[2] - 0.02])
+        tips = (low + high) / 2
+        tips[mid] = high[mid] - 0.02
+        tips[long] += rng.uniform(-0.3, 0.3) * (high[long] - low[long]) / 2
         X[:3, 3] = tips - PAD_Z_MAX * approach
         poses.append(X)
     with h5py.File(path, "w") as h5:
         h5["grasps/transforms"] = np.array(poses)
         h5["grasps/qualities/flex/object_in_gripper"] = np.ones(count, dtype=int)
-        h5["object/file"] = np.bytes_(url)
+        h5["object/file"] = np.bytes_(_CRACKER)
         h5["object/scale"] = 1.0
     return path
 
@@ -159,7 +158,7 @@ def test_label_round_trip_on_a_ycb_object(tmp_path):
     source = _ycb_grasps(tmp_path / "cracker.h5", 3, seed=0)
     before = source.read_bytes()
     out = tmp_path / "labels"
-    url = "package://drake_models/ycb/003_cracker_box.sdf"
+    url = _CRACKER
     assert main(["label", str(source), "--object", url, "--workers", "1", "--out", str(out)]) == 0
     assert source.read_bytes() == before
     table = pd.read_parquet(out / "results.parquet")
@@ -176,7 +175,7 @@ def test_ctrl_c_and_resume_of_a_label_run(tmp_path):
     _require_free_palm()
     source = _ycb_grasps(tmp_path / "cracker.h5", 6, seed=1)
     out, log = tmp_path / "out", tmp_path / "log.txt"
-    url = "package://drake_models/ycb/003_cracker_box.sdf"
+    url = _CRACKER
     args = ["label", str(source), "--object", url, "--workers", "2", "--out", str(out)]
     with open(log, "w") as handle:
         run = subprocess.Popen(
@@ -204,3 +203,19 @@ def test_ctrl_c_and_resume_of_a_label_run(tmp_path):
     table = pd.read_parquet(out / "results.parquet")
     assert sorted(table["grasp_index"]) == list(range(6))
     assert not table["status"].str.startswith("interrupted").any()
+
+
+def test_the_sampled_ycb_grasps_open_around_the_box(tmp_path):
+    """The round trip's grasps are sound before any physics: proper poses whose open
+    fingers (x = +-0.041 m) straddle the box's thin side and whose pads reach into it."""
+    from drake_grasp.field.grasp_set import FINGER_X, PAD_Z_MAX, PAD_Z_MIN, invert
+    from drake_grasp.objects import load_object
+
+    path = _ycb_grasps(tmp_path / "cracker.h5", 8, seed=0)
+    grasps = read_grasps(path, require_mesh=False)
+    vertices = np.asarray(load_object(_CRACKER).shape.vertices)
+    for X in grasps.poses:
+        in_hand = (invert(X) @ np.c_[vertices, np.ones(len(vertices))].T).T[:, :3]
+        between = (in_hand[:, 2] > PAD_Z_MIN) & (in_hand[:, 2] < PAD_Z_MAX)
+        assert between.any()  # the pads reach the box
+        assert np.abs(in_hand[between, 0]).max() < FINGER_X  # and the open fingers clear it
