@@ -465,3 +465,36 @@ def test_restricted_reader_refuses_other_globals(tmp_path, payload):
     np.savez(path, x=np.array([payload], dtype=object))
     with pytest.raises(GraspInputError, match=r"x: refusing to unpickle"):
         read_npz(path)
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "needle"),
+    [
+        ("object/scale", 0.0, "object/scale must be a number > 0"),
+        ("object/mass", -1.0, "object/mass must be a number > 0"),
+        ("object/friction", np.nan, "object/friction must be a number > 0"),
+    ],
+)
+def test_acronym_object_numbers_are_checked(tmp_path, mesh_root, field, value, needle):
+    _write_acronym(tmp_path / "g.h5", _some_poses(2), **{field: value})
+    with pytest.raises(GraspInputError, match=re.escape(needle)):
+        read_grasps(tmp_path / "g.h5", mesh_root=mesh_root)
+
+
+def test_acronym_without_grasps(tmp_path, mesh_root):
+    _write_acronym(tmp_path / "g.h5", np.zeros((0, 4, 4)))
+    with pytest.raises(GraspInputError, match="grasps/transforms: no grasps"):
+        read_grasps(tmp_path / "g.h5", mesh_root=mesh_root)
+
+
+def test_results_table_with_two_label_columns_needs_a_choice(tmp_path):
+    from drake_grasp.field.tables import POSE_COLUMNS
+
+    frame = pd.DataFrame(_some_poses(2).reshape(2, 16), columns=list(POSE_COLUMNS))
+    frame.insert(0, "grasp_id", [0, 1])
+    frame["held_lift"], frame["held_shake"] = [True, True], [True, False]
+    frame.to_csv(tmp_path / "results.csv", index=False)
+    with pytest.raises(GraspInputError, match="several label columns"):
+        read_grasps(tmp_path / "results.csv")
+    got = read_grasps(tmp_path / "results.csv", label_column="held_shake")
+    assert got.source_labels.tolist() == [1, 0]
