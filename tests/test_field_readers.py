@@ -140,7 +140,7 @@ def test_rotation_within_tolerance_is_reorthonormalised_and_counted():
     poses[1, :3, :3] *= 1.0 + 2e-7  # |R^T R - I| = 4e-7 <= 1e-6
     poses[2, 0, 1] += 3e-7
     fixed, count = check_transforms(poses, "f", "k")
-    assert count >= 2
+    assert count == 2  # the other two are off by float64 round-off only
     for R in fixed[:, :3, :3]:
         np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-14)
         assert np.linalg.det(R) == pytest.approx(1.0, abs=1e-14)

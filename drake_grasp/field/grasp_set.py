@@ -15,8 +15,9 @@ Every reader of :mod:`drake_grasp.field` returns a :class:`GraspSet`: hand poses
 The checks (:func:`check_transforms`) refuse a wrong shape, a non-finite entry, a last row that
 is not [0, 0, 0, 1] and a rotation that is not orthonormal beyond :data:`ORTHONORMAL_TOLERANCE`
 (or is a reflection), with a :class:`~drake_grasp.errors.GraspInputError` naming the file, the
-key and the index; a rotation off by at most the tolerance is re-orthonormalised (the nearest
-rotation, U V^T of its SVD) and counted in :attr:`GraspSet.reorthonormalised`.
+key and the index; a rotation off by more than float64 round-off (:data:`ROUND_OFF`) and at most
+the tolerance is re-orthonormalised (the nearest rotation, U V^T of its SVD) and counted in
+:attr:`GraspSet.reorthonormalised`.
 """
 
 from __future__ import annotations
@@ -38,6 +39,8 @@ PAD_Z_MIN = 0.066
 PAD_Z_MAX = 0.11217
 #: Largest |R^T R - I| entry re-orthonormalised; beyond it a rotation is refused.
 ORTHONORMAL_TOLERANCE = 1e-6
+#: Largest |R^T R - I| entry taken as float64 round-off (left as it is, not counted).
+ROUND_OFF = 1e-12
 #: |last row - [0, 0, 0, 1]| accepted.
 LAST_ROW_TOLERANCE = 1e-6
 
@@ -179,7 +182,7 @@ def check_transforms(values, path, key: str, index_names=None) -> tuple[np.ndarr
             f"{_where(path, key, name(i))}: rotation {what}: max |R^T R - I| = "
             f"{deviation[i]:.3g} > {ORTHONORMAL_TOLERANCE:g}"
         )
-    fix = np.flatnonzero(deviation > 0.0)
+    fix = np.flatnonzero(deviation > ROUND_OFF)
     if fix.size:
         U, _, Vt = np.linalg.svd(R[fix])
         X[fix, :3, :3] = U @ Vt
