@@ -254,6 +254,17 @@ def test_contact_graspnet_refuses_foreign_pickles_without_running_them(tmp_path)
     assert not marker.exists()
 
 
+def test_contact_graspnet_segment_without_grasps_contributes_none(tmp_path):
+    grasps, scores, contacts = _cgn_predictions(keys=(2, 3))
+    grasps[3], scores[3], contacts[3] = np.zeros((0, 4, 4)), np.zeros(0), np.zeros((0, 3))
+    np.savez(tmp_path / "p.npz", pred_grasps_cam=grasps, scores=scores, contact_pts=contacts)
+    got = read_grasps(tmp_path / "p.npz", object_pose="0,0,0,0,0,0")
+    assert got.grasp_ids.tolist() == ["2:0", "2:1"] and len(got.scores) == 2
+    np.savez(tmp_path / "q.npz", pred_grasps_cam={3: np.zeros((0, 4, 4))})
+    with pytest.raises(GraspInputError, match="holds no grasps"):
+        read_grasps(tmp_path / "q.npz", object_pose="0,0,0,0,0,0")
+
+
 def test_contact_graspnet_needs_a_pose_and_its_key(tmp_path):
     grasps, scores, _ = _cgn_predictions()
     np.savez(tmp_path / "p.npz", pred_grasps_cam=grasps, scores=scores)

@@ -97,6 +97,10 @@ def read_contact_graspnet(path, camera_pose=None, object_pose=None, segment=None
                 f"{str(path)!r}: no segment {segment!r} in pred_grasps_cam (segments: {keys})"
             )
         keys = [wanted]
+    # A segment can come back without grasps (inference's filter_grasps): it contributes none.
+    keys = [k for k in keys if np.asarray(grasps[k]).size > 0]
+    if not keys:
+        raise GraspInputError(f"{str(path)!r}: pred_grasps_cam holds no grasps")
     poses, ids, segs, all_scores, points, fixed = [], [], [], [], [], 0
     for k in keys:
         key = f"pred_grasps_cam[{k!r}]"
