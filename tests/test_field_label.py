@@ -226,13 +226,19 @@ def test_row_from_result_names_missing_result_fields():
 
 def test_refine_squeeze_against_the_weight():
     from drake_grasp.field.label import REFINE_MARGIN, refine_squeeze
+    from drake_grasp.mechanics.contact import ContactModel
     from drake_grasp.objects import load_object
 
     cube = load_object("cube")
     # Contacts across x at the cube's mid-height: the bound m g / (2 mu) = 29.73 N per finger
     # for point contacts; the soft-finger torsion does not help against the weight here.
-    squeeze = refine_squeeze(_result(), load_protocol("lift"), cube, limit=1000.0)
-    assert squeeze == pytest.approx(cube.two_finger_bound() * (1 + REFINE_MARGIN), rel=1e-4)
+    for model in (ContactModel.POINT_WITH_FRICTION, ContactModel.SOFT_FINGER):
+        squeeze = refine_squeeze(_result(), load_protocol("lift"), cube, 1000.0, model)
+        assert squeeze == pytest.approx(cube.two_finger_bound() * (1 + REFINE_MARGIN), rel=1e-4)
+    # disturb6: along the grasp axis one finger's normal force carries 10 m g = 196.2 N; across
+    # it friction must: 2 mu f_n = 10 m g, f_n = 10 x 29.73 N, the largest over the six.
+    squeeze = refine_squeeze(_result(), load_protocol("disturb6"), cube, 1000.0)
+    assert squeeze == pytest.approx(10 * cube.two_finger_bound() * (1 + REFINE_MARGIN), rel=1e-4)
     assert refine_squeeze(_result(), load_protocol("lift"), cube, limit=20.0) == 20.0
 
 

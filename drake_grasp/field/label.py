@@ -163,24 +163,32 @@ def _simulate(trial, spec: ProtocolSpec):
 # ----------------------------------------------------------------------------- one grasp
 
 
-def contact_quality(result, grasp_object) -> dict:
-    """``q_msv``, ``epsilon`` and ``force_closure`` of the closing's contacts (each None when
-    a finger is not in contact)."""
+def _measured_grasp(result, grasp_object, model):
+    """The closing's contacts as a Grasp (RuntimeError when a finger is not in contact)."""
     from drake_grasp.initial.standin import initial_grasp_from_trial
-    from drake_grasp.mechanics import quality
     from drake_grasp.mechanics.grasp import Grasp
 
-    try:
-        measured = initial_grasp_from_trial(result, None)
-    except RuntimeError:
-        return {"q_msv": None, "epsilon": None, "force_closure": None}
-    grasp = Grasp.from_arrays(
+    measured = initial_grasp_from_trial(result, None)
+    return Grasp.from_arrays(
         measured.positions,
         measured.normals,
         grasp_object.friction,
         grasp_object.torsional_friction,
+        model=model,
         center_of_mass=grasp_object.center_of_mass,
     )
+
+
+def contact_quality(result, grasp_object, model=None) -> dict:
+    """``q_msv``, ``epsilon`` and ``force_closure`` of the closing's contacts under the hand's
+    contact ``model`` (default: soft finger), each None when a finger is not in contact."""
+    from drake_grasp.mechanics import quality
+    from drake_grasp.mechanics.contact import ContactModel
+
+    try:
+        grasp = _measured_grasp(result, grasp_object, model or ContactModel.SOFT_FINGER)
+    except RuntimeError:
+        return {"q_msv": None, "epsilon": None, "force_closure": None}
     return {
         "q_msv": float(quality.minimum_singular_value(grasp)),
         "epsilon": float(quality.epsilon_metric(grasp)),
@@ -188,8 +196,11 @@ def contact_quality(result, grasp_object) -> dict:
     }
 
 
-def row_from_result(task: LabelTask, spec: ProtocolSpec, result, grasp_object, squeeze) -> dict:
-    """A results row from a trial's result (module docstring for the fields read)."""
+def row_from_result(
+    task: LabelTask, spec: ProtocolSpec, result, grasp_object, squeeze, model=None
+) -> dict:
+    """A results row from a trial's result (module docstring for the fields read);
+    ``model`` is the hand's contact model for the quality metrics."""
     missing = [name for name in RESULT_FIELDS if not hasattr(result, name)]
     if missing:
         raise AttributeError(f"TrialResult lacks {missing} (drake_grasp.field.label)")
@@ -209,7 +220,7 @@ def row_from_result(task: LabelTask, spec: ProtocolSpec, result, grasp_object, s
         "object_displacement": displacement,
         "object_rotation": rotation,
         "penetration_start": float(result.initial_penetration),
-        **contact_quality(result, grasp_object),
+        **contact_quality(result, grasp_object, model),
     }
     if task.note:
         row["note"] = task.note
@@ -228,25 +239,17 @@ def protocol_wrenches(spec: ProtocolSpec, grasp_object) -> list[np.ndarray]:
     return [grasp_object.weight_wrench()]
 
 
-def refine_squeeze(result, spec: ProtocolSpec, grasp_object, limit: float) -> float:
+def refine_squeeze(result, spec: ProtocolSpec, grasp_object, limit: float, model=None) -> float:
     """The squeeze per finger the closing's contacts need against ``spec``'s loads: the
     largest optimised normal force over the loads, times 1 + :data:`REFINE_MARGIN`, at most
     ``limit``. InfeasibleGraspError when no admissible forces exist."""
     from drake_grasp.force.optimizer import optimize_grasp_forces
-    from drake_grasp.initial.standin import initial_grasp_from_trial
-    from drake_grasp.mechanics.grasp import Grasp
+    from drake_grasp.mechanics.contact import ContactModel
 
     try:
-        measured = initial_grasp_from_trial(result, None)
+        grasp = _measured_grasp(result, grasp_object, model or ContactModel.SOFT_FINGER)
     except RuntimeError as exc:
         raise InfeasibleGraspError(str(exc)) from exc
-    grasp = Grasp.from_arrays(
-        measured.positions,
-        measured.normals,
-        grasp_object.friction,
-        grasp_object.torsional_friction,
-        center_of_mass=grasp_object.center_of_mass,
-    )
     need = max(
         float(np.max(optimize_grasp_forces(grasp, w, objective="normal_sum").normal_forces))
         for w in protocol_wrenches(spec, grasp_object)
@@ -259,23 +262,24 @@ def label_one(task: LabelTask) -> dict:
     from drake_grasp.hands import load_hand
 
     spec = load_protocol(task.protocol)
+    hand = load_hand(task.hand)
     trial = _trial_for(task, spec, task.squeeze)
     grasp_object = trial.grasp_object()
     result = _simulate(trial, spec)
-    row = row_from_result(task, spec, result, grasp_object, task.squeeze)
+    model = hand.contact_model
+    row = row_from_result(task, spec, result, grasp_object, task.squeeze, model)
     row.update({c: float(v) for c, v in zip(POSE_COLUMNS, np.asarray(task.X_OH).reshape(-1))})
     if task.refine and result.status == "ok":
         try:
-            squeeze = refine_squeeze(result, spec, grasp_object, load_hand(task.hand).max_force)
+            squeeze = refine_squeeze(result, spec, grasp_object, hand.max_force, model)
         except InfeasibleGraspError as exc:
             row["status_refined"] = f"refine failed: {str(exc).splitlines()[0][:120]}"
         else:
-            again = row_from_result(
-                task, spec, _simulate(_trial_for(task, spec, squeeze), spec), grasp_object, squeeze
-            )
-            row[f"{spec.column}_refined"] = again[spec.column]
+            again = _simulate(_trial_for(task, spec, squeeze), spec)
+            refined = row_from_result(task, spec, again, grasp_object, squeeze, model)
+            row[f"{spec.column}_refined"] = refined[spec.column]
             row["squeeze_force_refined"] = squeeze
-            row["status_refined"] = again["status"]
+            row["status_refined"] = refined["status"]
     return row
 
 
