@@ -228,10 +228,16 @@ def _add_label_parser(sub) -> None:
     )
     label.add_argument("--mesh-root", default=None, help="ACRONYM's dataset root for object/file")
     label.add_argument(
-        "--camera-pose", default=None, help="X_WC as x,y,z,roll,pitch,yaw (m, rad) or a .npy 4x4"
+        "--camera-pose",
+        default=None,
+        help="X_WC as x,y,z,roll,pitch,yaw (m, rad) or a .npy 4x4 (starting with a minus: "
+        "--camera-pose=-0.1,...)",
     )
     label.add_argument(
-        "--object-pose", default=None, help="X_WO as x,y,z,roll,pitch,yaw (m, rad) or a .npy 4x4"
+        "--object-pose",
+        default=None,
+        help="X_WO as x,y,z,roll,pitch,yaw (m, rad) or a .npy 4x4 (starting with a minus: "
+        "--object-pose=-0.1,...)",
     )
     label.add_argument("--segment", default=None, help="Contact-GraspNet: one segment id only")
     label.add_argument("--object-id", type=int, default=None, help="graspnetAPI: one object id")

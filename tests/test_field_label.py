@@ -290,7 +290,7 @@ def test_cli_check_reads_each_format(box_h5, tmp_path, capsys):
     cases = [
         [str(box_h5.path), "--mesh-root", str(box_h5.root)],
         [str(npz), *obj, "--camera-pose", "0,0,0,0,0,0"],
-        [str(npy), *obj, "--camera-pose", "0,0,0,0,0,0"],
+        [str(npy), *obj, "--camera-pose=-0.1,0,0,0,0,0"],
         [str(csv), *obj],
     ]
     for case in cases:
