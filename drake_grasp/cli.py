@@ -350,16 +350,7 @@ def _label(args) -> int:
 
 def _check_writable_label(args, build_tasks, grasps, options) -> None:
     """Everything is validated before --out is created: the tasks first, then the folder."""
-    from drake_grasp.field.label import simulation_missing
-
     build_tasks(grasps, options)
-    missing = simulation_missing(options.protocol)
-    if missing:
-        from drake_grasp.errors import GraspInputError
-
-        raise GraspInputError(
-            f"this build cannot simulate grasps on a free palm yet (missing: {', '.join(missing)})"
-        )
     _check_writable(args.out)
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from dataclasses import fields
 from types import SimpleNamespace
 
 import h5py
@@ -15,16 +14,14 @@ from drake_grasp.cli import main
 from drake_grasp.errors import GraspInputError
 from drake_grasp.field import read_grasps
 from drake_grasp.field.label import (
-    TRIAL_FIELDS,
     LabelOptions,
     build_tasks,
-    label_grasps,
     object_frame_offset,
     row_from_result,
-    simulation_missing,
 )
 from drake_grasp.field.protocols import PROTOCOLS, ShakeMotion, load_protocol
 from drake_grasp.hands import load_hand
+from drake_grasp.sim.protocols import ProtocolOutcome
 from drake_grasp.sim.trial import GraspTrial
 
 # ----------------------------------------------------------------------------- protocols
@@ -33,27 +30,28 @@ from drake_grasp.sim.trial import GraspTrial
 def test_disturb6_is_dexgraspbench():
     spec = load_protocol("disturb6")
     assert not spec.gravity and spec.lift_height == 0.0
-    assert spec.force_factor == 10.0 and spec.force_duration == 2.0
+    assert spec.acceleration == 10.0 and spec.force_duration == 2.0
     directions = np.array(spec.force_directions)
     assert sorted(map(tuple, directions.tolist())) == sorted(
         map(tuple, np.vstack([np.eye(3), -np.eye(3)]).tolist())
     )
+    # fc_mocap.py: xfrc_applied = 10 * direction * obj_mass [N], i.e. m x 10 m/s^2.
     forces = spec.disturbance_forces(0.2)
-    np.testing.assert_allclose(np.linalg.norm(forces, axis=1), 10 * 0.2 * 9.81)
-    np.testing.assert_allclose(forces / 19.62, directions)
+    np.testing.assert_allclose(np.linalg.norm(forces, axis=1), 10 * 0.2)
+    np.testing.assert_allclose(forces / 2.0, directions)
     assert spec.max_displacement == 0.05 and math.degrees(spec.max_rotation) == pytest.approx(15)
     assert spec.duration == 12.0
     assert spec.failed(0.051, 0.0) and spec.failed(0.0, math.radians(15.1))
     assert not spec.failed(0.049, math.radians(14.9))
 
 
-def test_lift_is_todays_trial():
+def test_lift_is_todays_trial_at_the_batch_settings():
+    from drake_grasp.field.protocols import LABEL_TRIAL
+
     spec, trial = load_protocol("lift"), GraspTrial()
-    assert (spec.lift_height, spec.lift_duration, spec.hold_duration) == (
-        trial.lift_height,
-        trial.lift_duration,
-        trial.hold_duration,
-    )
+    assert spec.lift_height == trial.lift_height
+    assert (spec.lift_duration, spec.hold_duration) == (1.0, 1.0)
+    assert (LABEL_TRIAL["lift_duration"], LABEL_TRIAL["hold_duration"]) == (1.0, 1.0)
     assert spec.gravity and not spec.failed(1.0, 1.0)  # judged by held alone
 
 
@@ -67,7 +65,7 @@ def test_shake_motion_is_smooth_and_as_documented():
         ("rotation", 1),
         ("rotation", 2),
     ]
-    assert spec.duration == pytest.approx(4.0 + 5.0)  # lift 2 + hold 2, shake 3 x 2/3 + 3 x 1
+    assert spec.duration == pytest.approx(2.0 + 5.0)  # lift 1 + hold 1, shake 3 x 2/3 + 3 x 1
     leg = spec.shake[0]
     dt = 1e-5
     t = np.arange(0.0, leg.duration + dt / 2, dt)
@@ -179,9 +177,8 @@ def _result(held=True, status="ok", displacement=0.001, rotation=0.01, contacts=
         contacts=contacts,
         normal_forces=np.array([10.0, 10.0]),
         hold_contacts=[],
-        object_displacement=displacement,
-        object_rotation=rotation,
-        initial_penetration=0.0005,
+        outcome=ProtocolOutcome(displacement=displacement, rotation=rotation),
+        penetration_initial=0.0005,
     )
 
 
@@ -219,8 +216,8 @@ def test_row_from_result_names_missing_result_fields():
     from drake_grasp.objects import load_object
 
     result = _result()
-    del result.object_rotation
-    with pytest.raises(AttributeError, match="object_rotation"):
+    del result.outcome
+    with pytest.raises(AttributeError, match="outcome"):
         row_from_result(_task(), load_protocol("lift"), result, load_object("cube"), 50.0)
 
 
@@ -235,33 +232,16 @@ def test_refine_squeeze_against_the_weight():
     for model in (ContactModel.POINT_WITH_FRICTION, ContactModel.SOFT_FINGER):
         squeeze = refine_squeeze(_result(), load_protocol("lift"), cube, 1000.0, model)
         assert squeeze == pytest.approx(cube.two_finger_bound() * (1 + REFINE_MARGIN), rel=1e-4)
-    # disturb6: along the grasp axis one finger's normal force carries 10 m g = 196.2 N; across
-    # it friction must: 2 mu f_n = 10 m g, f_n = 10 x 29.73 N, the largest over the six.
+    # disturb6: a push of 10 m/s^2 x 2 kg = 20 N; along the grasp axis one finger's normal
+    # force carries it; across it friction must: 2 mu f_n = 20 N, f_n = 30.30 N, which is
+    # (10 / 9.81) x 29.73 N, the largest over the six.
     squeeze = refine_squeeze(_result(), load_protocol("disturb6"), cube, 1000.0)
-    assert squeeze == pytest.approx(10 * cube.two_finger_bound() * (1 + REFINE_MARGIN), rel=1e-4)
+    expected = 10.0 / 9.81 * cube.two_finger_bound() * (1 + REFINE_MARGIN)
+    assert squeeze == pytest.approx(expected, rel=1e-4)
     assert refine_squeeze(_result(), load_protocol("lift"), cube, limit=20.0) == 20.0
 
 
 # ----------------------------------------------------------------------------- the interface
-
-
-def _free_palm_missing() -> list[str]:
-    have = {f.name for f in fields(GraspTrial)}
-    return [f"GraspTrial.{name}" for name in TRIAL_FIELDS if name not in have]
-
-
-def test_simulation_missing_reads_the_trial_fields():
-    assert simulation_missing("lift") == _free_palm_missing()
-
-
-def test_label_grasps_refuses_without_the_free_palm(box_h5, tmp_path):
-    if not _free_palm_missing():
-        pytest.skip("this build has the free palm: label_grasps runs")
-    grasps = read_grasps(box_h5.path, mesh_root=box_h5.root)
-    out = tmp_path / "out"
-    with pytest.raises(GraspInputError, match="cannot simulate grasps on a free palm yet"):
-        label_grasps(grasps, LabelOptions(hand="parallel_jaw", out=str(out)))
-    assert not out.exists()
 
 
 # ----------------------------------------------------------------------------- the CLI
@@ -326,13 +306,3 @@ def test_cli_bad_input_exits_2_with_one_line_and_writes_nothing(box_h5, tmp_path
         assert err.count("\n") == 1 and err.startswith("drake-grasp label: error:"), err
         assert needle in err, err
         assert not out.exists()
-
-
-def test_cli_without_the_free_palm_says_so(box_h5, tmp_path, capsys):
-    if not _free_palm_missing():
-        pytest.skip("this build has the free palm")
-    out = tmp_path / "labels"
-    args = [str(box_h5.path), "--mesh-root", str(box_h5.root), "--hand", "parallel_jaw"]
-    assert main(["label", *args, "--out", str(out)]) == 2
-    assert "cannot simulate grasps on a free palm yet" in capsys.readouterr().err
-    assert not out.exists()

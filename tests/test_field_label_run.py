@@ -10,7 +10,6 @@ import signal
 import subprocess
 import sys
 import time
-from dataclasses import fields
 from pathlib import Path
 
 import h5py
@@ -21,9 +20,8 @@ import pytest
 from drake_grasp.errors import GraspInputError
 from drake_grasp.field import read_grasps
 from drake_grasp.field.acronym import DRAKE_LABELS
-from drake_grasp.field.label import TRIAL_FIELDS, LabelOptions, label_grasps
+from drake_grasp.field.label import LabelOptions, label_grasps
 from drake_grasp.pipeline.journal import ResultsExistError, ResumeMismatchError
-from drake_grasp.sim.trial import GraspTrial
 
 
 def counting_work(task, _options, _replay_dir) -> dict:
@@ -109,13 +107,6 @@ def test_journal_outputs_resume_and_overwrite(acronym_box, tmp_path, monkeypatch
 _CRACKER = "package://drake_models/ycb/003_cracker_box.sdf"
 
 
-def _require_free_palm():
-    have = {f.name for f in fields(GraspTrial)}
-    missing = [name for name in TRIAL_FIELDS if name not in have]
-    if missing:
-        pytest.skip(f"GraspTrial has no {missing} yet (issue 17: the free 6-DoF palm)")
-
-
 def _ycb_grasps(path: Path, count: int, seed: int) -> Path:
     """An ACRONYM-layout file of Panda grasps sampled on the YCB cracker box's body frame:
     closing across its thinnest side (7.2 cm, inside the 8.2 cm opening), approaching along
@@ -152,7 +143,6 @@ def _ycb_grasps(path: Path, count: int, seed: int) -> Path:
 
 @pytest.mark.slow
 def test_label_round_trip_on_a_ycb_object(tmp_path):
-    _require_free_palm()
     from drake_grasp.cli import main
 
     source = _ycb_grasps(tmp_path / "cracker.h5", 3, seed=0)
@@ -172,7 +162,6 @@ def test_label_round_trip_on_a_ycb_object(tmp_path):
 
 @pytest.mark.slow
 def test_ctrl_c_and_resume_of_a_label_run(tmp_path):
-    _require_free_palm()
     source = _ycb_grasps(tmp_path / "cracker.h5", 6, seed=1)
     out, log = tmp_path / "out", tmp_path / "log.txt"
     url = _CRACKER

@@ -12,19 +12,14 @@ The per-grasp work is :func:`label_one`. Its simulation is the interface of issu
 6-DoF palm):
 
 * ``GraspTrial(object=..., scale=..., mass=..., friction=..., hand=..., scene="free",
-  hand_pose=X_OH (4 x 4 list), pose_convention="acronym", squeeze_force=F, lift_height=...,
-  lift_duration=..., hold_duration=..., reuse_scene=True)``;
-* ``lift``: :func:`drake_grasp.sim.trial.run_grasp_trial`; ``shake`` / ``disturb6``:
-  ``drake_grasp.sim.protocols.run_protocol(trial, spec)`` with the
-  :class:`~drake_grasp.field.protocols.ProtocolSpec`;
+  hand_pose=X_OH (4 x 4 list), pose_convention="acronym", squeeze_force=F, protocol=...,
+  reuse_scene=True, **LABEL_TRIAL)`` run by :func:`drake_grasp.sim.trial.run_grasp_trial`;
 * the result: ``TrialResult`` with ``held``, ``status``, ``contacts`` (the closing's
-  FingerContacts, in O), ``commanded_forces`` and three fields the rows need:
-  ``object_displacement`` [m] and ``object_rotation`` [rad] (the object's motion relative to
-  the hand from the end of the squeeze to the end of the protocol or the failure) and
-  ``initial_penetration`` [m] (the deepest hand-object penetration at the start pose).
+  FingerContacts, in O), ``outcome`` (the object's displacement [m] and rotation [rad]
+  relative to the hand from the release to the end of the protocol or the failure) and
+  ``penetration_initial`` [m] (the deepest hand-object penetration at the grasp pose; a grasp
+  deeper than 5 mm is not simulated, its status says so).
 
-:func:`simulation_missing` says what of that interface this build lacks; :func:`label_grasps`
-refuses to start (GraspInputError) rather than write rows without a simulation behind them.
 
 Frames: a GraspSet's poses are in the frame of the object's model file (ACRONYM: the scaled
 mesh). A bare mesh's object frame O is the mesh frame shifted to its centre of mass
@@ -33,7 +28,7 @@ X_OH = X_OM X_MH; for an SDF/URDF model O is the body frame and X_OM = I.
 
 ``--refine`` (:func:`refine_squeeze`): the squeeze the measured contacts need, by force
 optimisation (:func:`drake_grasp.force.optimizer.optimize_grasp_forces`, exact cones) against
-the protocol's load on the object (its weight for ``lift`` and ``shake``, each k m g force for
+the protocol's load on the object (its weight for ``lift`` and ``shake``, each push for
 ``disturb6``), with the trial's safety margin, then the same protocol again with that squeeze.
 """
 
@@ -41,20 +36,18 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from drake_grasp.errors import GraspInputError, InfeasibleGraspError
 from drake_grasp.field.grasp_set import GraspSet
-from drake_grasp.field.protocols import ProtocolSpec, load_protocol
+from drake_grasp.field.protocols import LABEL_TRIAL, ProtocolSpec, load_protocol
 from drake_grasp.field.tables import POSE_COLUMNS
 
-#: The GraspTrial fields label_one sets beyond today's trial.
-TRIAL_FIELDS = ("scene", "hand_pose", "pose_convention")
-#: The TrialResult fields a row needs beyond today's (label_one reads them strictly).
-RESULT_FIELDS = ("object_displacement", "object_rotation", "initial_penetration")
+#: The TrialResult fields a row needs (label_one reads them strictly).
+RESULT_FIELDS = ("outcome", "penetration_initial")
 #: Relative margin on the refined squeeze (the pipeline's default safety margin).
 REFINE_MARGIN = 0.08
 
@@ -114,22 +107,6 @@ class LabelTask:
 # ----------------------------------------------------------------------------- interface
 
 
-def simulation_missing(protocol: str = "lift") -> list[str]:
-    """What this build lacks to simulate ``protocol`` on a free palm (empty: nothing)."""
-    from drake_grasp.sim.trial import GraspTrial
-
-    have = {f.name for f in fields(GraspTrial)}
-    missing = [f"GraspTrial.{name}" for name in TRIAL_FIELDS if name not in have]
-    if protocol != "lift":
-        try:
-            from drake_grasp.sim import protocols as sim_protocols
-        except ImportError:
-            sim_protocols = None
-        if not hasattr(sim_protocols, "run_protocol"):
-            missing.append("drake_grasp.sim.protocols.run_protocol")
-    return missing
-
-
 def _trial_for(task: LabelTask, spec: ProtocolSpec, squeeze: float):
     from drake_grasp.sim.trial import GraspTrial
 
@@ -143,21 +120,17 @@ def _trial_for(task: LabelTask, spec: ProtocolSpec, squeeze: float):
         hand_pose=task.X_OH,
         pose_convention="acronym",
         squeeze_force=float(squeeze),
-        lift_height=spec.lift_height,
-        lift_duration=spec.lift_duration if spec.lift_duration > 0.0 else 0.01,
-        hold_duration=spec.hold_duration,
+        protocol=spec.name,
         reuse_scene=True,
+        **LABEL_TRIAL,
     )
 
 
 def _simulate(trial, spec: ProtocolSpec):
-    if spec.name == "lift":
-        from drake_grasp.sim.trial import run_grasp_trial
+    from drake_grasp.sim.trial import run_grasp_trial
 
-        return run_grasp_trial(trial)
-    from drake_grasp.sim.protocols import run_protocol
-
-    return run_protocol(trial, spec)
+    del spec  # the trial names its protocol
+    return run_grasp_trial(trial)
 
 
 # ----------------------------------------------------------------------------- one grasp
@@ -206,8 +179,8 @@ def row_from_result(
         raise AttributeError(f"TrialResult lacks {missing} (drake_grasp.field.label)")
     ok = result.status == "ok"
     held = bool(result.held) if ok else None
-    displacement = float(result.object_displacement)
-    rotation = float(result.object_rotation)
+    displacement = float(result.outcome.displacement)
+    rotation = float(result.outcome.rotation)
     if ok and spec.failed(displacement, rotation):
         held = False
     row = {
@@ -219,7 +192,7 @@ def row_from_result(
         "squeeze_force": float(squeeze),
         "object_displacement": displacement,
         "object_rotation": rotation,
-        "penetration_start": float(result.initial_penetration),
+        "penetration_start": float(result.penetration_initial),
         **contact_quality(result, grasp_object, model),
     }
     if task.note:
@@ -229,7 +202,7 @@ def row_from_result(
 
 def protocol_wrenches(spec: ProtocolSpec, grasp_object) -> list[np.ndarray]:
     """The loads on the object, [force; torque] in O at rest, that ``spec`` asks a grasp to
-    resist: k m g along each direction (``disturb6``), else the weight."""
+    resist: each push (``disturb6``), else the weight."""
     if spec.force_directions:
         R = grasp_object.rest_rotation
         return [
@@ -396,7 +369,7 @@ def label_grasps(grasp_set: GraspSet, options: LabelOptions, *, work=None) -> li
     """Label every grasp of ``grasp_set`` (already the sample to label) and return the rows
     in grasp order; with ``options.out`` keep them in its journal and write the outputs
     (module docstring). Raises GraspInputError before anything runs when the input, the
-    folder or this build's simulation (:func:`simulation_missing`) is not right, and
+    folder is not right, and
     :class:`~drake_grasp.pipeline.executors.BatchInterrupted` after Ctrl-C (the outputs
     written). ``work`` replaces the per-grasp function (a module-level
     ``work(task, options, replay_dir) -> row``; tests of the batch machinery)."""
@@ -413,11 +386,6 @@ def label_grasps(grasp_set: GraspSet, options: LabelOptions, *, work=None) -> li
     if options.resume and options.overwrite:
         raise GraspInputError("resume and overwrite exclude each other: choose one")
     tasks = build_tasks(grasp_set, options)
-    missing = simulation_missing(options.protocol) if work is None else []
-    if missing:
-        raise GraspInputError(
-            f"this build cannot simulate grasps on a free palm yet (missing: {', '.join(missing)})"
-        )
     run = {"backend": options.backend, "address": options.address, "work": work or _label_work}
     if options.out is None:
         return run_jobs(tasks, options, options.workers, options.progress, **run)
@@ -509,6 +477,5 @@ __all__ = [
     "protocol_wrenches",
     "refine_squeeze",
     "row_from_result",
-    "simulation_missing",
     "write_label_outputs",
 ]

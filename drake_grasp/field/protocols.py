@@ -6,33 +6,30 @@ hand is put at the grasp pose X_OH around the object floating in the free scene,
 close with the squeeze F per finger (default: the hand's effort limit, as a real gripper
 closes at its set force) and settle.
 
-``lift`` (today's trial, :class:`drake_grasp.sim.trial.GraspTrial`'s defaults): gravity on,
-lift 10 cm in 2 s, hold 2 s; held = the object followed the hand and every finger touches it.
+``lift`` (today's trial at the batch's settings, :data:`LABEL_TRIAL`): gravity on, lift 10 cm
+in 1 s, hold 1 s; held = the object followed the hand and every finger touches it.
 
 ``disturb6`` (BODex's MuJoCo benchmark, JYChen18/DexGraspBench ``src/task/eval_func/
 fc_mocap.py``; ``src/util/hand_util.py``): gravity OFF (``mjDSBL_GRAVITY``), the hand held by
-a mocap weld; after the squeeze an external force of k m g on the object (k = 10: ``10 *
-external_force_direction[i] * obj_mass``) along -x, +x, -y, +y, -z, +z of the world in turn,
-each for 2 s (10 x 50 steps of 0.004 s), the trial restarting from the grasp for each
-direction; it fails as soon as the object has moved more than 5 cm or turned more than 15
-degrees from its pose before the forces (the thresholds of the BODex paper, section VII-A,
-and Dexonomy's ``config/op/eval.yaml`` ``trans_thre: 0.05``, ``rot_thre: 15``; DexGraspBench's
-``config/task/eval.yaml`` at commit 0f4f657 ships looser ones, 0.10 m and 180 degrees).
+a mocap weld; after the squeeze an external force on the object of ``10 *
+external_force_direction[i] * obj_mass`` newtons, i.e. m x 10 m/s^2 (about 1.02 m g), along
+the six world directions in turn, each for 2 s (10 x 50 steps of 0.004 s); it fails as soon as
+the object has moved more than 5 cm or turned more than 15 degrees from its pose before the
+forces (the thresholds of the BODex paper, section VII-A, DexGraspBench's ``mjtest`` code and
+Dexonomy's ``config/op/eval.yaml`` ``trans_thre: 0.05``, ``rot_thre: 15``; DexGraspBench's
+``config/task/eval.yaml`` at commit 0f4f657 ships looser ones, 0.10 m and 180 degrees). The
+source restarts from the grasp for each direction; the simulation here applies the six
+pushes one after another (:mod:`drake_grasp.sim.protocols`).
 
 ``shake`` (ACRONYM, Eppner et al. ICRA 2021: a grasp is labelled a success when the object
 stays in the gripper after closing and a shaking motion; the FleX code and its shaking
 parameters were never released, NVlabs/6dof-graspnet#22, and the h5's
 ``object_motion_during_shaking_linear/angular`` integrate the object's speed during it,
-NVlabs/acronym#14): our choice, after the ``lift``, the hand moves along each of its own axes
-x, y, z in turn, then turns about each, each as :meth:`ShakeMotion.offset` (two cycles of
-``(A/2) (1 - cos 2 pi f t)``: position and velocity continuous at both ends, the hand back
-where it started). Translations: stroke A = 5 cm at f = 3 Hz, a peak acceleration of
-(A/2)(2 pi f)^2 = 8.88 m/s^2 = 0.91 g: along the vertical the fingers carry between 0.1 and
-1.9 times the weight, sideways the load turns by up to 42 degrees: a grasp whose friction
-holds less than 1.9 times the object's weight slips, one with that margin does not.
-Rotations: stroke 0.5 rad (29 degrees) at f = 2 Hz, a peak angular acceleration of
-39.5 rad/s^2 (a centre of mass 5 cm from the rotation axis feels 0.2 g more).
-3 x 2/3 s + 3 x 1 s = 5 s of shaking; held as for ``lift``, judged at the end.
+NVlabs/acronym#14): ours, after the ``lift``: the hand moves along each of its own axes in
+turn, then turns about each, each leg two cycles of ``(A/2) (1 - cos 2 pi f t)``: 5 cm at
+3 Hz (0.91 g peak) and 0.5 rad at 2 Hz (39.5 rad/s^2). The numbers live in
+:class:`drake_grasp.sim.protocols.Shake` and :class:`~drake_grasp.sim.protocols.Disturb6`
+(one source); a :class:`ProtocolSpec` describes them for the labeller.
 """
 
 from __future__ import annotations
@@ -43,49 +40,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from drake_grasp.errors import GraspInputError
-from drake_grasp.mechanics.wrenches import GRAVITY
-
-
-@dataclass(frozen=True)
-class ShakeMotion:
-    """One leg of the shake: the hand moves along (``kind="translation"``, [m]) or about
-    (``kind="rotation"``, [rad]) its own ``axis`` (0, 1, 2 = x, y, z of H) by
-    ``offset(t) = (stroke / 2) (1 - cos 2 pi f t)`` for ``cycles`` periods."""
-
-    kind: str
-    axis: int
-    stroke: float
-    frequency: float
-    cycles: int = 2
-
-    @property
-    def duration(self) -> float:
-        return self.cycles / self.frequency
-
-    @property
-    def peak_acceleration(self) -> float:
-        """(stroke / 2) (2 pi f)^2 [m/s^2 or rad/s^2]."""
-        return 0.5 * self.stroke * (2.0 * math.pi * self.frequency) ** 2
-
-    def offset(self, t) -> np.ndarray:
-        """The displacement at times ``t`` (0 before 0 and after :attr:`duration`)."""
-        t = np.asarray(t, dtype=float)
-        inside = (t >= 0.0) & (t <= self.duration)
-        value = 0.5 * self.stroke * (1.0 - np.cos(2.0 * math.pi * self.frequency * t))
-        return np.where(inside, value, 0.0)
-
-    def twist_offset(self, t: float) -> np.ndarray:
-        """[rx, ry, rz, x, y, z] of the hand in its own frame at time ``t`` (Drake's
-        rotation-first spatial order)."""
-        out = np.zeros(6)
-        out[self.axis + (0 if self.kind == "rotation" else 3)] = float(self.offset(t))
-        return out
-
-
-def _shake_motions() -> tuple[ShakeMotion, ...]:
-    return tuple(ShakeMotion("translation", a, 0.05, 3.0) for a in range(3)) + tuple(
-        ShakeMotion("rotation", a, 0.5, 2.0) for a in range(3)
-    )
+from drake_grasp.sim.protocols import Disturb6, Shake, ShakeMotion
 
 
 @dataclass(frozen=True)
@@ -97,7 +52,7 @@ class ProtocolSpec:
         gravity: gravity on during the protocol.
         lift_height, lift_duration, hold_duration: the lift after the squeeze [m, s, s]
             (0 for ``disturb6``).
-        force_factor: k of the disturbance force k m g (``disturb6``), 0 otherwise.
+        acceleration: the disturbance force per kilogram [m/s^2] (``disturb6``), 0 otherwise.
         force_directions: the world directions of that force, in order.
         force_duration: seconds each force acts.
         max_displacement, max_rotation: the failure thresholds [m, rad] of the object's
@@ -112,7 +67,7 @@ class ProtocolSpec:
     lift_height: float = 0.10
     lift_duration: float = 2.0
     hold_duration: float = 2.0
-    force_factor: float = 0.0
+    acceleration: float = 0.0
     force_directions: tuple[tuple[float, float, float], ...] = ()
     force_duration: float = 0.0
     max_displacement: float | None = None
@@ -124,9 +79,9 @@ class ProtocolSpec:
     def column(self) -> str:
         return f"held_{self.name}"
 
-    def disturbance_forces(self, mass: float, gravity: float = GRAVITY) -> np.ndarray:
-        """(k, 3) the forces [N] on the object, in order: k m g along each direction."""
-        return self.force_factor * float(mass) * gravity * np.asarray(self.force_directions)
+    def disturbance_forces(self, mass: float) -> np.ndarray:
+        """(k, 3) the forces [N] on the object, in order: m x acceleration along each."""
+        return self.acceleration * float(mass) * np.asarray(self.force_directions)
 
     @property
     def duration(self) -> float:
@@ -144,11 +99,30 @@ class ProtocolSpec:
         return self.max_rotation is not None and rotation > self.max_rotation
 
 
+#: The label trial's settings: a 5 ms step, a 1 cm approach, 1 s lift and 1 s hold (the
+#: batch's lift and hold; the centred cube keeps its hold / drop verdicts at 5 ms, GUIDE §4),
+#: what makes a Panda grasp cost a small part of a default trial (benchmarks/RESULTS.md
+#: "label"). The
+#: ``lift`` and ``shake`` specs describe these durations.
+LABEL_TRIAL = {
+    "time_step": 5e-3,
+    "log_period": 0.05,
+    "approach_height": 0.01,
+    "approach_duration": 0.1,
+    "close_duration": 0.3,
+    "lift_duration": 1.0,
+    "hold_duration": 1.0,
+}
+
+_DISTURB6 = Disturb6()
+
 #: The protocols by name.
 PROTOCOLS = {
     "lift": ProtocolSpec(
         name="lift",
-        source="drake_grasp's trial: close, lift 10 cm in 2 s, hold 2 s (docs/simulation.md)",
+        lift_duration=LABEL_TRIAL["lift_duration"],
+        hold_duration=LABEL_TRIAL["hold_duration"],
+        source="drake_grasp's trial: close, lift 10 cm in 1 s, hold 1 s (docs/simulation.md)",
     ),
     "disturb6": ProtocolSpec(
         name="disturb6",
@@ -156,25 +130,22 @@ PROTOCOLS = {
         lift_height=0.0,
         lift_duration=0.0,
         hold_duration=0.0,
-        force_factor=10.0,
-        force_directions=(
-            (-1.0, 0.0, 0.0),
-            (1.0, 0.0, 0.0),
-            (0.0, -1.0, 0.0),
-            (0.0, 1.0, 0.0),
-            (0.0, 0.0, -1.0),
-            (0.0, 0.0, 1.0),
+        acceleration=_DISTURB6.acceleration,
+        force_directions=tuple(
+            tuple(float(v) for v in f / np.linalg.norm(f)) for _, f in _DISTURB6.forces(1.0)
         ),
-        force_duration=2.0,
-        max_displacement=0.05,
-        max_rotation=math.radians(15.0),
-        source="DexGraspBench src/task/eval_func/fc_mocap.py (10 m g, six directions, 2 s "
-        "each, gravity off); 5 cm / 15 degrees: BODex section VII-A, Dexonomy "
+        force_duration=_DISTURB6.duration,
+        max_displacement=_DISTURB6.max_translation,
+        max_rotation=math.radians(_DISTURB6.max_rotation_deg),
+        source="DexGraspBench src/task/eval_func/fc_mocap.py (10 N/kg x m, six directions, "
+        "2 s each, gravity off); 5 cm / 15 degrees: BODex section VII-A, Dexonomy "
         "config/op/eval.yaml",
     ),
     "shake": ProtocolSpec(
         name="shake",
-        shake=_shake_motions(),
+        lift_duration=LABEL_TRIAL["lift_duration"],
+        hold_duration=LABEL_TRIAL["hold_duration"],
+        shake=Shake().legs(),
         source="ACRONYM (Eppner et al. 2021) closes then shakes; amplitude, frequency and "
         "duration are ours (module docstring): 5 cm at 3 Hz (0.91 g), 0.5 rad at 2 Hz",
     ),

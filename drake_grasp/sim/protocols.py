@@ -2,12 +2,15 @@
 
 * ``lift`` (this package's trial, thesis Ch. 5): lift ``lift_height`` in ``lift_duration``,
   hold ``hold_duration``; held when the object followed the hand.
-* ``shake`` (after ACRONYM, Eppner et al. 2021, whose FleX evaluation closes the gripper and
-  then shakes the object; their amplitudes are not published): lift and hold as ``lift``,
-  then the hand oscillates along each of its axes H_x, H_y, H_z (one sine period of
-  ``period`` each, amplitude ``translation``) and about each (amplitude ``rotation``), about
-  the hand origin. Defaults 2 cm and 0.2 rad at 2 Hz: peak accelerations 0.32 g and
-  32 rad/s^2, the order of a quick arm motion. Held when the object is still in the hand.
+* ``shake`` (after ACRONYM, Eppner et al. ICRA 2021: a grasp is a success when the object
+  stays in the gripper after closing and a shaking motion; the FleX code and its shaking
+  parameters were never released, NVlabs/6dof-graspnet#22): lift and hold as ``lift``, then
+  the hand moves along each of its own axes H_x, H_y, H_z in turn and then turns about each
+  (about the hand origin), each leg ``cycles`` periods of (A/2)(1 - cos 2 pi f t): position
+  and velocity continuous at both ends, the hand back where it started. Ours: stroke
+  A = 5 cm at f = 3 Hz (peak (A/2)(2 pi f)^2 = 8.88 m/s^2 = 0.91 g: along the vertical the
+  fingers carry 0.1 to 1.9 times the weight) and 0.5 rad at 2 Hz (39.5 rad/s^2); 5 s in all.
+  Held when the object is still in the hand at the end.
 * ``disturb6`` (DexGraspBench / BODex's MuJoCo benchmark, ``fc_mocap.py`` with
   ``config/task/eval.yaml``): gravity off, close and squeeze, then an external force of
   m x ``acceleration`` on the object's centre of mass along +x, -x, +y, -y, +z, -z of W in
@@ -37,18 +40,80 @@ from drake_grasp.errors import GraspInputError
 PROTOCOLS = ("lift", "shake", "disturb6")
 
 
+@dataclass(frozen=True)
+class ShakeMotion:
+    """One leg of the shake: the hand moves along (``kind="translation"``, [m]) or about
+    (``kind="rotation"``, [rad]) its own ``axis`` (0, 1, 2 = x, y, z of H) by
+    ``offset(t) = (stroke / 2) (1 - cos 2 pi f t)`` for ``cycles`` periods."""
+
+    kind: str
+    axis: int
+    stroke: float
+    frequency: float
+    cycles: int = 2
+
+    @property
+    def duration(self) -> float:
+        return self.cycles / self.frequency
+
+    @property
+    def peak_acceleration(self) -> float:
+        """(stroke / 2) (2 pi f)^2 [m/s^2 or rad/s^2]."""
+        return 0.5 * self.stroke * (2.0 * math.pi * self.frequency) ** 2
+
+    def offset(self, t) -> np.ndarray:
+        """The displacement at times ``t`` (0 before 0 and after :attr:`duration`)."""
+        t = np.asarray(t, dtype=float)
+        inside = (t >= 0.0) & (t <= self.duration)
+        value = 0.5 * self.stroke * (1.0 - np.cos(2.0 * math.pi * self.frequency * t))
+        return np.where(inside, value, 0.0)
+
+    def rate(self, t) -> np.ndarray:
+        """d offset / dt at times ``t``."""
+        t = np.asarray(t, dtype=float)
+        inside = (t >= 0.0) & (t <= self.duration)
+        w = 2.0 * math.pi * self.frequency
+        return np.where(inside, 0.5 * self.stroke * w * np.sin(w * t), 0.0)
+
+    def twist_offset(self, t: float) -> np.ndarray:
+        """[rx, ry, rz, x, y, z] of the hand in its own frame at time ``t`` (Drake's
+        rotation-first spatial order)."""
+        out = np.zeros(6)
+        out[self.axis + (0 if self.kind == "rotation" else 3)] = float(self.offset(t))
+        return out
+
+
 @dataclass
 class Shake:
-    """The shake protocol's motion (module docstring): per axis one period [s]."""
+    """The shake protocol's motion (module docstring)."""
 
-    translation: float = 0.02
-    rotation: float = 0.2
-    period: float = 0.5
+    translation_stroke: float = 0.05
+    translation_frequency: float = 3.0
+    rotation_stroke: float = 0.5
+    rotation_frequency: float = 2.0
+    cycles: int = 2
 
     def validated(self) -> Shake:
-        for name in ("translation", "rotation", "period"):
+        for name in ("translation_stroke", "translation_frequency", "rotation_stroke"):
             as_positive_float(getattr(self, name), f"shake.{name}")
+        as_positive_float(self.rotation_frequency, "shake.rotation_frequency")
+        if isinstance(self.cycles, bool) or not isinstance(self.cycles, int) or self.cycles < 1:
+            raise GraspInputError(f"shake.cycles must be a positive integer, got {self.cycles!r}")
         return self
+
+    def legs(self) -> tuple[ShakeMotion, ...]:
+        """The six legs in order: along H_x, H_y, H_z, then about them."""
+        along = tuple(
+            ShakeMotion(
+                "translation", a, self.translation_stroke, self.translation_frequency, self.cycles
+            )
+            for a in range(3)
+        )
+        about = tuple(
+            ShakeMotion("rotation", a, self.rotation_stroke, self.rotation_frequency, self.cycles)
+            for a in range(3)
+        )
+        return along + about
 
 
 @dataclass
@@ -65,6 +130,15 @@ class Disturb6:
         for name in ("acceleration", "duration", "max_translation", "max_rotation_deg"):
             as_positive_float(getattr(self, name), f"disturb6.{name}")
         return self
+
+    def forces(self, mass: float) -> list[tuple[str, np.ndarray]]:
+        """The pushes in order, (label, force in W [N]): m x acceleration along +-x, +-y, +-z."""
+        pushes = []
+        for label, axis in (("+x", 0), ("-x", 0), ("+y", 1), ("-y", 1), ("+z", 2), ("-z", 2)):
+            force = np.zeros(3)
+            force[axis] = (1.0 if label[0] == "+" else -1.0) * self.acceleration * float(mass)
+            pushes.append((label, force))
+        return pushes
 
 
 @dataclass
@@ -101,31 +175,26 @@ def relative_motion(X_start, X_now) -> tuple[float, float]:
 
 
 def shake(runner, settings: Shake, R_WH) -> ProtocolOutcome:
-    """Oscillate the hand along and about its axes (module docstring), from where it is."""
-    start = object_in_hand(runner)
+    """Move the hand along and about its axes, leg after leg (module docstring)."""
     centre = runner.palm_reference()
     R_WH = np.asarray(R_WH, dtype=float)
-    omega = 2.0 * math.pi / settings.period
     outcome = ProtocolOutcome()
-    for kind in ("translate", "rotate"):
-        for axis in range(3):
-            a_W = R_WH[:, axis]
-            delta = np.zeros(6)
-            if kind == "translate":
-                delta[:3] = settings.translation * a_W
-            else:  # small rotation vector a theta as [yaw, pitch, roll] = theta (a_z, a_y, a_x)
-                delta[3:] = settings.rotation * a_W[::-1]
-            t0 = runner.root.get_time()
-            times = t0 + np.linspace(0.0, settings.period, 33)
-            phase = omega * (times - t0)
-            q = centre[:, None] + delta[:, None] * np.sin(phase)[None, :]
-            v = delta[:, None] * (omega * np.cos(phase))[None, :]
-            runner.scene.driver.set_palm_samples(runner.root, times, q, v)
-            name = f"shake_{kind}_{'xyz'[axis]}"
-            outcome.phases.append(name)
-            runner.advance(name, settings.period, check_drop=True)
+    for leg in settings.legs():
+        a_W = R_WH[:, leg.axis]
+        direction = np.zeros(6)
+        if leg.kind == "translation":
+            direction[:3] = a_W
+        else:  # a small rotation about a_W as [yaw, pitch, roll] = theta (a_z, a_y, a_x)
+            direction[3:] = a_W[::-1]
+        t0 = runner.root.get_time()
+        local = np.linspace(0.0, leg.duration, 16 * leg.cycles + 1)
+        q = centre[:, None] + direction[:, None] * leg.offset(local)[None, :]
+        v = direction[:, None] * leg.rate(local)[None, :]
+        runner.scene.driver.set_palm_samples(runner.root, t0 + local, q, v)
+        name = f"shake_{'translate' if leg.kind == 'translation' else 'rotate'}_{'xyz'[leg.axis]}"
+        outcome.phases.append(name)
+        runner.advance(name, leg.duration, check_drop=True)
     runner.scene.driver.set_palm_segment(runner.root, centre, centre, 0.0, 1.0)
-    outcome.displacement, outcome.rotation = relative_motion(start, object_in_hand(runner))
     return outcome
 
 
@@ -136,13 +205,9 @@ def disturb6(runner, settings: Disturb6, mass: float) -> ProtocolOutcome:
     ctx = wrench.GetMyMutableContextFromRoot(runner.root)
     plant = runner.scene.plant
     X_start = plant.EvalBodyPoseInWorld(runner.plant_context, runner.scene.object_body)
-    start_in_hand = object_in_hand(runner)
-    magnitude = settings.acceleration * mass
     limit = math.radians(settings.max_rotation_deg)
     outcome = ProtocolOutcome()
-    for label, direction in (("+x", 0), ("-x", 0), ("+y", 1), ("-y", 1), ("+z", 2), ("-z", 2)):
-        force = np.zeros(3)
-        force[direction] = magnitude if label[0] == "+" else -magnitude
+    for label, force in settings.forces(mass):
         wrench.set_wrench(ctx, np.zeros(3), force)
         name = f"disturb{label}"
         outcome.phases.append(name)
@@ -156,7 +221,6 @@ def disturb6(runner, settings: Disturb6, mass: float) -> ProtocolOutcome:
             outcome.failed_at = name
             break
     wrench.set_wrench(ctx, np.zeros(3), np.zeros(3))
-    outcome.displacement, outcome.rotation = relative_motion(start_in_hand, object_in_hand(runner))
     return outcome
 
 
@@ -165,6 +229,7 @@ __all__ = [
     "Disturb6",
     "ProtocolOutcome",
     "Shake",
+    "ShakeMotion",
     "check_protocol",
     "disturb6",
     "object_in_hand",
