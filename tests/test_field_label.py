@@ -221,24 +221,50 @@ def test_row_from_result_names_missing_result_fields():
         row_from_result(_task(), load_protocol("lift"), result, load_object("cube"), 50.0)
 
 
-def test_refine_squeeze_against_the_weight():
-    from drake_grasp.field.label import REFINE_MARGIN, refine_squeeze
-    from drake_grasp.mechanics.contact import ContactModel
+def test_protocol_loads_by_hand():
+    """The loads the refined squeeze is sized for, 2 kg: lift the weight (0, 0, -19.62) N;
+    disturb6 six pushes of 10 m/s^2 x 2 kg = 20 N; shake the weight plus 2 kg x 8.883 m/s^2
+    (the translation legs' peak, (A/2)(2 pi f)^2 at 5 cm and 3 Hz) along each of +-x, +-y,
+    +-z."""
+    from drake_grasp.sim.protocols import protocol_loads
+
+    (weight,) = protocol_loads("lift", 2.0, 9.81)
+    np.testing.assert_allclose(weight, [0.0, 0.0, -19.62])
+    pushes = np.array(protocol_loads("disturb6", 2.0, 9.81))
+    np.testing.assert_allclose(np.sort(np.abs(pushes).sum(axis=1)), np.full(6, 20.0))
+    np.testing.assert_allclose(pushes.sum(axis=0), 0.0, atol=1e-12)
+    shake = np.array(protocol_loads("shake", 2.0, 9.81))
+    peak = 2.0 * 0.025 * (6 * math.pi) ** 2
+    assert len(shake) == 7
+    np.testing.assert_allclose(shake[0], [0, 0, -19.62])
+    np.testing.assert_allclose(np.abs(shake[1] - shake[0]).max(), peak)
+    np.testing.assert_allclose(shake[5], [0, 0, -19.62 + peak])
+
+
+def test_the_pipelines_squeeze_covers_the_protocol_loads():
+    """Two soft fingers across x at the cube's mid-height (2 kg, mu 0.33): against the weight
+    the optimum is m g / (2 mu) = 29.73 N; against disturb6's 20 N pushes across the closing
+    axis friction must carry them: 2 mu f = 20 N, f = 30.30 N = (10 / 9.81) 29.73 N."""
+    from types import SimpleNamespace
+
+    from drake_grasp.mechanics.contact import Contact
+    from drake_grasp.mechanics.grasp import Grasp
     from drake_grasp.objects import load_object
+    from drake_grasp.pipeline.config import PipelineConfig
+    from drake_grasp.pipeline.stages import GraspState, _protocol_squeeze
 
     cube = load_object("cube")
-    # Contacts across x at the cube's mid-height: the bound m g / (2 mu) = 29.73 N per finger
-    # for point contacts; the soft-finger torsion does not help against the weight here.
-    for model in (ContactModel.POINT_WITH_FRICTION, ContactModel.SOFT_FINGER):
-        squeeze = refine_squeeze(_result(), load_protocol("lift"), cube, 1000.0, model)
-        assert squeeze == pytest.approx(cube.two_finger_bound() * (1 + REFINE_MARGIN), rel=1e-4)
-    # disturb6: a push of 10 m/s^2 x 2 kg = 20 N; along the grasp axis one finger's normal
-    # force carries it; across it friction must: 2 mu f_n = 20 N, f_n = 30.30 N, which is
-    # (10 / 9.81) x 29.73 N, the largest over the six.
-    squeeze = refine_squeeze(_result(), load_protocol("disturb6"), cube, 1000.0)
-    expected = 10.0 / 9.81 * cube.two_finger_bound() * (1 + REFINE_MARGIN)
-    assert squeeze == pytest.approx(expected, rel=1e-4)
-    assert refine_squeeze(_result(), load_protocol("lift"), cube, limit=20.0) == 20.0
+    grasp = Grasp(
+        [Contact([0.025, 0, 0], [1, 0, 0]), Contact([-0.025, 0, 0], [-1, 0, 0])],
+        cube.friction,
+        cube.torsional_friction,
+    )
+    for protocol, expected in (("lift", None), ("disturb6", 10.0 / 9.81 * cube.two_finger_bound())):
+        config = PipelineConfig(simulate=False, trial_options={"protocol": protocol})
+        state = GraspState(SimpleNamespace(grasp_id=0), config, None, {})
+        state.grasp_object, state.hand = cube, load_hand("parallel_jaw")
+        need = _protocol_squeeze(state, grasp)
+        assert need == (None if expected is None else pytest.approx(expected, rel=1e-4))
 
 
 # ----------------------------------------------------------------------------- the interface

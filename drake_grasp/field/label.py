@@ -26,10 +26,11 @@ mesh). A bare mesh's object frame O is the mesh frame shifted to its centre of m
 (:mod:`drake_grasp.objects`), so :func:`object_frame_offset` gives X_OM and the tasks carry
 X_OH = X_OM X_MH; for an SDF/URDF model O is the body frame and X_OM = I.
 
-``--refine`` (:func:`refine_squeeze`): the squeeze the measured contacts need, by force
-optimisation (:func:`drake_grasp.force.optimizer.optimize_grasp_forces`, exact cones) against
-the protocol's load on the object (its weight for ``lift`` and ``shake``, each push for
-``disturb6``), with the trial's safety margin, then the same protocol again with that squeeze.
+``--refine`` (:func:`refine`): the thesis' pipeline on the proposal, validated with the same
+protocol: contact-position optimisation, force optimisation against the protocol's loads
+(:func:`drake_grasp.sim.protocols.protocol_loads`) with the 8 % safety margin, the regrasp
+from the proposal's direction (the closing axis through the optimised contacts, the approach
+the proposal's projected orthogonal to it).
 """
 
 from __future__ import annotations
@@ -41,15 +42,13 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_grasp.errors import GraspInputError, InfeasibleGraspError
+from drake_grasp.errors import GraspInputError
 from drake_grasp.field.grasp_set import GraspSet
 from drake_grasp.field.protocols import LABEL_TRIAL, ProtocolSpec, load_protocol
 from drake_grasp.field.tables import POSE_COLUMNS
 
 #: The TrialResult fields a row needs (label_one reads them strictly).
 RESULT_FIELDS = ("outcome", "penetration_initial")
-#: Relative margin on the refined squeeze (the pipeline's default safety margin).
-REFINE_MARGIN = 0.08
 
 
 @dataclass
@@ -200,34 +199,40 @@ def row_from_result(
     return row
 
 
-def protocol_wrenches(spec: ProtocolSpec, grasp_object) -> list[np.ndarray]:
-    """The loads on the object, [force; torque] in O at rest, that ``spec`` asks a grasp to
-    resist: each push (``disturb6``), else the weight."""
-    if spec.force_directions:
-        R = grasp_object.rest_rotation
-        return [
-            np.concatenate([R.T @ f, np.zeros(3)])
-            for f in spec.disturbance_forces(grasp_object.mass)
-        ]
-    return [grasp_object.weight_wrench()]
+#: How far [m] a refined grasp may back off along its approach until the open hand clears the
+#: object: optimised contacts may lie deep on a large face (the centre of a cracker box's side,
+#: 3.6 cm past the Panda's palm); backed off, the pads close on the same faces nearer the edge.
+REFINE_BACK_OFF = 0.06
 
 
-def refine_squeeze(result, spec: ProtocolSpec, grasp_object, limit: float, model=None) -> float:
-    """The squeeze per finger the closing's contacts need against ``spec``'s loads: the
-    largest optimised normal force over the loads, times 1 + :data:`REFINE_MARGIN`, at most
-    ``limit``. InfeasibleGraspError when no admissible forces exist."""
-    from drake_grasp.force.optimizer import optimize_grasp_forces
-    from drake_grasp.mechanics.contact import ContactModel
+def refine(task: LabelTask, spec: ProtocolSpec) -> dict:
+    """The thesis' pipeline on one proposal (:func:`drake_grasp.pipeline.stages.process_grasp`
+    with the proposal as a 6-DoF job): its closing, contact-position optimisation, force
+    optimisation against the protocol's loads, the regrasp from the proposal's direction, and
+    the validation under the same protocol at the label trial's settings. Returns the
+    pipeline's row."""
+    from drake_grasp.pipeline.config import GraspJob, HandPose, PipelineConfig
+    from drake_grasp.pipeline.stages import process_grasp
 
-    try:
-        grasp = _measured_grasp(result, grasp_object, model or ContactModel.SOFT_FINGER)
-    except RuntimeError as exc:
-        raise InfeasibleGraspError(str(exc)) from exc
-    need = max(
-        float(np.max(optimize_grasp_forces(grasp, w, objective="normal_sum").normal_forces))
-        for w in protocol_wrenches(spec, grasp_object)
+    timing = {k: LABEL_TRIAL[k] for k in ("approach_height", "approach_duration", "close_duration")}
+    config = PipelineConfig(
+        object=task.object,
+        scale=task.scale,
+        mass=task.mass,
+        friction=task.friction,
+        hand=task.hand,
+        scene="free",
+        policy="standin",
+        out=None,
+        workers=1,
+        trial_time_step=LABEL_TRIAL["time_step"],
+        trial_lift_duration=LABEL_TRIAL["lift_duration"],
+        trial_hold_duration=LABEL_TRIAL["hold_duration"],
+        trial_log_period=LABEL_TRIAL["log_period"],
+        trial_options={"protocol": spec.name, "max_back_off": REFINE_BACK_OFF, **timing},
     )
-    return min(float(limit), need * (1.0 + REFINE_MARGIN))
+    pose = HandPose(np.asarray(task.X_OH, dtype=float), float(task.squeeze), "acronym")
+    return process_grasp(GraspJob(task.grasp_id, hand_pose=pose), config)
 
 
 def label_one(task: LabelTask) -> dict:
@@ -242,17 +247,12 @@ def label_one(task: LabelTask) -> dict:
     model = hand.contact_model
     row = row_from_result(task, spec, result, grasp_object, task.squeeze, model)
     row.update({c: float(v) for c, v in zip(POSE_COLUMNS, np.asarray(task.X_OH).reshape(-1))})
-    if task.refine and result.status == "ok":
-        try:
-            squeeze = refine_squeeze(result, spec, grasp_object, hand.max_force, model)
-        except InfeasibleGraspError as exc:
-            row["status_refined"] = f"refine failed: {str(exc).splitlines()[0][:120]}"
-        else:
-            again = _simulate(_trial_for(task, spec, squeeze), spec)
-            refined = row_from_result(task, spec, again, grasp_object, squeeze, model)
-            row[f"{spec.column}_refined"] = refined[spec.column]
-            row["squeeze_force_refined"] = squeeze
-            row["status_refined"] = refined["status"]
+    if task.refine:
+        refined = refine(task, spec)
+        ok = refined.get("status") == "ok"
+        row[f"{spec.column}_refined"] = bool(refined.get("held_combined")) if ok else None
+        row["squeeze_force_refined"] = refined.get("squeeze_combined")
+        row["status_refined"] = refined.get("status")
     return row
 
 
@@ -474,8 +474,7 @@ __all__ = [
     "label_grasps",
     "label_one",
     "object_frame_offset",
-    "protocol_wrenches",
-    "refine_squeeze",
+    "refine",
     "row_from_result",
     "write_label_outputs",
 ]

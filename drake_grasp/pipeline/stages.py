@@ -61,6 +61,7 @@ from drake_grasp.initial.standin import (
     initial_grasp_from_trial,
 )
 from drake_grasp.mechanics.grasp import Grasp
+from drake_grasp.mechanics.wrenches import GRAVITY
 from drake_grasp.pipeline.columns import contacts_columns, per_finger, quality_columns
 from drake_grasp.pipeline.config import GraspJob, PipelineConfig
 from drake_grasp.pipeline.fingertip_stages import (
@@ -478,11 +479,31 @@ def regrasp(state: GraspState) -> None:
     state.extra["regrasped"] = regrasped
 
 
+def _protocol_squeeze(state: GraspState, grasp) -> float | None:
+    """The largest optimal normal force over the loads of a trial protocol other than lift
+    (:func:`drake_grasp.sim.protocols.protocol_loads`, turned into O at rest), None for lift."""
+    from drake_grasp.sim.protocols import protocol_loads
+
+    protocol = state.config.trial_options.get("protocol", "lift")
+    if protocol == "lift":
+        return None
+    obj = state.grasp_object
+    R_OW = np.asarray(obj.rest_rotation, dtype=float).T
+    need = 0.0
+    for force_W in protocol_loads(protocol, obj.mass, GRAVITY):
+        wrench = np.concatenate([R_OW @ force_W, np.zeros(3)])
+        solution = state.optimizer(grasp.num_contacts).solve(grasp, wrench)
+        need = max(need, float(np.max(solution.normal_forces)))
+    state.row["normal_force_combined_protocol"] = need
+    return need
+
+
 def force_combined(state: GraspState) -> None:
     regrasped = state.extra["regrasped"]
     grasp = state.grasp(regrasped.positions, regrasped.normals)
     state.combined = state.optimizer(grasp.num_contacts).solve(grasp, state.wrench)
     state.row.update(per_finger("normal_force_combined", state.combined.normal_forces))
+    state.extra["protocol_squeeze"] = _protocol_squeeze(state, grasp)
     if state.hand.squeeze_along_closing_lines:
         # The squeeze the measured contacts need along the closing lines; when the measured
         # normals admit none (a contact read on an edge), the palm-pose optimum's prediction.
@@ -565,6 +586,9 @@ def validation_combined(state: GraspState) -> None:
             forces = np.maximum(np.max(state.extra["combined_pad"]), np.max(forces))
             row["combined_model"] = "pad"
         required = float(np.max(forces))
+    if state.extra.get("protocol_squeeze") is not None:
+        required = max(required, state.extra["protocol_squeeze"])
+        row["combined_model"] += "+protocol"
     row["squeeze_combined"] = float(required) * (1.0 + float(state.config.safety_margin))
     if state.simulation is None:
         row["applied_force_combined"] = row["squeeze_combined"]

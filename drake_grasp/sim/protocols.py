@@ -153,6 +153,32 @@ class ProtocolOutcome:
     phases: list = field(default_factory=list)
 
 
+def protocol_loads(
+    protocol: str, mass: float, gravity: float, shake_settings=None, disturb6_settings=None
+) -> list[np.ndarray]:
+    """The forces [N, in W] on the object's centre of mass a grasp must resist under
+    ``protocol``, for sizing its squeeze: ``lift``, the weight; ``shake``, the weight with the
+    legs' peak acceleration added along each of +-x, +-y, +-z of W (the hand's axes turn with
+    the grasp, so every direction is taken); ``disturb6``, each push (gravity off)."""
+    weight = np.array([0.0, 0.0, -float(mass) * float(gravity)])
+    if check_protocol(protocol) == "lift":
+        return [weight]
+    if protocol == "disturb6":
+        return [force for _, force in (disturb6_settings or Disturb6()).forces(mass)]
+    peak = max(
+        leg.peak_acceleration
+        for leg in (shake_settings or Shake()).legs()
+        if leg.kind == "translation"
+    )
+    loads = [weight]
+    for axis in range(3):
+        for sign in (1.0, -1.0):
+            extra = np.zeros(3)
+            extra[axis] = sign * float(mass) * peak
+            loads.append(weight + extra)
+    return loads
+
+
 def check_protocol(name: str) -> str:
     if name not in PROTOCOLS:
         raise GraspInputError(f"unknown protocol {name!r}; expected one of {list(PROTOCOLS)}")
@@ -233,6 +259,7 @@ __all__ = [
     "check_protocol",
     "disturb6",
     "object_in_hand",
+    "protocol_loads",
     "relative_motion",
     "shake",
 ]
