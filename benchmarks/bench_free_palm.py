@@ -98,22 +98,32 @@ def main(argv=None) -> int:
     parser.add_argument("--baseline", type=Path, default=None)
     parser.add_argument("--small", type=int, default=4)
     parser.add_argument("--large", type=int, default=12)
+    parser.add_argument("--repeats", type=int, default=2)
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args(argv)
     load = os.getloadavg()[0]
     trial_cpu = default_trial_cpu()
     deflection = palm_deflection()
     python = sys.executable
-    rows = {}
-    for hand, extra in (
-        ("parallel_jaw", ()),
-        ("panda", ("--scene", "free", "--mass", "0.5")),
-    ):
-        rows[hand] = marginal_cpu(python, REPO, hand, args.small, args.large, extra)
-    baseline = None
-    if args.baseline is not None:
-        base_python = str(args.baseline / ".venv" / "bin" / "python")
-        baseline = marginal_cpu(base_python, args.baseline, "parallel_jaw", args.small, args.large)
+    # Interleaved repeats (this checkout, the baseline, this checkout, ...), medians: the
+    # machine's load drifts over minutes.
+    samples = {"parallel_jaw": [], "panda": [], "baseline": []}
+    base_python = None if args.baseline is None else str(args.baseline / ".venv/bin/python")
+    for _ in range(args.repeats):
+        samples["parallel_jaw"].append(
+            marginal_cpu(python, REPO, "parallel_jaw", args.small, args.large)
+        )
+        if base_python is not None:
+            samples["baseline"].append(
+                marginal_cpu(base_python, args.baseline, "parallel_jaw", args.small, args.large)
+            )
+        samples["panda"].append(
+            marginal_cpu(
+                python, REPO, "panda", args.small, args.large, ("--scene", "free", "--mass", "0.5")
+            )
+        )
+    rows = {k: float(np.median(v)) for k, v in samples.items() if v}
+    baseline = rows.get("baseline")
     jaw = rows["parallel_jaw"]
     lines = [
         SECTION,
@@ -121,7 +131,7 @@ def main(argv=None) -> int:
         f"`python benchmarks/bench_free_palm.py` ({datetime.date.today()}, 2 cores, load "
         f"average {load:.2f} at the start; marginal CPU per grasp between {args.small} and "
         f"{args.large} grasps of `drake-grasp run --policy standin --workers 2`, the whole "
-        "command's getrusage).",
+        f"command's getrusage; medians of {args.repeats} interleaved repeats).",
         "",
         "| what | CPU per grasp [s] | ratio |",
         "|---|---|---|",
