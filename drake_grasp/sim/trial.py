@@ -119,6 +119,10 @@ class GraspTrial:
     pose_convention: str = "hand"
     #: ``"table"`` or ``"free"`` (:data:`drake_grasp.sim.scene.SCENE_KINDS`).
     scene: str = "table"
+    #: The free scene's object pose X_WO as [x, y, z, roll, pitch, yaw] (None: its rest pose);
+    #: the grasp (hand_pose, contact_targets) is relative to it, so a turned object with the
+    #: same hand_pose is the same grasp under a turned gravity.
+    object_pose: list[float] | None = None
     #: What follows the closing: ``"lift"``, ``"shake"`` or ``"disturb6"``
     #: (:mod:`drake_grasp.sim.protocols`; disturb6 needs the free scene).
     protocol: str = "lift"
@@ -174,6 +178,10 @@ class GraspTrial:
             raise GraspInputError(f"give one of {given}, not several")
         choose(self.scene, "scene", set(SCENE_KINDS))
         check_protocol(self.protocol)
+        if self.object_pose is not None:
+            as_finite_array(self.object_pose, "object_pose", shape=(6,))
+            if self.scene != "free":
+                raise GraspInputError("object_pose places the object in the free scene only")
         self.shake.validated()
         self.disturb6.validated()
         if self.protocol == "disturb6" and (self.scene != "free" or self.disturbance is not None):
@@ -362,6 +370,7 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
     hand = load_hand(trial.hand)
     scene_config = SceneConfig(
         kind=trial.scene,
+        object_pose=trial.object_pose,
         object=trial.object,
         hand=trial.hand,
         scale=trial.scale,
