@@ -402,7 +402,8 @@ class RayExecutor:
     """Grasps on Ray actors, one grasp in flight per actor.
 
     ``address=None`` starts a local Ray instance with ``workers`` CPUs (``ray.init(address=
-    "local")``, never joining a cluster by accident) and shuts it down afterwards; an address
+    "local")``, never joining a cluster by accident; on loopback only, and no process of it
+    outlives this one) and shuts it down afterwards; an address
     (``"auto"``, ``"ray://host:10001"``, ``"host:6379"``) joins that cluster, where ``workers``
     defaults to its CPU count. A dead actor's grasp is retried on a new actor up to
     ``max_retries`` times, as with worker processes."""
@@ -419,18 +420,30 @@ class RayExecutor:
         self.work = work
         self.max_retries = int(max_retries)
         self.actor_pids: list[int] = []
+        self._local = None  # the LocalRay this executor started
 
     def _connect(self, ray) -> bool:
+        """Start or join Ray (False: it was running already). A local instance listens on
+        loopback only and is reaped with this process (:mod:`~drake_grasp.pipeline.ray_local`)."""
         if ray.is_initialized():
             return False
         import logging
 
+        from drake_grasp.pipeline.ray_local import start_local_ray
+
         options = {"include_dashboard": False, "logging_level": logging.ERROR}
         if self.address is None:
-            ray.init(address="local", num_cpus=self.workers or _cpu_count(), **options)
+            self._local = start_local_ray(ray, self.workers or _cpu_count(), **options)
         else:
             ray.init(address=self.address, **options)
         return True
+
+    def _disconnect(self, ray) -> None:
+        local, self._local = self._local, None
+        if local is not None:
+            local.close()
+        else:
+            ray.shutdown()
 
     def run(self, tasks: list[Task], on_row: Callable, stop: StopRequest) -> None:
         ray = _ray()
@@ -488,7 +501,7 @@ class RayExecutor:
             for actor in actors:
                 ray.kill(actor)
             if started:
-                ray.shutdown()
+                self._disconnect(ray)
             if stop.requested:
                 why = "Ctrl-C" + (" twice" if stop.immediate else "")
                 for task in unfinished:
