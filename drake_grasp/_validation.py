@@ -13,13 +13,25 @@ MAX_COORDINATE = 1e12
 MIN_SIZE, MAX_SIZE = 1e-9, 1e9
 #: Largest friction coefficient mu, torsional friction gamma [m] and wrench entry [N, N m].
 MAX_FRICTION, MAX_TORSIONAL_FRICTION, MAX_WRENCH = 1e6, MAX_SIZE, 1e100
+#: The mass [kg] of an object to grasp: 1 mg to 1 t (the strongest hand here squeezes 200 N per
+#: finger; 1 t is 50x what it could lift at mu = 1). Outside, GraspInputError.
+MIN_MASS, MAX_MASS = 1e-6, 1e3
+
+
+def _refuse_bool(value, name: str) -> None:
+    """A bool is not a number (``mass=True`` must not become 1 kg)."""
+    if isinstance(value, bool | np.bool_) or (
+        isinstance(value, np.ndarray) and value.dtype == np.bool_
+    ):
+        raise GraspInputError(f"{name} must be a number, got {value!r}")
 
 
 def as_finite_array(value, name: str, shape: tuple[int | None, ...] | None = None) -> np.ndarray:
     """Return ``value`` as a float ndarray, checking finiteness and (optionally) its shape.
 
-    ``None`` in ``shape`` matches any length along that axis.
+    ``None`` in ``shape`` matches any length along that axis. Booleans are refused.
     """
+    _refuse_bool(value, name)
     try:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -68,6 +80,25 @@ def as_bounded_float(value, name: str, upper: float) -> float:
     number = as_nonnegative_float(value, name)
     if number > upper:
         raise GraspInputError(f"{name} must be at most {upper:g}, got {number!r}")
+    return number
+
+
+def as_mass(value, name: str = "mass") -> float:
+    """A mass [kg] in [:data:`MIN_MASS`, :data:`MAX_MASS`]."""
+    number = float(as_finite_array(value, name, shape=()))
+    if not MIN_MASS <= number <= MAX_MASS:
+        raise GraspInputError(
+            f"{name} must be between {MIN_MASS:g} and {MAX_MASS:g} kg, got {value!r}"
+        )
+    return number
+
+
+def as_friction(value, name: str = "friction", positive: bool = True) -> float:
+    """A friction coefficient mu in (0, :data:`MAX_FRICTION`] (``positive=False``: [0, ...]):
+    the one limit of the grasp model, the objects and the configs."""
+    number = as_bounded_float(value, name, MAX_FRICTION)
+    if positive and number == 0.0:
+        raise GraspInputError(f"{name} must be > 0, got {value!r}")
     return number
 
 

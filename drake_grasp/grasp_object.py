@@ -6,11 +6,20 @@ comes from); every stage reads its facts from one.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
 
-from drake_grasp._validation import as_finite_array, as_nonnegative_float, as_positive_float
+from drake_grasp._validation import (
+    MAX_TORSIONAL_FRICTION,
+    as_bounded_float,
+    as_finite_array,
+    as_friction,
+    as_mass,
+    as_nonnegative_float,
+)
+from drake_grasp.errors import GraspInputError
 from drake_grasp.geometry.transforms import rotation_from_rpy
 from drake_grasp.mechanics.wrenches import GRAVITY, gravity_wrench
 
@@ -70,13 +79,19 @@ class GraspObject:
     stable_rest_pose: tuple[float, ...] | None = None
 
     def __post_init__(self):
-        object.__setattr__(self, "mass", as_positive_float(self.mass, "mass"))
-        object.__setattr__(self, "friction", as_positive_float(self.friction, "friction"))
+        # The limits of the grasp model (drake_grasp._validation), so that every object
+        # loaded is one a Grasp, the optimiser and the simulation accept.
+        object.__setattr__(self, "mass", as_mass(self.mass))
+        object.__setattr__(self, "friction", as_friction(self.friction))
         object.__setattr__(
             self,
             "torsional_friction",
-            as_nonnegative_float(self.torsional_friction, "torsional_friction"),
+            as_bounded_float(self.torsional_friction, "torsional_friction", MAX_TORSIONAL_FRICTION),
         )
+        if self.inertia is not None:
+            from drake_grasp.model_facts import check_inertia
+
+            object.__setattr__(self, "inertia", check_inertia(self.inertia, f"{self.name} inertia"))
         com = as_finite_array(self.center_of_mass, "center_of_mass", (3,))
         object.__setattr__(self, "center_of_mass", com)
         pose = as_finite_array(self.rest_pose, "rest_pose", (6,))
@@ -93,8 +108,16 @@ class GraspObject:
 
     def two_finger_bound(self, gravity: float = GRAVITY) -> float:
         """m g / (2 mu): the squeeze per finger a centred horizontal two-finger grasp needs
-        (both contacts on their friction cones' boundary, thesis 4.2)."""
-        return self.mass * gravity / (2.0 * self.friction)
+        (both contacts on their friction cones' boundary, thesis 4.2). GraspInputError when
+        it is not a finite number (a friction so small that m g / (2 mu) overflows)."""
+        g = as_nonnegative_float(gravity, "gravity")
+        bound = self.mass * g / (2.0 * self.friction)
+        if not math.isfinite(bound):
+            raise GraspInputError(
+                f"two_finger_bound: m g / (2 mu) overflows for mass {self.mass!r} kg, "
+                f"friction {self.friction!r}, gravity {g!r} m/s^2"
+            )
+        return bound
 
     def resting(self, stable: bool) -> GraspObject:
         """This object, at its :attr:`stable_rest_pose` when ``stable`` (for a hand whose

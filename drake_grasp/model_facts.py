@@ -1,7 +1,9 @@
-"""What a model file (SDF or URDF) says, as plain data: links, their geometry, joints."""
+"""What a model file (SDF or URDF) says, as plain data: links, their geometry, joints; and the
+checks every number read from one passes (:func:`number`, :func:`parse_model_xml`)."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -77,6 +79,58 @@ class ModelFacts:
         return self.joints[name]
 
 
+class _Declaration(Exception):
+    pass
+
+
+def _refuse(*_args) -> None:
+    raise _Declaration
+
+
+def parse_model_xml(text: str, path, kind: str):
+    """The ElementTree root of a model file's ``text`` (``kind``: "SDF" or "URDF").
+
+    GraspInputError for malformed XML and for any document type declaration or entity
+    (``<!DOCTYPE ...>``, ``<!ENTITY ...>``, an external or undefined entity reference):
+    Drake's parser expands no entities, so a model that uses them would be read one way by
+    Drake and another by drake_grasp; refusing them also refuses entity-expansion bombs and
+    external entities (XXE) by this check, not by the XML library's defaults. Expat reads
+    the text once with those declarations turned into errors, then ElementTree builds the
+    tree."""
+    import xml.etree.ElementTree as ET
+    import xml.parsers.expat
+
+    checker = xml.parsers.expat.ParserCreate()
+    checker.StartDoctypeDeclHandler = _refuse
+    checker.EntityDeclHandler = _refuse
+    checker.UnparsedEntityDeclHandler = _refuse
+    checker.ExternalEntityRefHandler = _refuse
+    try:
+        checker.Parse(text, True)
+    except _Declaration:
+        raise GraspInputError(
+            f"{path}: a {kind} file with a DTD or entity declarations (<!DOCTYPE>, <!ENTITY>) "
+            "is refused (Drake's parser does not expand entities)"
+        ) from None
+    except xml.parsers.expat.ExpatError as exc:
+        raise GraspInputError(f"{path}: not a valid {kind} file: {exc}") from None
+    return ET.fromstring(text)
+
+
+def number(text: str | None, where: str, default: float = float("nan"), finite: bool = True):
+    """The number in ``text`` (``default`` when it is None or blank); GraspInputError naming
+    ``where`` when it is not a number, NaN, or (with ``finite``) infinite."""
+    if text is None or not text.strip():
+        return default
+    try:
+        value = float(text)
+    except ValueError:
+        raise GraspInputError(f"{where}: {text.strip()[:60]!r} is not a number") from None
+    if math.isnan(value) or (finite and math.isinf(value)):
+        raise GraspInputError(f"{where}: must be a finite number, got {text.strip()!r}")
+    return value
+
+
 def numbers(text: str | None, count: int, where: str, default=None) -> np.ndarray:
     """``count`` finite numbers from a space-separated ``text`` (``default`` when it is None),
     else GraspInputError naming ``where``."""
@@ -89,3 +143,70 @@ def numbers(text: str | None, count: int, where: str, default=None) -> np.ndarra
     if values.size != count or not np.all(np.isfinite(values)):
         raise GraspInputError(f"{where}: expected {count} finite numbers, got {text!r}")
     return values
+
+
+def check_inertia(inertia, where: str) -> np.ndarray:
+    """A rotational inertia about the centre of mass (3 x 3) [kg m^2] that a body can have,
+    as a float array; GraspInputError naming ``where`` otherwise.
+
+    Physically valid as Drake judges it (``RotationalInertia.CouldBePhysicallyValid``: the
+    principal moments non-negative and obeying the triangle inequality), symmetric, and with
+    every principal moment > 0 (a zero moment is a point or a rod, not an object to grasp)."""
+    from pydrake.multibody.tree import RotationalInertia
+
+    J = np.asarray(inertia, dtype=float)
+    if J.shape != (3, 3) or not np.all(np.isfinite(J)):
+        raise GraspInputError(f"{where}: must be a finite 3 x 3 matrix, got {inertia!r}")
+    scale = float(np.abs(J).max())
+    if not np.allclose(J, J.T, rtol=0.0, atol=1e-12 * scale):
+        raise GraspInputError(f"{where}: must be symmetric, got {J.tolist()}")
+    moments = np.linalg.eigvalsh(J)
+    drake = RotationalInertia(J[0, 0], J[1, 1], J[2, 2], J[0, 1], J[0, 2], J[1, 2])
+    if not drake.CouldBePhysicallyValid() or not moments[0] > 0.0:
+        raise GraspInputError(
+            f"{where}: not a physically valid inertia (principal moments "
+            f"{', '.join(f'{m:.4g}' for m in moments)} kg m^2: each must be > 0 and at most "
+            f"the sum of the other two), got {J.tolist()}"
+        )
+    return J
+
+
+def check_geometry(geometry: GeometryFacts, where: str) -> GeometryFacts:
+    """``geometry`` when every size it has (box size, radius, length, mesh scale) is finite
+    and > 0; GraspInputError naming ``where`` and the geometry otherwise."""
+    sizes = {
+        "size": geometry.size,
+        "radius": geometry.radius,
+        "length": geometry.length,
+        "scale": geometry.scale,
+    }
+    for name, value in sizes.items():
+        if value is None:
+            continue
+        values = np.atleast_1d(np.asarray(value, dtype=float))
+        if not np.all(np.isfinite(values)) or not np.all(values > 0.0):
+            raise GraspInputError(
+                f"{where} {geometry.kind} {geometry.name!r}: every {name} must be a finite "
+                f"number > 0, got {values.tolist()}"
+            )
+    return geometry
+
+
+#: Largest model file read [bytes]: the shipped and YCB SDFs are a few kB.
+MAX_MODEL_BYTES = 16 * 2**20
+
+
+def read_model_text(path: Path) -> str:
+    """The text of a model file: GraspInputError when it is larger than
+    :data:`MAX_MODEL_BYTES`, not UTF-8, or unreadable."""
+    try:
+        size = path.stat().st_size
+        if size > MAX_MODEL_BYTES:
+            raise GraspInputError(
+                f"{path}: a model file of {size:,} bytes (at most {MAX_MODEL_BYTES:,})"
+            )
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise GraspInputError(f"{path}: not a UTF-8 text file ({exc.reason})") from None
+    except OSError as exc:
+        raise GraspInputError(f"cannot read {path}: {exc.strerror or exc}") from None

@@ -4,9 +4,15 @@ Two packages resolve:
 
 * ``package://drake_grasp/...``: this project's ``models/`` folder (installed as
   ``drake_grasp.models``, found with ``importlib.resources`` so a wheel works too);
-* ``package://drake_models/...``: Drake's model package. Drake downloads it on first use when
-  online; offline (or to pin a local copy) set the environment variable ``DRAKE_MODELS_PATH``
-  to a folder holding it (``package.xml`` at its top).
+* ``package://drake_models/...``: Drake's model package: the folder named by the environment
+  variable ``DRAKE_MODELS_PATH`` (``package.xml`` at its top: offline, or to pin a copy),
+  else Drake's own ``PackageMap`` entry, which downloads it into the user's cache on first
+  use (a connected machine); when both fail, GraspInputError says to set the variable.
+
+A package URL must name a file inside its package (no leading ``/``, no ``..``, no symbolic
+link out of it). Model files with a DTD or entities are refused
+(:func:`~drake_grasp.model_facts.parse_model_xml`), every number is checked
+(:func:`~drake_grasp.model_facts.number`, :func:`~drake_grasp.model_facts.check_geometry`).
 
 :func:`read_sdf` reads the facts the rest of drake_grasp takes from a model file, once: a
 link's mass and inertia (``<inertial>``), the friction of its collision geometries
@@ -20,18 +26,22 @@ from __future__ import annotations
 import importlib.resources
 import os
 import re
-import xml.etree.ElementTree as ET
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
+from drake_grasp._validation import as_friction
 from drake_grasp.errors import GraspInputError
 from drake_grasp.model_facts import (
     GeometryFacts,
     JointFacts,
     LinkFacts,
     ModelFacts,
+    check_geometry,
+    number,
+    parse_model_xml,
+    read_model_text,
 )
 from drake_grasp.model_facts import numbers as _numbers
 from drake_grasp.model_urdf import read_urdf_facts
@@ -61,51 +71,124 @@ def drake_models_directory() -> Path | None:
     return path.resolve()
 
 
+#: Longest path or URL accepted [characters] (Linux's PATH_MAX).
+MAX_PATH_LENGTH = 4096
+
+
+def short(text: str, limit: int = 80) -> str:
+    """``text`` for a one-line message: cut to ``limit`` characters, saying how long it was."""
+    text = str(text)
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
+
+
+def is_file(path: Path, text: str) -> bool:
+    """``path.is_file()``, with an OS error (a name too long, ...) as GraspInputError."""
+    try:
+        return path.is_file()
+    except OSError as exc:
+        raise GraspInputError(f"cannot read {short(text)!r}: {exc.strerror or exc}") from None
+
+
+def _drake_models_from_drake(text: str, package_map=None) -> Path:
+    """The ``drake_models`` folder from Drake's own ``PackageMap`` entry (a download into the
+    user's cache on first use, by Drake, at the version this Drake pins); GraspInputError
+    saying how to work offline when that fails."""
+    import logging
+
+    from pydrake.multibody.parsing import PackageMap
+
+    package_map = PackageMap() if package_map is None else package_map
+    logger = logging.getLogger("drake")
+    level = logger.level
+    logger.setLevel(logging.WARNING)  # not Drake's "Downloading ..." line on a CLI's stderr
+    try:
+        return Path(package_map.GetPath(DRAKE_MODELS))
+    except RuntimeError as exc:
+        reason = " ".join(str(exc).split())
+        raise GraspInputError(
+            f"{short(text)!r}: package {DRAKE_MODELS!r} is not available offline: "
+            f"{DRAKE_MODELS_ENV} is not set and Drake could not fetch it ({short(reason, 160)}); "
+            f"set {DRAKE_MODELS_ENV} to a local copy (or pass --models-path)"
+        ) from None
+    finally:
+        logger.setLevel(level)
+
+
+def package_root(package: str, text: str = "") -> Path:
+    """The folder of package ``package`` (``drake_grasp`` or ``drake_models``)."""
+    if package == PACKAGE_NAME:
+        return models_directory()
+    if package == DRAKE_MODELS:
+        root = drake_models_directory()
+        return root if root is not None else _drake_models_from_drake(text)
+    raise GraspInputError(f"{short(text)!r}: unknown package {package!r}")
+
+
+def _inside_package(text: str) -> Path:
+    """The file a ``package://NAME/RELATIVE`` URL names, refused unless it lies inside the
+    package: RELATIVE must be a relative path without ``..`` (``package://drake_models//x``
+    and ``package://drake_models/../x`` name files outside it, and Drake resolves the first
+    differently), and the file, symbolic links followed, must be inside the package folder."""
+    package, _, relative = text[len("package://") :].partition("/")
+    parts = relative.split("/")
+    if not relative or relative.startswith("/") or "\\" in relative or ".." in parts:
+        raise GraspInputError(
+            f"{short(text)!r}: a package URL must name a file inside its package "
+            "(a relative path, no leading '/', no '..')"
+        )
+    root = package_root(package, text).resolve()
+    path = root / relative
+    try:
+        inside = path.resolve().is_relative_to(root)
+    except OSError as exc:
+        raise GraspInputError(f"cannot read {short(text)!r}: {exc.strerror or exc}") from None
+    if not inside:
+        raise GraspInputError(f"{short(text)!r} leads outside package {package!r} ({root})")
+    return path
+
+
 def resolve_url(url: str) -> Path:
     """The local file of a ``package://`` URL, a ``file://`` URL or a path.
 
-    Raises GraspInputError naming the URL when its package is unknown or the file missing."""
+    Raises GraspInputError naming the URL when its package is unknown, it leads outside its
+    package, it is longer than :data:`MAX_PATH_LENGTH` or the file is missing."""
     text = str(url)
+    if len(text) > MAX_PATH_LENGTH:
+        raise GraspInputError(
+            f"path or URL of {len(text)} characters (at most {MAX_PATH_LENGTH}): {short(text)!r}"
+        )
     if text.startswith("package://"):
-        package, _, relative = text[len("package://") :].partition("/")
-        if package == PACKAGE_NAME:
-            root = models_directory()
-        elif package == DRAKE_MODELS:
-            root = drake_models_directory()
-            if root is None:
-                raise GraspInputError(
-                    f"{text!r}: package {DRAKE_MODELS!r} is not available offline; set "
-                    f"{DRAKE_MODELS_ENV} to a local copy (or pass --models-path)"
-                )
-        else:
-            raise GraspInputError(f"{text!r}: unknown package {package!r}")
-        path = root / relative
+        path = _inside_package(text)
     elif text.startswith("file://"):
         path = Path(text[len("file://") :])
     else:
         path = Path(text).expanduser()
-    if not path.is_file():
-        raise GraspInputError(f"model file not found: {text!r} ({path})")
+    if not is_file(path, text):
+        raise GraspInputError(f"model file not found: {short(text)!r} ({short(str(path))})")
     return path
 
 
-def _float(element, tag: str, default: float = float("nan")) -> float:
+def _float(element, tag: str, where: str, default: float = float("nan"), finite=True) -> float:
+    """The number in ``element``'s child ``tag`` (``default`` when absent), else
+    GraspInputError naming ``where`` and the tag."""
     found = element.find(tag) if element is not None else None
-    if found is None or found.text is None:
+    if found is None:
         return default
-    return float(found.text)
+    return number(found.text, f"{where} <{tag.replace('drake_', 'drake:')}>", default, finite)
 
 
-def _friction(collision) -> float | None:
+def _friction(collision, where: str) -> float | None:
     """mu of one collision: drake:mu_dynamic (what SAP uses), else drake:mu_static, else
-    SDFormat's surface/friction/ode/mu."""
+    SDFormat's surface/friction/ode/mu; None when it declares none. A declared value must be
+    a finite number in [0, 1e6] (a NaN is an error, not "no friction")."""
+    where = f"{where} collision {collision.get('name', '')!r}"
     properties = collision.find("drake_proximity_properties")
     for tag in ("drake_mu_dynamic", "drake_mu_static"):
-        value = _float(properties, tag)
+        value = _float(properties, tag, where)
         if np.isfinite(value):
-            return value
-    value = _float(collision, "surface/friction/ode/mu")
-    return value if np.isfinite(value) else None
+            return as_friction(value, f"{where} <{tag.replace('drake_', 'drake:')}>", False)
+    value = _float(collision, "surface/friction/ode/mu", where)
+    return as_friction(value, f"{where} friction mu", False) if np.isfinite(value) else None
 
 
 def _link_facts(link, where: str) -> LinkFacts:
@@ -113,11 +196,15 @@ def _link_facts(link, where: str) -> LinkFacts:
     mass = inertia = None
     com = np.zeros(3)
     if inertial is not None:
-        mass = _float(inertial, "mass")
+        mass = _float(inertial, "mass", where)
         mass = mass if np.isfinite(mass) else None
         block = inertial.find("inertia")
         if block is not None:
-            i = {k: _float(block, k, 0.0) for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")}
+            # SDFormat's defaults for a missing entry (what Drake reads): 1 on the diagonal
+            i = {
+                k: _float(block, k, f"{where} inertia", 1.0 if k[1] == k[2] else 0.0)
+                for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")
+            }
             inertia = np.array(
                 [
                     [i["ixx"], i["ixy"], i["ixz"]],
@@ -132,7 +219,7 @@ def _link_facts(link, where: str) -> LinkFacts:
         pose = _numbers(link.find("pose").text, 6, f"{where} pose")
     friction = {}
     for collision in link.findall("collision"):
-        mu = _friction(collision)
+        mu = _friction(collision, where)
         if mu is not None:
             friction[collision.get("name", "")] = mu
     collisions = tuple(
@@ -145,7 +232,13 @@ def _link_facts(link, where: str) -> LinkFacts:
 
 
 def _geometry(element, where: str) -> GeometryFacts | None:
-    """The geometry of a <collision> or <visual> (None for kinds we do not read)."""
+    """The geometry of a <collision> or <visual> (None for kinds we do not read), every size
+    checked (:func:`~drake_grasp.model_facts.check_geometry`)."""
+    geometry = _read_geometry(element, where)
+    return None if geometry is None else check_geometry(geometry, where)
+
+
+def _read_geometry(element, where: str) -> GeometryFacts | None:
     name = element.get("name", "")
     pose = np.zeros(6)
     if element.find("pose") is not None:
@@ -161,11 +254,12 @@ def _geometry(element, where: str) -> GeometryFacts | None:
             name,
             pose,
             "cylinder",
-            radius=_float(geometry, "cylinder/radius"),
-            length=_float(geometry, "cylinder/length"),
+            radius=_float(geometry, "cylinder/radius", where),
+            length=_float(geometry, "cylinder/length", where),
         )
     if geometry.find("sphere") is not None:
-        return GeometryFacts(name, pose, "sphere", radius=_float(geometry, "sphere/radius"))
+        radius = _float(geometry, "sphere/radius", where)
+        return GeometryFacts(name, pose, "sphere", radius=radius)
     if geometry.find("mesh") is not None:
         scale = np.ones(3)
         if geometry.find("mesh/scale") is not None:
@@ -178,15 +272,12 @@ def _geometry(element, where: str) -> GeometryFacts | None:
 @lru_cache(maxsize=64)
 def _read_sdf_cached(path: str, mtime: float) -> ModelFacts:
     del mtime  # part of the cache key only: an edited file is read again
-    text = Path(path).read_text()
+    text = read_model_text(Path(path))
     # ElementTree needs declared namespaces; Drake's SDF extensions use an undeclared
     # "drake:" prefix, so read "drake:x" as the plain tag "drake_x".
     text = re.sub(r"<(/?)drake:", r"<\1drake_", text)
     text = re.sub(r"(\s)drake:(\w+=)", r"\1drake_\2", text)
-    try:
-        root = ET.fromstring(text)
-    except ET.ParseError as exc:
-        raise GraspInputError(f"{path}: not a valid SDF file: {exc}") from exc
+    root = parse_model_xml(text, path, "SDF")
     model = root.find("model") if root.tag == "sdf" else None
     if model is None:
         raise GraspInputError(f"{path}: no <sdf><model> element")
@@ -207,9 +298,9 @@ def _read_sdf_cached(path: str, mtime: float) -> ModelFacts:
             type=joint.get("type", ""),
             parent=(joint.findtext("parent") or "").strip(),
             child=(joint.findtext("child") or "").strip(),
-            lower=_float(limit, "lower", -np.inf),
-            upper=_float(limit, "upper", np.inf),
-            effort=_float(limit, "effort", np.inf),
+            lower=_float(limit, "lower", f"{path} joint limit", -np.inf, finite=False),
+            upper=_float(limit, "upper", f"{path} joint limit", np.inf, finite=False),
+            effort=_float(limit, "effort", f"{path} joint limit", np.inf, finite=False),
             axis=axis,
             axis_frame="" if xyz is None else xyz.get("expressed_in", ""),
         )

@@ -12,28 +12,32 @@ frame (I_link = R I R^T).
 from __future__ import annotations
 
 import re
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
 
+from drake_grasp._validation import as_friction
 from drake_grasp.errors import GraspInputError
 from drake_grasp.model_facts import (
     GeometryFacts,
     JointFacts,
     LinkFacts,
     ModelFacts,
+    check_geometry,
+    number,
+    parse_model_xml,
+    read_model_text,
 )
 from drake_grasp.model_facts import numbers as _numbers
 
 
-def _attribute(element, name: str, where: str, default: float = float("nan")) -> float:
+def _attribute(
+    element, name: str, where: str, default: float = float("nan"), finite: bool = True
+) -> float:
+    """The number in attribute ``name`` (``default`` when absent), else GraspInputError."""
     if element is None or element.get(name) is None:
         return default
-    try:
-        return float(element.get(name))
-    except ValueError as exc:
-        raise GraspInputError(f"{where}: {name}={element.get(name)!r} is not a number") from exc
+    return number(element.get(name), f"{where}: {name}", default, finite)
 
 
 def _origin(element, where: str) -> np.ndarray:
@@ -46,6 +50,11 @@ def _origin(element, where: str) -> np.ndarray:
 
 
 def _geometry(element, where: str) -> GeometryFacts | None:
+    geometry = _read_geometry(element, where)
+    return None if geometry is None else check_geometry(geometry, where)
+
+
+def _read_geometry(element, where: str) -> GeometryFacts | None:
     name, pose = element.get("name", ""), _origin(element, where)
     geometry = element.find("geometry")
     if geometry is None:
@@ -67,9 +76,10 @@ def _geometry(element, where: str) -> GeometryFacts | None:
 def _friction(collision, where: str) -> float | None:
     properties = collision.find("drake_proximity_properties")
     for tag in ("drake_mu_dynamic", "drake_mu_static"):
-        value = _attribute(properties.find(tag) if properties is not None else None, "value", where)
+        label = f"{where} <{tag.replace('drake_', 'drake:')}>"
+        value = _attribute(properties.find(tag) if properties is not None else None, "value", label)
         if np.isfinite(value):
-            return value
+            return as_friction(value, label, positive=False)
     return None
 
 
@@ -123,11 +133,8 @@ def _link_of(joint, tag: str) -> str:
 
 def read_urdf_facts(path: Path) -> ModelFacts:
     """The :class:`ModelFacts` of the URDF file at ``path`` (module docstring)."""
-    text = re.sub(r"<(/?)drake:", r"<\1drake_", Path(path).read_text())
-    try:
-        root = ET.fromstring(text)
-    except ET.ParseError as exc:
-        raise GraspInputError(f"{path}: not a valid URDF file: {exc}") from exc
+    text = re.sub(r"<(/?)drake:", r"<\1drake_", read_model_text(Path(path)))
+    root = parse_model_xml(text, path, "URDF")
     if root.tag != "robot":
         raise GraspInputError(f"{path}: no <robot> element")
     links = {
@@ -143,9 +150,9 @@ def read_urdf_facts(path: Path) -> ModelFacts:
             type=joint.get("type", ""),
             parent=_link_of(joint, "parent"),
             child=_link_of(joint, "child"),
-            lower=_attribute(limit, "lower", where, -np.inf),
-            upper=_attribute(limit, "upper", where, np.inf),
-            effort=_attribute(limit, "effort", where, np.inf),
+            lower=_attribute(limit, "lower", where, -np.inf, finite=False),
+            upper=_attribute(limit, "upper", where, np.inf, finite=False),
+            effort=_attribute(limit, "effort", where, np.inf, finite=False),
             axis=None if xyz is None else _unit(xyz, f"{where} axis"),
         )
     return ModelFacts(Path(path), root.get("name", ""), links, joints)

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_grasp._validation import as_positive_float
+from drake_grasp._validation import as_mass, as_positive_float
 from drake_grasp.errors import GraspInputError
 from drake_grasp.geometry.decomposition import collision_pieces
 from drake_grasp.grasp_object import DEFAULT_FRICTION, DEFAULT_TORSIONAL_FRICTION, GraspObject
@@ -36,6 +36,9 @@ GLTF_TO_DRAKE = np.array(
 
 #: Largest plausible object extent [m]: a mesh in millimetres read as metres is 1000x too big.
 MAX_EXTENT = 2.0
+#: Smallest object extent [m]: the fingers' pads are 1 mm spheres; a 5 um object (a mesh in
+#: metres read with scale=0.001 twice) cannot be grasped or simulated.
+MIN_EXTENT = 1e-3
 
 
 #: Pads 20 mm square: an object standing lower than twice that is grasped near the table.
@@ -123,6 +126,11 @@ def _check_extent(points: np.ndarray, where: str) -> None:
             f"{where}: the object is {extent:.3g} m across (more than {MAX_EXTENT} m): wrong "
             "units? (give scale=, e.g. 0.001 for a mesh in millimetres)"
         )
+    if not extent >= MIN_EXTENT:
+        raise GraspInputError(
+            f"{where}: the object is {extent:.3g} m across (less than {MIN_EXTENT} m): wrong "
+            "units? (scale= multiplies a mesh's coordinates)"
+        )
 
 
 def load_model_object(url: str, *, mass: float | None = None) -> GraspObject:
@@ -206,7 +214,7 @@ def load_mesh_object(
         raise GraspInputError(f"{str(path)!r}: a bare mesh needs mass= (kg) or density= (kg/m^3)")
     if mass is None:
         mass = as_positive_float(density, "density") * raw.volume
-    mass = as_positive_float(mass, "mass")
+    mass = as_mass(mass)
     # O: the mesh frame shifted to the centre of mass.
     shift = np.eye(4)
     shift[:3, 3] = -raw.center_of_mass

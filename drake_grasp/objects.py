@@ -118,6 +118,13 @@ def load_object(
     if isinstance(source, GraspObject):
         base = source
     elif isinstance(source, str | Path):
+        from drake_grasp.model_files import MAX_PATH_LENGTH, short
+
+        if len(str(source)) > MAX_PATH_LENGTH:
+            raise GraspInputError(
+                f"object path or URL of {len(str(source))} characters (at most "
+                f"{MAX_PATH_LENGTH}): {short(source)!r}"
+            )
         scale = as_positive_float(scale, "scale")
         if density is not None:
             density = as_positive_float(density, "density")

@@ -259,7 +259,11 @@ class MeshShape(Shape):
         factor = float(as_finite_array(scale, "scale", shape=()))
         if factor <= 0.0:
             raise GraspInputError(f"scale must be > 0, got {scale!r}")
-        if not file.is_file():
+        try:
+            found = file.is_file()
+        except OSError as exc:  # a name too long, a permission denied on a folder, ...
+            raise GraspInputError(f"cannot read mesh file {str(path)[:80]!r}: {exc}") from None
+        if not found:
             raise GraspInputError(f"mesh file {str(path)!r} not found")
         if file.suffix.lower() not in _MESH_SUFFIXES:
             raise GraspInputError(

@@ -18,7 +18,7 @@ import numpy as np
 
 from drake_grasp.errors import GraspInputError
 from drake_grasp.initial.standin import InitialPose
-from drake_grasp.learning.policy import load_policy, shipped_policy_hand
+from drake_grasp.learning.policy import load_policy, policy_actions, shipped_policy_hand
 from drake_grasp.learning.spec import (
     PERCEPTION_ERROR,
     action_to_pose,
@@ -72,9 +72,9 @@ def policy_initial_poses(
     if not rngs:
         return []
     observations = np.stack([make_observation(features, p) for p in table_poses])
-    actions = np.asarray(actor(observations), dtype=float).reshape(len(rngs), -1)
+    actions, clipped = policy_actions(actor, observations)
     poses = []
-    for k, action, error in zip(ids, actions, errors):
+    for k, action, count, error in zip(ids, actions, clipped, errors):
         pose, squeeze = action_to_pose(action, features, max_force)
-        poses.append(InitialPose(k, pose + error, squeeze))
+        poses.append(InitialPose(k, pose + error, squeeze, policy_clipped=int(count)))
     return poses

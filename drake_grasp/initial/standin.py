@@ -62,11 +62,15 @@ class InitialPose:
             in the object frame at rest [m], and the palm's rotation about the vertical [rad]
             relative to the centred grasp (closing axis along O's y axis).
         squeeze_force: commanded normal force per finger [N].
+        policy_clipped: for a grasp chosen by a policy, how many of its action's entries lay
+            outside [-1, 1] and were clipped (the result column ``policy_clipped``); None
+            for other sources.
     """
 
     grasp_id: int | str
     pose: np.ndarray
     squeeze_force: float
+    policy_clipped: int | None = None
 
     def contact_targets(self, half_width: float) -> np.ndarray:
         """The two fingertip targets (2 x 3, in O) of this pose for an object of half width

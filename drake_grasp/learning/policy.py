@@ -12,7 +12,10 @@ is the same computation with the input scaling folded into the first layer (MatM
 only): input ``observation`` float32 ``[N, 8]``, output ``action`` float32 ``[N, 4]``. Any
 ONNX model with one float input of shape ``[N, 8]`` (or ``[8]``) and one float output of shape
 ``[N, 4]`` can be used as a policy (:class:`OnnxPolicy`, ``drake-grasp run --policy
-PATH.onnx``); its actions are clipped to [-1, 1].
+PATH.onnx``); its actions are clipped to [-1, 1], and how many entries of a grasp's action were
+clipped is that grasp's result column ``policy_clipped``. An output that is not a float tensor,
+or that holds a NaN, an infinity or an entry beyond +-:data:`MAX_ACTION` (not an overshoot of
+[-1, 1] but a broken policy: an overflow), is refused with GraspInputError naming the policy.
 """
 
 from __future__ import annotations
@@ -35,6 +38,10 @@ INPUT_NAME = "observation"
 OUTPUT_NAME = "action"
 #: The ONNX opset of the exported graphs (onnxruntime 1.32 runs opsets up to 23).
 OPSET = 17
+
+#: Largest |action entry| accepted from a policy (its action space is [-1, 1]; a small
+#: overshoot is clipped and counted, beyond this the policy is refused).
+MAX_ACTION = 1e3
 
 _MID = 0.5 * (OBSERVATION_HIGH.astype(float) + OBSERVATION_LOW.astype(float))
 _HALF = 0.5 * (OBSERVATION_HIGH.astype(float) - OBSERVATION_LOW.astype(float))
@@ -171,13 +178,19 @@ class OnnxPolicy:
         in_shape, out_shape = list(self._input.shape), list(self._output.shape)
         ok_in = in_shape[-1:] == [OBSERVATION_SIZE] and len(in_shape) in (1, 2)
         ok_out = out_shape[-1:] == [ACTION_SIZE] and len(out_shape) in (1, 2)
-        if not (ok_in and ok_out) or "float" not in self._input.type:
-            raise GraspInputError(f"policy {str(self.path)!r}: {expected}; {found}")
+        floats = "float" in self._input.type and "float" in self._output.type
+        if not (ok_in and ok_out) or not floats:
+            types = f"input {self._input.type}, output {self._output.type}"
+            raise GraspInputError(f"policy {str(self.path)!r}: {expected}; {found} ({types})")
         self._batched = len(in_shape) == 2
         self.metadata = dict(self.session.get_modelmeta().custom_metadata_map)
 
     def __call__(self, observation) -> np.ndarray:
         """Actions (clipped to [-1, 1]) for one observation (8,) or a batch (N, 8)."""
+        return np.clip(self.raw_actions(observation), -1.0, 1.0)
+
+    def raw_actions(self, observation) -> np.ndarray:
+        """The policy's actions before clipping (checked: :func:`checked_actions`)."""
         obs = np.asarray(observation, dtype=np.float32)
         single = obs.ndim == 1
         batch = np.atleast_2d(obs)
@@ -187,14 +200,43 @@ class OnnxPolicy:
             actions = np.stack(
                 [self.session.run([self._output.name], {self._input.name: row})[0] for row in batch]
             )
-        actions = np.asarray(actions, dtype=np.float32).reshape(len(batch), -1)
-        if actions.shape[1] != ACTION_SIZE:
-            raise GraspInputError(
-                f"policy {str(self.path)!r} returned actions of shape {actions.shape}, "
-                f"expected (N, {ACTION_SIZE})"
-            )
-        actions = np.clip(actions, -1.0, 1.0)
+        actions = checked_actions(actions, f"policy {str(self.path)!r}", len(batch))
         return actions[0] if single else actions
+
+
+def checked_actions(actions, name: str, rows: int) -> np.ndarray:
+    """``actions`` as a float32 (rows, 4) array; GraspInputError naming ``name`` (the policy)
+    when they are not floats, not finite, beyond +-:data:`MAX_ACTION` or of another shape."""
+    array = np.asarray(actions)
+    if not np.issubdtype(array.dtype, np.floating):
+        raise GraspInputError(f"{name} returned actions of type {array.dtype}, expected floats")
+    if array.size != rows * ACTION_SIZE:
+        raise GraspInputError(
+            f"{name} returned actions of shape {array.shape}, expected ({rows}, {ACTION_SIZE})"
+        )
+    array = array.reshape(rows, ACTION_SIZE)
+    bad = ~np.isfinite(array) | (np.abs(np.nan_to_num(array, nan=0.0)) > MAX_ACTION)
+    if bad.any():
+        row, column = (int(i[0]) for i in np.nonzero(bad))
+        raise GraspInputError(
+            f"{name} returned the action entry {float(array[row, column])!r} (observation "
+            f"{row}, entry {column}): actions must be finite and within +-{MAX_ACTION:g} "
+            "(they are clipped to [-1, 1])"
+        )
+    return array.astype(np.float32)
+
+
+def policy_actions(policy, observations) -> tuple[np.ndarray, np.ndarray]:
+    """(actions clipped to [-1, 1], per observation how many entries were clipped) of
+    ``policy`` (an :class:`OnnxPolicy` or :class:`MLPPolicy`) for a batch (N, 8)."""
+    rows = len(observations)
+    if isinstance(policy, OnnxPolicy):
+        raw = policy.raw_actions(observations)
+    else:
+        raw = checked_actions(policy(observations), f"policy {policy!r}", rows)
+    raw = np.asarray(raw, dtype=np.float32).reshape(rows, ACTION_SIZE)
+    clipped = np.count_nonzero(np.abs(raw) > 1.0, axis=1)
+    return np.clip(raw, -1.0, 1.0), clipped
 
 
 #: The shipped policy (made by ``drake-grasp train``; its command and seed in the sidecar).

@@ -19,10 +19,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from drake_grasp._validation import (
-    MAX_FRICTION,
     MAX_TORSIONAL_FRICTION,
     as_bounded_float,
     as_finite_array,
+    as_friction,
     as_point,
 )
 from drake_grasp.errors import GraspInputError
@@ -91,9 +91,7 @@ class Grasp:
                 raise GraspInputError(f"contacts[{index}] must be a Contact, got {contact!r}")
         object.__setattr__(self, "contacts", contacts)
         object.__setattr__(self, "_models", tuple(contact.model for contact in contacts))
-        object.__setattr__(
-            self, "friction", as_bounded_float(self.friction, "friction", MAX_FRICTION)
-        )
+        object.__setattr__(self, "friction", as_friction(self.friction, positive=False))
         object.__setattr__(
             self,
             "torsional_friction",

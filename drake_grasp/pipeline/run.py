@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Callable
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import numpy as np
@@ -108,7 +108,7 @@ def sampled_pose_in_object_frame(pose: InitialPose, R_WO, base_yaw: float) -> In
     c, s = math.cos(yaw), math.sin(yaw)
     offset_W = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ np.asarray(pose.pose[:3])
     offset_O = R.T @ offset_W
-    return InitialPose(pose.grasp_id, np.append(offset_O, pose.pose[3]), pose.squeeze_force)
+    return replace(pose, pose=np.append(offset_O, pose.pose[3]))
 
 
 def results_frame(rows: list[dict]) -> pd.DataFrame:

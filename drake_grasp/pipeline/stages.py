@@ -276,6 +276,8 @@ def initial_grasp(state: GraspState) -> None:
                 "squeeze_initial": pose.squeeze_force,
             }
         )
+        if pose.policy_clipped is not None:
+            row["policy_clipped"] = int(pose.policy_clipped)
     row["initial_source"] = state.initial.source
     row.update(per_finger("normal_force_initial", state.initial.normal_forces))
     row.update(contacts_columns("initial", state.initial.positions, state.initial.normals))
