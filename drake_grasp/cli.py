@@ -175,6 +175,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="gripper pose offset in the object frame [m, m, m, rad]",
     )
+    trial.add_argument(
+        "--max-steps",
+        type=_positive_int,
+        default=None,
+        help="most simulated steps the trial may take (GraspTrial.max_steps, 10,000,000)",
+    )
     trial.add_argument("--force-controller", action="store_true")
     trial.add_argument("--residual-controller", action="store_true")
     trial.add_argument("--out", default="drake_grasp_trial", help="output directory")
@@ -300,16 +306,12 @@ def _trial(args) -> int:
     from drake_grasp.sim import trial as simulation
 
     if args.config:
-        import yaml
-        from pydrake.common.yaml import yaml_load_typed
+        from drake_grasp.typed_config import load_yaml
 
         try:
-            trial = yaml_load_typed(schema=simulation.GraspTrial, filename=args.config)
-        except (RuntimeError, OSError, TypeError, ValueError, yaml.YAMLError) as exc:
-            reason = " ".join(str(exc).split())  # one line (YAML errors span several)
-            print(
-                f"drake-grasp trial: error: cannot read {args.config!r}: {reason}", file=sys.stderr
-            )
+            trial = load_yaml(args.config, simulation.GraspTrial)
+        except GraspInputError as exc:
+            print(f"drake-grasp trial: error: {exc}", file=sys.stderr)
             return 2
     else:
         trial = simulation.GraspTrial(squeeze_force=100.0)
@@ -320,6 +322,7 @@ def _trial(args) -> int:
         "mass": args.mass,
         "squeeze_force": args.squeeze,
         "initial_gripper_pose": None if args.pose is None else list(args.pose),
+        "max_steps": args.max_steps,
     }
     for name, value in overrides.items():
         if value is not None:

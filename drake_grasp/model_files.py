@@ -360,12 +360,12 @@ def geometry_points(geometry: GeometryFacts, model_path: Path | None = None) -> 
     elif geometry.kind == "sphere":
         local = np.vstack([np.eye(3), -np.eye(3)]) * geometry.radius
     else:
-        import trimesh
+        from drake_grasp.geometry.mesh import read_mesh_file
 
         if model_path is None:
             raise GraspInputError(f"mesh geometry {geometry.name!r} needs its model's path")
-        mesh = trimesh.load(str(resolve_relative(geometry.uri, model_path)), force="mesh")
-        local = np.asarray(mesh.vertices, dtype=float) * geometry.scale
+        vertices, _ = read_mesh_file(resolve_relative(geometry.uri, model_path))
+        local = vertices * geometry.scale
     X = pose_matrix(geometry.pose)
     return local @ X[:3, :3].T + X[:3, 3]
 

@@ -75,6 +75,53 @@ __all__ = ["MeshShape", "closest_points_on_triangles"]
 _KERNEL_EDGES = 3.0  # default kernel radius, in median edge lengths
 _CACHE = 8  # located point sets kept (normal, tangent_frame and curvature share one query)
 _MESH_SUFFIXES = (".obj", ".stl", ".ply", ".gltf", ".glb", ".off")
+#: Most triangles of a mesh file read: 12x the YCB scans' 16,384. Above it the file is
+#: refused, not simplified (decimate it first): a 1.3 M-triangle STL took 97 s and 5.4 GB.
+MAX_TRIANGLES = 200_000
+
+
+def _binary_stl_triangles(file: Path) -> int | None:
+    """The triangle count a binary STL's header declares (None for an ASCII STL): known
+    before reading the file."""
+    with file.open("rb") as stream:
+        head = stream.read(84)
+    if len(head) < 84 or head[:5].lower() == b"solid":
+        return None
+    count = int.from_bytes(head[80:84], "little")
+    size = file.stat().st_size
+    return count if size == 84 + 50 * count else None
+
+
+def read_mesh_file(file: Path, max_triangles: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(vertices, faces) of a mesh file read with trimesh (every mesh of a scene
+    concatenated), with at most ``max_triangles`` (:data:`MAX_TRIANGLES`) triangles: above
+    it GraspInputError, before the file is read for a binary STL, after for other formats."""
+    import trimesh
+
+    limit = MAX_TRIANGLES if max_triangles is None else int(max_triangles)
+
+    def refuse(count: int):
+        return GraspInputError(
+            f"mesh file {str(file)[:80]!r} has {count:,} triangles, more than {limit:,}: "
+            "decimate it first (drake_grasp does not simplify meshes)"
+        )
+
+    try:
+        declared = _binary_stl_triangles(file) if file.suffix.lower() == ".stl" else None
+        if declared is not None and declared > limit:
+            raise refuse(declared)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            loaded = trimesh.load(str(file), force="mesh", process=False)
+    except GraspInputError:
+        raise
+    except Exception as exc:  # trimesh raises many types for malformed files
+        raise GraspInputError(f"cannot read mesh file {str(file)[:80]!r}: {exc}") from exc
+    vertices = np.asarray(getattr(loaded, "vertices", np.empty((0, 3))), dtype=float)
+    faces = np.asarray(getattr(loaded, "faces", np.empty((0, 3))), dtype=np.int64)
+    if len(faces) > limit:
+        raise refuse(len(faces))
+    return vertices, faces
 
 
 def closest_points_on_triangles(p, a, b, c) -> tuple[np.ndarray, np.ndarray]:
@@ -253,7 +300,6 @@ class MeshShape(Shape):
         Coordinates are the file's own (glTF files are y-up by the glTF convention; trimesh
         does not rotate them). Raises GraspInputError for a missing or unreadable file, an
         unknown format and every problem the constructor checks."""
-        import trimesh
 
         file = Path(path)
         factor = float(as_finite_array(scale, "scale", shape=()))
@@ -270,14 +316,7 @@ class MeshShape(Shape):
                 f"mesh file {str(path)!r}: unknown format {file.suffix!r}; expected one of "
                 f"{list(_MESH_SUFFIXES)}"
             )
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                loaded = trimesh.load(str(file), force="mesh", process=False)
-        except Exception as exc:  # trimesh raises many types for malformed files
-            raise GraspInputError(f"cannot read mesh file {str(path)!r}: {exc}") from exc
-        vertices = np.asarray(getattr(loaded, "vertices", np.empty((0, 3))), dtype=float)
-        faces = np.asarray(getattr(loaded, "faces", np.empty((0, 3))), dtype=np.int64)
+        vertices, faces = read_mesh_file(file)
         vertices = vertices * factor
         if transform is not None:
             pose = as_finite_array(transform, "transform", shape=(4, 4))

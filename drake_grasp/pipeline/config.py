@@ -8,7 +8,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from drake_grasp._validation import as_nonnegative_float, as_positive_float, choose
+from drake_grasp._validation import (
+    as_friction,
+    as_mass,
+    as_nonnegative_float,
+    as_positive_float,
+    choose,
+)
 from drake_grasp.errors import GraspInputError
 from drake_grasp.force.edge_sweep import DEFAULT_EDGES
 from drake_grasp.hands import DEFAULT_HAND, load_hand
@@ -210,10 +216,12 @@ def _validate_fields(config: PipelineConfig) -> None:
         value = getattr(config, name)
         if value is not None and (not isinstance(value, str | os.PathLike) or not str(value)):
             raise GraspInputError(f"{name} must be a path or None, got {value!r}")
-    for name in ("friction", "torsional_friction", "mass"):
-        value = getattr(config, name)
-        if value is not None:
-            (as_nonnegative_float if name != "mass" else as_positive_float)(value, name)
+    if config.friction is not None:
+        as_friction(config.friction)
+    if config.mass is not None:
+        as_mass(config.mass)
+    if config.torsional_friction is not None:
+        as_nonnegative_float(config.torsional_friction, "torsional_friction")
     as_positive_float(config.scale, "scale")
     as_nonnegative_float(config.safety_margin, "safety_margin")
     choose(config.objective, "objective", OBJECTIVES)
@@ -237,6 +245,13 @@ def _validate_fields(config: PipelineConfig) -> None:
         unknown = sorted(set(getattr(config, name)) - known)
         if unknown:
             raise GraspInputError(f"{name} has unknown GraspTrial fields {unknown}")
+    # Every trial of the run within its step budget (GraspTrial.max_steps), before any runs.
+    from drake_grasp.typed_config import check_fields
+
+    for name, extra in (("trial_options", {}), ("regrasp_options", config.regrasp_options)):
+        trial = GraspTrial(**{**config.trial_fields(), **extra})
+        check_fields(trial, GraspTrial, name)
+        trial.check_step_budget()
 
 
 @dataclass

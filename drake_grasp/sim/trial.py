@@ -52,6 +52,10 @@ from drake_grasp.sim.scene import (
     object_pose_transform,
 )
 
+#: Default :attr:`GraspTrial.max_steps`: 1e7 steps are 2.8 simulated hours at 1 ms, about
+#: 3 CPU hours at the measured 1x real-time rate; a default trial takes 4,700.
+MAX_STEPS = 10_000_000
+
 
 @dataclass
 class Disturbance:
@@ -116,11 +120,17 @@ class GraspTrial:
     #: context, the same trial bitwise; controllers and Meshcat always build their own).
     #: Batches turn it on; off by default so that a changed system class takes effect.
     reuse_scene: bool = False
+    #: Most simulated steps (of ``time_step``, or of ``log_period`` if shorter) the trial may
+    #: take; more is refused before simulating (GraspInputError). Raise it for long trials.
+    max_steps: int = MAX_STEPS
 
     def validated(self) -> "GraspTrial":
         """Return self after checking every field (GraspInputError names the bad value)."""
         from drake_grasp.hands import load_hand
+        from drake_grasp.typed_config import check_fields
 
+        check_fields(self, GraspTrial, "GraspTrial")
+        self.check_step_budget()
         self.grasp_object()
         hand = load_hand(self.hand)
         hand.check_squeeze(self.squeeze_force)
@@ -161,6 +171,35 @@ class GraspTrial:
             as_nonnegative_float(self.disturbance.duration, "disturbance.duration")
             as_nonnegative_float(self.disturbance.settle, "disturbance.settle")
         return self
+
+    def check_step_budget(self) -> None:
+        """GraspInputError when the phases' durations at ``time_step`` (or ``log_period``)
+        need more than ``max_steps`` steps (``hold_duration: 1e9`` at ``time_step: 1e-9``
+        would run for ever)."""
+        names = ["approach_duration", "close_duration", "lift_duration", "hold_duration"]
+        names += ["regrasp_timeout"] if self.use_residual_controller else []
+        names += ["force_settle_duration"] if self.use_force_controller else []
+        phases = {name: as_nonnegative_float(getattr(self, name), name) for name in names}
+        if self.disturbance is not None:
+            for name in ("duration", "settle"):
+                value = getattr(self.disturbance, name)
+                phases[f"disturbance.{name}"] = as_nonnegative_float(value, f"disturbance.{name}")
+        step = min(
+            as_positive_float(self.time_step, "time_step"),
+            as_positive_float(self.log_period, "log_period"),
+        )
+        if isinstance(self.max_steps, bool) or not self.max_steps >= 1:
+            raise GraspInputError(f"max_steps must be an integer >= 1, got {self.max_steps!r}")
+        total = sum(phases.values())
+        steps = total / step
+        if steps > self.max_steps:
+            longest = max(phases, key=phases.get)
+            raise GraspInputError(
+                f"the trial simulates {total:.6g} s ({longest} {phases[longest]:.6g} s) at "
+                f"time_step {self.time_step:g} s (log_period {self.log_period:g} s): "
+                f"{steps:.3g} steps, more than max_steps {self.max_steps:,} (raise max_steps "
+                "to allow it)"
+            )
 
     def grasp_object(self):
         """The object description with this trial's overrides."""
