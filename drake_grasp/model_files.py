@@ -89,15 +89,22 @@ def is_file(path: Path, text: str) -> bool:
         raise GraspInputError(f"cannot read {short(text)!r}: {exc.strerror or exc}") from None
 
 
-def _drake_models_from_drake(text: str, package_map=None) -> Path:
-    """The ``drake_models`` folder from Drake's own ``PackageMap`` entry (a download into the
-    user's cache on first use, by Drake, at the version this Drake pins); GraspInputError
-    saying how to work offline when that fails."""
-    import logging
-
+def drake_package_map():
+    """Drake's default ``PackageMap``: its ``drake_models`` entry is a remote archive that
+    Drake downloads into the user's cache (``$XDG_CACHE_HOME/drake/package_map``) on first
+    use, at the version this Drake pins."""
     from pydrake.multibody.parsing import PackageMap
 
-    package_map = PackageMap() if package_map is None else package_map
+    return PackageMap()
+
+
+def _drake_models_from_drake(text: str) -> Path:
+    """The ``drake_models`` folder from Drake's own ``PackageMap`` entry
+    (:func:`drake_package_map`); GraspInputError saying how to work offline when that
+    fails."""
+    import logging
+
+    package_map = drake_package_map()
     logger = logging.getLogger("drake")
     level = logger.level
     logger.setLevel(logging.WARNING)  # not Drake's "Downloading ..." line on a CLI's stderr
