@@ -11,42 +11,26 @@ import os
 import subprocess
 import sys
 import tarfile
-import textwrap
 import time
 
 import numpy as np
 import pytest
+from audit_reproducers import (
+    INERTIA,
+    XML_ATTACKS,
+    binary_stl,
+    box_sdf,
+    constant_policy,
+    moments,
+    outcome,
+    reproducers,
+)
 
 from drake_grasp import Contact, Grasp, load_object
 from drake_grasp._validation import MAX_FRICTION
 from drake_grasp.cli import main
 from drake_grasp.errors import GraspInputError
 from drake_grasp.model_files import read_sdf, resolve_url
-
-INERTIA = "<ixx>2e-4</ixx><iyy>2e-4</iyy><izz>2e-4</izz><ixy>0</ixy><ixz>0</ixz><iyz>0</iyz>"
-
-
-def box_sdf(mass="0.5", inertia=INERTIA, mu="0.5", size="0.05 0.05 0.05", prolog="") -> str:
-    """A one-link box model (the object of load_object) with the given texts."""
-    text = textwrap.dedent(
-        f"""\
-        <?xml version="1.0"?>PROLOG
-        <sdf version="1.9">
-          <model name="box">
-            <link name="box">
-              <inertial><mass>{mass}</mass><inertia>{inertia}</inertia></inertial>
-              <collision name="box">
-                <geometry><box><size>{size}</size></box></geometry>
-                <drake:proximity_properties>
-                  <drake:mu_dynamic>{mu}</drake:mu_dynamic>
-                </drake:proximity_properties>
-              </collision>
-            </link>
-          </model>
-        </sdf>
-        """
-    )
-    return text.replace("PROLOG", prolog)
 
 
 def write(tmp_path, text: str, name: str = "box.sdf"):
@@ -61,6 +45,13 @@ def run_exit(capsys, object_path, *extra) -> tuple[int, list[str]]:
     args = ["run", "--object", str(object_path), "--grasps", "1", "--no-simulation"]
     code = main([*args, "--out", str(out), *extra])
     return code, capsys.readouterr().err.strip().splitlines()
+
+
+def test_every_reproducer_is_a_typed_error(tmp_path):
+    """The list benchmarks/bench_audit_inputs.py reports: all GraspInputError."""
+    cases = reproducers(tmp_path)
+    outcomes = {what: outcome(thunk) for _, what, thunk in cases}
+    assert len(cases) >= 30 and set(outcomes.values()) == {"typed"}, outcomes
 
 
 def test_the_base_model_loads(tmp_path):
@@ -97,22 +88,6 @@ def test_package_urls_resolve_inside_the_package_or_are_refused(package, tmp_pat
     ):
         with pytest.raises(GraspInputError, match=r"inside its package|leads outside"):
             load_object(url)
-
-
-XML_ATTACKS = {
-    "internal entity": box_sdf(mass="&m;", prolog='\n<!DOCTYPE sdf [<!ENTITY m "0.5">]>'),
-    "billion laughs": box_sdf(
-        mass="&l9;",
-        prolog="\n<!DOCTYPE sdf ["
-        + '<!ENTITY l0 "ha">'
-        + "".join(f'<!ENTITY l{i} "{f"&l{i - 1};" * 10}">' for i in range(1, 10))
-        + "]>",
-    ),
-    "external entity": box_sdf(
-        mass="&x;", prolog='\n<!DOCTYPE sdf [<!ENTITY x SYSTEM "file:///etc/hostname">]>'
-    ),
-    "bare doctype": box_sdf(prolog="\n<!DOCTYPE sdf>"),
-}
 
 
 @pytest.mark.parametrize("attack", sorted(XML_ATTACKS))
@@ -177,24 +152,20 @@ def test_a_5000_character_path_is_a_typed_error_and_exit_2(tmp_path, capsys):
 # ----------------------------------------------------------------------------- 4: physics
 
 
-def _moments(ixx, iyy, izz):
-    return f"<ixx>{ixx}</ixx><iyy>{iyy}</iyy><izz>{izz}</izz><ixy>0</ixy><ixz>0</ixz><iyz>0</iyz>"
-
-
 @pytest.mark.parametrize(
     "change, reason",
     [
-        ({"inertia": _moments(-2e-4, 2e-4, 2e-4)}, "physically valid inertia"),
+        ({"inertia": moments(-2e-4, 2e-4, 2e-4)}, "physically valid inertia"),
         # 1e-4 + 1e-4 < 1e-3: no body has these principal moments (triangle inequality)
-        ({"inertia": _moments(1e-3, 1e-4, 1e-4)}, "physically valid inertia"),
-        ({"inertia": _moments(0, 0, 0)}, "physically valid inertia"),
+        ({"inertia": moments(1e-3, 1e-4, 1e-4)}, "physically valid inertia"),
+        ({"inertia": moments(0, 0, 0)}, "physically valid inertia"),
         ({"size": "0.05 -0.05 0.05"}, "every size must be a finite number > 0"),
         ({"size": "0.05 0 0.05"}, "every size must be a finite number > 0"),
         ({"mass": "1e30"}, "mass must be between"),
         ({"mass": "-1"}, "mass must be between"),
         ({"mu": "-0.3"}, "must be >= 0"),
         ({"mu": "1e9"}, "at most 1e\\+06"),
-        ({"size": "5e-6 5e-6 5e-6", "inertia": _moments(1e-12, 1e-12, 1e-12)}, "less than"),
+        ({"size": "5e-6 5e-6 5e-6", "inertia": moments(1e-12, 1e-12, 1e-12)}, "less than"),
     ],
 )
 def test_physics_that_cannot_exist_is_refused_before_any_grasp(tmp_path, capsys, change, reason):
@@ -230,36 +201,6 @@ def test_a_5_micrometre_mesh_is_refused(tmp_path):
 # ----------------------------------------------------------------------------- 5: policies
 
 
-def _constant_policy(path, bias, dtype="float"):
-    """An ONNX policy whose action is ``bias`` for every observation (MatMul by zeros, Add),
-    optionally cast to int64."""
-    import onnx
-    from onnx import TensorProto, helper, numpy_helper
-
-    nodes = [
-        helper.make_node("MatMul", ["observation", "W"], ["z"]),
-        helper.make_node("Add", ["z", "b"], ["a" if dtype != "float" else "action"]),
-    ]
-    out_type = TensorProto.FLOAT
-    if dtype == "int64":
-        nodes.append(helper.make_node("Cast", ["a"], ["action"], to=TensorProto.INT64))
-        out_type = TensorProto.INT64
-    graph = helper.make_graph(
-        nodes,
-        "constant",
-        [helper.make_tensor_value_info("observation", TensorProto.FLOAT, ["N", 8])],
-        [helper.make_tensor_value_info("action", out_type, ["N", 4])],
-        [
-            numpy_helper.from_array(np.zeros((8, 4), np.float32), "W"),
-            numpy_helper.from_array(np.asarray(bias, np.float32), "b"),
-        ],
-    )
-    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)])
-    model.ir_version = 8
-    onnx.save(model, str(path))
-    return path
-
-
 @pytest.mark.parametrize(
     "bias, dtype, match",
     [
@@ -272,7 +213,7 @@ def _constant_policy(path, bias, dtype="float"):
 def test_broken_policy_outputs_are_errors_naming_the_policy(tmp_path, bias, dtype, match):
     from drake_grasp.initial.policy import policy_initial_poses
 
-    path = _constant_policy(tmp_path / "broken.onnx", bias, dtype)
+    path = constant_policy(tmp_path / "broken.onnx", bias, dtype)
     with pytest.raises(GraspInputError, match=match) as error:
         policy_initial_poses(str(path), 3)
     assert str(path) in str(error.value)
@@ -283,10 +224,10 @@ def test_clipped_policy_actions_are_counted_per_row(tmp_path):
     from drake_grasp.pipeline.config import PipelineConfig
     from drake_grasp.pipeline.run import run_pipeline
 
-    path = _constant_policy(tmp_path / "over.onnx", [1.5, 0.0, -3.0, 0.5])
+    path = constant_policy(tmp_path / "over.onnx", [1.5, 0.0, -3.0, 0.5])
     poses = policy_initial_poses(str(path), 3)
     assert [p.policy_clipped for p in poses] == [2, 2, 2]
-    inside = _constant_policy(tmp_path / "inside.onnx", [0.5, 0.0, -1.0, 0.5])
+    inside = constant_policy(tmp_path / "inside.onnx", [0.5, 0.0, -1.0, 0.5])
     assert [p.policy_clipped for p in policy_initial_poses(str(inside), 2)] == [0, 0]
     config = PipelineConfig(grasps=2, policy=str(path), simulate=False, out=str(tmp_path / "o"))
     results = run_pipeline(config)
@@ -343,20 +284,10 @@ def test_the_number_of_simulated_steps_is_capped(tmp_path, capsys):
 # ----------------------------------------------------------------------------- 7: meshes
 
 
-def _binary_stl(path, triangles: int):
-    """A binary STL of ``triangles`` random triangles, written directly (fast)."""
-    record = np.dtype([("normal", "<f4", 3), ("v", "<f4", (3, 3)), ("attribute", "<u2")])
-    data = np.zeros(triangles, dtype=record)
-    data["v"] = np.random.default_rng(0).normal(size=(triangles, 3, 3)) * 0.01
-    with open(path, "wb") as file:
-        file.write(b"\0" * 80 + np.uint32(triangles).tobytes() + data.tobytes())
-    return path
-
-
 def test_meshes_over_the_triangle_cap_are_refused(tmp_path):
     from drake_grasp.geometry.mesh import MAX_TRIANGLES, read_mesh_file
 
-    path = _binary_stl(tmp_path / "big.stl", MAX_TRIANGLES + 1)
+    path = binary_stl(tmp_path / "big.stl", MAX_TRIANGLES + 1)
     start = time.monotonic()
     with pytest.raises(GraspInputError, match="200,001 triangles, more than 200,000"):
         load_object(str(path), mass=1.0)
