@@ -97,7 +97,9 @@ def configure_parser(parser: Parser) -> Parser:
 
     Works from a source checkout and from an installed wheel (the models are found with
     ``importlib.resources``). Drake's built-in ``drake_models`` entry is a remote download;
-    it is replaced by the local folder (``Remove`` first: ``Add`` refuses a known name).
+    with ``DRAKE_MODELS_PATH`` it is replaced by the local folder (``Remove`` first: ``Add``
+    refuses a known name), without it it stays, and Drake fetches the package into the same
+    cache :func:`drake_grasp.model_files.resolve_url` reads it from.
     """
     package_map = parser.package_map()
     directory = models_directory()
