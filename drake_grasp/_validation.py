@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from drake_grasp.errors import GraspInputError
@@ -140,3 +142,27 @@ def choose(value: str, name: str, options) -> str:
     if not isinstance(value, str) or value not in options:
         raise GraspInputError(f"unknown {name} {value!r}; expected one of {sorted(options)}")
     return value
+
+
+#: Longest path or URL accepted [characters] (Linux's PATH_MAX).
+MAX_PATH_LENGTH = 4096
+
+
+def short(text, limit: int = 80) -> str:
+    """``text`` for a one-line message: cut to ``limit`` characters, saying how long it was."""
+    text = str(text)
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
+
+
+def is_file(path, text=None) -> bool:
+    """``Path(path).is_file()``, GraspInputError for a path longer than
+    :data:`MAX_PATH_LENGTH` or an OS error (a name too long, a folder it may not read)."""
+    text = str(path) if text is None else str(text)
+    if len(str(path)) > MAX_PATH_LENGTH:
+        raise GraspInputError(
+            f"path of {len(str(path))} characters (at most {MAX_PATH_LENGTH}): {short(text)!r}"
+        )
+    try:
+        return Path(path).is_file()
+    except OSError as exc:
+        raise GraspInputError(f"cannot read {short(text)!r}: {exc.strerror or exc}") from None

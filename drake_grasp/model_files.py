@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_grasp._validation import as_friction
+from drake_grasp._validation import MAX_PATH_LENGTH, as_friction, is_file, short
 from drake_grasp.errors import GraspInputError
 from drake_grasp.model_facts import (
     GeometryFacts,
@@ -69,24 +69,6 @@ def drake_models_directory() -> Path | None:
             f"{DRAKE_MODELS_ENV}={value!r} is not a drake_models folder (no package.xml there)"
         )
     return path.resolve()
-
-
-#: Longest path or URL accepted [characters] (Linux's PATH_MAX).
-MAX_PATH_LENGTH = 4096
-
-
-def short(text: str, limit: int = 80) -> str:
-    """``text`` for a one-line message: cut to ``limit`` characters, saying how long it was."""
-    text = str(text)
-    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
-
-
-def is_file(path: Path, text: str) -> bool:
-    """``path.is_file()``, with an OS error (a name too long, ...) as GraspInputError."""
-    try:
-        return path.is_file()
-    except OSError as exc:
-        raise GraspInputError(f"cannot read {short(text)!r}: {exc.strerror or exc}") from None
 
 
 def drake_package_map():

@@ -43,7 +43,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
-from drake_grasp._validation import as_positive_float
+from drake_grasp._validation import MAX_PATH_LENGTH, as_positive_float, short
 from drake_grasp.errors import GraspInputError
 from drake_grasp.grasp_object import (
     MESH_SUFFIXES,
@@ -118,8 +118,6 @@ def load_object(
     if isinstance(source, GraspObject):
         base = source
     elif isinstance(source, str | Path):
-        from drake_grasp.model_files import MAX_PATH_LENGTH, short
-
         if len(str(source)) > MAX_PATH_LENGTH:
             raise GraspInputError(
                 f"object path or URL of {len(str(source))} characters (at most "

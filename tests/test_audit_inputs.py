@@ -144,9 +144,11 @@ def test_a_5000_character_path_is_a_typed_error_and_exit_2(tmp_path, capsys):
         path = tmp_path / ("a" * length + ".sdf")
         with pytest.raises(GraspInputError, match="characters"):
             load_object(str(path))
-        code, lines = main(["run", "--object", str(path), "--no-simulation"]), None
-        lines = capsys.readouterr().err.strip().splitlines()
-        assert code == 2 and len(lines) == 1 and len(lines[0]) < 400, lines
+        for flag, suffix in (("--object", ".sdf"), ("--policy", ".onnx"), ("--contacts", ".csv")):
+            long = str(path.with_suffix(suffix))
+            code = main(["run", flag, long, "--no-simulation", "--out", str(tmp_path / "o")])
+            lines = capsys.readouterr().err.strip().splitlines()
+            assert code == 2 and len(lines) == 1 and len(lines[0]) < 400, (flag, lines)
 
 
 # ----------------------------------------------------------------------------- 4: physics

@@ -58,7 +58,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
-from drake_grasp._validation import as_finite_array
+from drake_grasp._validation import as_finite_array, is_file
 from drake_grasp.errors import GraspInputError
 from drake_grasp.geometry.shapes import (
     Shape,
@@ -305,11 +305,7 @@ class MeshShape(Shape):
         factor = float(as_finite_array(scale, "scale", shape=()))
         if factor <= 0.0:
             raise GraspInputError(f"scale must be > 0, got {scale!r}")
-        try:
-            found = file.is_file()
-        except OSError as exc:  # a name too long, a permission denied on a folder, ...
-            raise GraspInputError(f"cannot read mesh file {str(path)[:80]!r}: {exc}") from None
-        if not found:
+        if not is_file(file):
             raise GraspInputError(f"mesh file {str(path)!r} not found")
         if file.suffix.lower() not in _MESH_SUFFIXES:
             raise GraspInputError(

@@ -42,7 +42,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from drake_grasp._validation import as_finite_array
+from drake_grasp._validation import as_finite_array, is_file, short
 from drake_grasp.errors import GraspInputError
 from drake_grasp.hands.radial import STANDIN_SQUEEZE_RANGE
 
@@ -316,8 +316,8 @@ def sample_initial_grasps(
 
 def _read_table(path) -> pd.DataFrame:
     path = Path(path)
-    if not path.is_file():
-        raise GraspInputError(f"no such file: {str(path)!r}")
+    if not is_file(path):
+        raise GraspInputError(f"no such file: {short(path)!r}")
     suffix = path.suffix.lower()
     try:
         if suffix == ".csv":

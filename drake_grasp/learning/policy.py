@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_grasp._validation import is_file, short
 from drake_grasp.errors import GraspInputError
 from drake_grasp.learning.spec import (
     ACTION_SIZE,
@@ -148,8 +149,8 @@ class OnnxPolicy:
         import onnxruntime
 
         self.path = Path(path)
-        if not self.path.is_file():
-            raise GraspInputError(f"no such policy file: {str(self.path)!r}")
+        if not is_file(self.path):
+            raise GraspInputError(f"no such policy file: {short(self.path)!r}")
         options = onnxruntime.SessionOptions()
         options.intra_op_num_threads = 1
         options.inter_op_num_threads = 1
