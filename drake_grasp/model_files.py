@@ -172,12 +172,16 @@ def _friction(collision, where: str) -> float | None:
     a finite number in [0, 1e6] (a NaN is an error, not "no friction")."""
     where = f"{where} collision {collision.get('name', '')!r}"
     properties = collision.find("drake_proximity_properties")
+    declared = {}  # every declared value is checked, the one Drake uses is returned
     for tag in ("drake_mu_dynamic", "drake_mu_static"):
         value = _float(properties, tag, where)
         if np.isfinite(value):
-            return as_friction(value, f"{where} <{tag.replace('drake_', 'drake:')}>", False)
+            label = f"{where} <{tag.replace('drake_', 'drake:')}>"
+            declared[tag] = as_friction(value, label, positive=False)
     value = _float(collision, "surface/friction/ode/mu", where)
-    return as_friction(value, f"{where} friction mu", False) if np.isfinite(value) else None
+    if np.isfinite(value):
+        declared["ode"] = as_friction(value, f"{where} friction mu", False)
+    return next(iter(declared.values()), None)
 
 
 def _link_facts(link, where: str) -> LinkFacts:

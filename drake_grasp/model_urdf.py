@@ -75,12 +75,13 @@ def _read_geometry(element, where: str) -> GeometryFacts | None:
 
 def _friction(collision, where: str) -> float | None:
     properties = collision.find("drake_proximity_properties")
+    declared = []  # every declared value is checked, the one Drake uses is returned
     for tag in ("drake_mu_dynamic", "drake_mu_static"):
         label = f"{where} <{tag.replace('drake_', 'drake:')}>"
         value = _attribute(properties.find(tag) if properties is not None else None, "value", label)
         if np.isfinite(value):
-            return as_friction(value, label, positive=False)
-    return None
+            declared.append(as_friction(value, label, positive=False))
+    return declared[0] if declared else None
 
 
 def _link_facts(link, where: str) -> LinkFacts:

@@ -114,6 +114,9 @@ def test_predefined_and_character_references_are_still_read(tmp_path):
 # ----------------------------------------------------------------------------- 3: numbers
 
 
+MU = "<drake:mu_dynamic>"
+
+
 @pytest.mark.parametrize(
     "change, named",
     [
@@ -121,6 +124,8 @@ def test_predefined_and_character_references_are_still_read(tmp_path):
         ({"inertia": INERTIA.replace("<ixx>2e-4", "<ixx>two")}, "<ixx>"),
         ({"mu": "slippery"}, "<drake:mu_dynamic>"),
         ({"mu": "nan"}, "<drake:mu_dynamic>"),  # not the default 0.5
+        # the value Drake does not use is checked too
+        ({"mu": "0.5</drake:mu_dynamic><drake:mu_static>nan</drake:mu_static>" + MU}, "static"),
         ({"mass": "inf"}, "<mass>"),
         ({"size": "0.05 x 0.05"}, "box size"),
     ],
