@@ -135,14 +135,14 @@ def load_yaml(path, schema):
     from pydrake.common.yaml import yaml_load_typed
 
     file = Path(path)
-    where = str(path)
+    where = f"cannot read {str(path)!r}"
     try:
         if file.stat().st_size > MAX_CONFIG_BYTES:
             raise GraspInputError(f"{where}: a config of more than {MAX_CONFIG_BYTES:,} bytes")
         text = file.read_text(encoding="utf-8")
         data = yaml.safe_load(text)
     except OSError as exc:
-        raise GraspInputError(f"cannot read {where!r}: {exc.strerror or exc}") from None
+        raise GraspInputError(f"{where}: {exc.strerror or exc}") from None
     except UnicodeDecodeError as exc:
         raise GraspInputError(f"{where}: not a UTF-8 text file ({exc.reason})") from None
     except yaml.YAMLError as exc:
