@@ -291,14 +291,18 @@ def test_the_number_of_simulated_steps_is_capped(tmp_path, capsys):
 # ----------------------------------------------------------------------------- 7: meshes
 
 
-def test_meshes_over_the_triangle_cap_are_refused(tmp_path):
+def test_meshes_over_the_triangle_cap_are_refused(tmp_path, monkeypatch):
+    import trimesh
+
     from drake_grasp.geometry.mesh import MAX_TRIANGLES, read_mesh_file
 
     path = binary_stl(tmp_path / "big.stl", MAX_TRIANGLES + 1)
-    start = time.monotonic()
-    with pytest.raises(GraspInputError, match="200,001 triangles, more than 200,000"):
-        load_object(str(path), mass=1.0)
-    assert time.monotonic() - start < 2.0  # from the STL header, not a 97 s load
+    # Refused from the STL header, before any mesh is loaded (1.3 M triangles took 97 s).
+    with monkeypatch.context() as patch:
+        for name in ("load", "load_mesh"):
+            patch.setattr(trimesh, name, lambda *a, **k: pytest.fail("the mesh was loaded"))
+        with pytest.raises(GraspInputError, match="200,001 triangles, more than 200,000"):
+            load_object(str(path), mass=1.0)
     # formats without a declared count are refused after reading (a small cap here)
     import trimesh
 
