@@ -208,3 +208,26 @@ def test_the_sampled_ycb_grasps_open_around_the_box(tmp_path):
         between = (in_hand[:, 2] > PAD_Z_MIN) & (in_hand[:, 2] < PAD_Z_MAX)
         assert between.any()  # the pads reach the box
         assert np.abs(in_hand[between, 0]).max() < FINGER_X  # and the open fingers clear it
+
+
+@pytest.mark.slow
+def test_refine_runs_the_pipeline_and_keeps_holding_grasps_with_less_squeeze(tmp_path):
+    """Two Panda proposals on the YCB cracker box (0.411 kg), labelled at the 20 N limit:
+    both hold; refined (UFE contacts on the thin faces, the squeeze sized by the force
+    optimiser plus 8 %), both still hold with less than half the squeeze. The box's weight
+    over 2 mu is 6.1 N per finger, the least a two-finger hold needs."""
+    from drake_grasp import load_object
+    from drake_grasp.cli import main
+
+    source = _ycb_grasps(tmp_path / "cracker.h5", 2, seed=0)
+    out = tmp_path / "labels"
+    args = ["label", str(source), "--object", _CRACKER, "--refine", "--workers", "1"]
+    assert main([*args, "--out", str(out)]) == 0
+    table = pd.read_parquet(out / "results.parquet")
+    bound = load_object(_CRACKER).two_finger_bound()
+    assert list(table["status_refined"]) == ["ok", "ok"]
+    assert table["held_lift"].all() and table["held_lift_refined"].all()
+    assert (table["squeeze_force_refined"] >= bound).all()
+    assert (table["squeeze_force_refined"] < 0.5 * table["squeeze_force"]).all()
+    summary = (out / "summary.md").read_text()
+    assert "kept 2 of 2 holding ones (0 lost)" in summary
