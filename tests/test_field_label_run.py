@@ -231,3 +231,21 @@ def test_refine_runs_the_pipeline_and_keeps_holding_grasps_with_less_squeeze(tmp
     assert (table["squeeze_force_refined"] < 0.5 * table["squeeze_force"]).all()
     summary = (out / "summary.md").read_text()
     assert "kept 2 of 2 holding ones (0 lost)" in summary
+
+
+@pytest.mark.slow
+def test_label_on_ray_gives_the_rows_of_the_process_backend(tmp_path):
+    from drake_grasp.cli import main
+
+    source = _ycb_grasps(tmp_path / "cracker.h5", 2, seed=2)
+    tables = {}
+    for backend in ("process", "ray"):
+        out = tmp_path / backend
+        args = ["label", str(source), "--object", _CRACKER, "--workers", "2"]
+        assert main([*args, "--backend", backend, "--out", str(out)]) == 0
+        tables[backend] = pd.read_parquet(out / "results.parquet").sort_values("grasp_index")
+    columns = ["grasp_index", "held_lift", "status", "squeeze_force", "object_displacement"]
+    pd.testing.assert_frame_equal(
+        tables["process"][columns].reset_index(drop=True),
+        tables["ray"][columns].reset_index(drop=True),
+    )
