@@ -106,16 +106,23 @@ class LabelTask:
 # ----------------------------------------------------------------------------- interface
 
 
+def _object_and_hand(task: LabelTask) -> dict:
+    """The object, its overrides and the hand: the fields a trial and a pipeline share."""
+    return {
+        "object": task.object,
+        "scale": task.scale,
+        "mass": task.mass,
+        "friction": task.friction,
+        "hand": task.hand,
+        "scene": "free",
+    }
+
+
 def _trial_for(task: LabelTask, spec: ProtocolSpec, squeeze: float):
     from drake_grasp.sim.trial import GraspTrial
 
     return GraspTrial(
-        object=task.object,
-        scale=task.scale,
-        mass=task.mass,
-        friction=task.friction,
-        hand=task.hand,
-        scene="free",
+        **_object_and_hand(task),
         hand_pose=task.X_OH,
         pose_convention="acronym",
         squeeze_force=float(squeeze),
@@ -216,12 +223,7 @@ def refine(task: LabelTask, spec: ProtocolSpec) -> dict:
 
     timing = {k: LABEL_TRIAL[k] for k in ("approach_height", "approach_duration", "close_duration")}
     config = PipelineConfig(
-        object=task.object,
-        scale=task.scale,
-        mass=task.mass,
-        friction=task.friction,
-        hand=task.hand,
-        scene="free",
+        **_object_and_hand(task),
         policy="standin",
         out=None,
         workers=1,
