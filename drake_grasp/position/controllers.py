@@ -1057,6 +1057,14 @@ class PositionSolution:
             not stalled or no subset converges.
         lifted: indices of fingers actually lifted (``lift="auto"``), else ().
         active: indices of the contacts that the residuals refer to.
+        normal_model: ``"faces"`` (a mesh's own face normals, edge and vertex cones; the
+            default on meshes with two contacts) or ``"smooth"`` (the shape's normal field,
+            interpolated on a mesh).
+        face_angles_deg: on a mesh, per contact the angle between its normal and the nearest
+            face normal at it, 0 inside an edge's or vertex's cone (else ()).
+        remedy: on ``normal_model="faces"``, the stage that found the equilibrium
+            (``"polish"``, ``"pinch"``, ``"start"``, ``"restart"``; ``"none"``: no
+            equilibrium; docs/position_optimization.md).
     """
 
     positions: np.ndarray
@@ -1074,6 +1082,9 @@ class PositionSolution:
     controller: str = "switching"
     parametrization: str = "pole_free"
     length: float = 1.0
+    normal_model: str = "smooth"
+    face_angles_deg: tuple[float, ...] = ()
+    remedy: str = ""
     _history: pd.DataFrame | None = field(default=None, repr=False)
 
     @property
@@ -1203,6 +1214,9 @@ def optimize_contact_positions(
     lift: str | None = None,
     stall_iterations: int | None = None,
     max_escapes: int | None = None,
+    normals: str | None = None,
+    max_separation: float | None = None,
+    squeeze_only: bool = False,
     **options,
 ) -> PositionSolution:
     """Move the contacts ``positions`` (n, 3), n >= 2, on ``shape`` towards UFE.
@@ -1232,6 +1246,14 @@ def optimize_contact_positions(
         **options: forwarded to :class:`ContactPositionController` (beta, max_backtracks,
             max_step_size, moment_jacobian, sphere_radius, spherical_step, force_step,
             escape).
+        normals: on a :class:`~drake_grasp.geometry.mesh.MeshShape` with two contacts,
+            ``"faces"`` (default: the mesh's own face normals and the cones of its edges and
+            vertices, :mod:`drake_grasp.position.faceted`) or ``"smooth"`` (the controllers on
+            the interpolated normal field only). Ignored on other shapes.
+        max_separation: (``"faces"``) the largest distance between the two contacts [m],
+            e.g. a hand's opening; equilibria farther apart are never chosen.
+        squeeze_only: (``"faces"``) keep only squeezes (each outward normal pointing away
+            from the other contact).
 
     Returns:
         A :class:`PositionSolution`. A stalled grasp with >= 3 contacts gets a
@@ -1243,7 +1265,28 @@ def optimize_contact_positions(
     if not single:
         raise GraspInputError(f"positions must have shape (n, 3), got {points.shape}")
     _check_iterations(max_iterations, "max_iterations")
+    model = "faces" if normals is None else choose(normals, "normals", ("faces", "smooth"))
+    if max_separation is not None:
+        max_separation = as_positive_float(max_separation, "max_separation")
     ctrl = ContactPositionController(shape, controller, parametrization, tol=tol, **options)
+    on_mesh = hasattr(shape, "face_normals") and ctrl.interpolated
+    two = points.shape[1] == 2
+    if on_mesh and model == "faces" and two and ctrl.parametrization == "pole_free":
+        return _on_faces(
+            shape,
+            points[0],
+            dict(
+                controller=controller,
+                tol=tol,
+                max_iterations=max_iterations,
+                stall_iterations=stall_iterations,
+                max_escapes=max_escapes,
+                **options,
+            ),
+            max_separation=max_separation,
+            squeeze_only=bool(squeeze_only),
+            length=ctrl.length,
+        )
     max_escapes_arg = max_escapes
     stall_iterations, max_escapes = _stall_defaults(ctrl, stall_iterations, max_escapes)
     _check_iterations(stall_iterations, "stall_iterations")
@@ -1271,6 +1314,12 @@ def optimize_contact_positions(
     count = points.shape[0]
     active = tuple(range(count))
     solution = _solution(ctrl, run, active, lifted=())
+    if on_mesh:
+        from drake_grasp.geometry.normal_cones import face_angles_deg
+
+        solution.face_angles_deg = tuple(
+            float(a) for a in face_angles_deg(shape, solution.positions, solution.normals)
+        )
     if not solution.stalled or count < 3:
         return solution
     suggestion, subset_run, subset = _search_lift(
@@ -1303,6 +1352,46 @@ def optimize_contact_positions(
         controller=ctrl.controller,
         parametrization=ctrl.parametrization,
         length=ctrl.length,
+    )
+
+
+def _on_faces(shape, points, smooth_options, *, max_separation, squeeze_only, length):
+    """Two contacts on a mesh's own normals (:mod:`drake_grasp.position.faceted`)."""
+    from drake_grasp.geometry.normal_cones import face_angles_deg
+    from drake_grasp.position.faceted import optimize_on_faces
+
+    def smooth_run(start):
+        return optimize_contact_positions(shape, start, normals="smooth", **smooth_options)
+
+    positions, normals, found, remedy, first, _ = optimize_on_faces(
+        shape,
+        points,
+        smooth_run=smooth_run,
+        squeeze_only=squeeze_only,
+        max_separation=max_separation,
+    )
+    n = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    f = n.sum(axis=0)
+    tau = np.cross(positions - positions.mean(axis=0), n).sum(axis=0)
+    eps_f, eps_tau = 0.5 * float(f @ f), 0.5 * float(tau @ tau) / length**2
+    tol = smooth_options["tol"]
+    return PositionSolution(
+        positions=positions,
+        normals=n,
+        force_residual=eps_f,
+        moment_residual=eps_tau * length**2,
+        scaled_moment_residual=eps_tau,
+        iterations=first.iterations,
+        converged=bool(found and eps_f <= tol and eps_tau <= tol),
+        history_rows=first.history_rows,
+        stalled=not found,
+        active=(0, 1),
+        controller=first.controller,
+        parametrization=first.parametrization,
+        length=length,
+        normal_model="faces",
+        face_angles_deg=tuple(float(a) for a in face_angles_deg(shape, positions, n)),
+        remedy=remedy,
     )
 
 

@@ -1,0 +1,363 @@
+"""Exact two-contact UFE on a mesh's faces, edges and vertices (generalised double normals).
+
+Two contacts are in unit frictionless equilibrium when n1 + n2 = 0 and (p1 - p2) x n1 = 0:
+the normals are opposite and both lie on the line through the contacts. On a triangle mesh
+whose normals are the faces' own (the normals a simulation sees), n_i must lie in the normal
+cone of the feature the contact is on (:mod:`drake_grasp.geometry.normal_cones`): the face
+normal inside a face, the wedge of the two face normals on an edge, the conic hull of the star
+at a vertex. A pair (p1, p2) with ``n1 = s (p1 - p2) / |p1 - p2|`` in cone(p1) and ``-n1`` in
+cone(p2) is a *generalised double normal*; ``s = +1`` is a squeeze (each contact's outward
+normal points away from the other), ``s = -1`` an expanding grasp (e.g. inside a cup).
+
+:func:`double_normals_near` enumerates the feature pairs of two neighbourhoods (faces F, edges
+E, vertices V of the triangles near each contact) and solves each pair's conditions in closed
+form:
+
+* F-F: faces antiparallel within ``2 slack``; n1 the bisector, p1 the centroid of the overlap
+  of the two triangles projected along n1 (Sutherland-Hodgman clipping);
+* F-E, F-V: n1 the direction of -cone(e or v) nearest the face normal (the edge wedge in closed
+  form, a vertex cone by non-negative least squares), within ``slack`` of it; p2 on the edge
+  (the middle of the interval whose projection along n1 lands in the triangle) or the vertex;
+* E-E: the common perpendicular of the two edge lines, both feet inside their edges;
+* E-V: the foot of the vertex on the edge line; V-V: the two vertices;
+
+the last three checked for membership of both cones (or within ``slack`` of a face normal of
+the feature). ``slack`` (default 0.25 degree) is the room the strict check allows around a
+face normal (0.5 degree); inside edge and vertex cones nothing is relaxed. The solutions
+satisfy n1 + n2 = 0 exactly and (p1 - p2) x n1 = 0 to round-off.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import nnls
+
+from drake_grasp.geometry.normal_cones import INSIDE_DEG, mesh_features
+from drake_grasp.geometry.shapes import row_norm
+
+__all__ = ["DoubleNormal", "double_normals_near"]
+
+_INSIDE = np.radians(INSIDE_DEG)
+_WEDGE_TOL = 1e-12
+
+
+@dataclass(frozen=True)
+class DoubleNormal:
+    """Candidate solutions (m of them): positions (m, 2, 3), normal n1 (m, 3) (n2 = -n1),
+    kind per candidate ("FF", "FE", ...; the first letter is contact 1's feature), sign s."""
+
+    positions: np.ndarray
+    normal: np.ndarray
+    kind: np.ndarray
+    sign: np.ndarray
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.maximum(row_norm(v), 1e-300)[..., None]
+
+
+def _barycentric(p, a, b, c) -> np.ndarray:
+    """Barycentric coordinates (m, 3) of points p in the planes of triangles (a, b, c)."""
+    v0, v1, v2 = b - a, c - a, p - a
+    d00 = np.einsum("ij,ij->i", v0, v0)
+    d01 = np.einsum("ij,ij->i", v0, v1)
+    d11 = np.einsum("ij,ij->i", v1, v1)
+    d20 = np.einsum("ij,ij->i", v2, v0)
+    d21 = np.einsum("ij,ij->i", v2, v1)
+    den = d00 * d11 - d01 * d01
+    v = (d11 * d20 - d01 * d21) / den
+    w = (d00 * d21 - d01 * d20) / den
+    return np.stack([1.0 - v - w, v, w], axis=1)
+
+
+class _Side:
+    """The faces, edges and vertices near one contact."""
+
+    def __init__(self, mesh, feats, tris: np.ndarray):
+        self.faces = tris
+        self.edges = np.unique(feats.triangle_edges[tris].reshape(-1))
+        self.vertices = np.unique(mesh.faces[tris].reshape(-1))
+        ef = feats.edge_faces[self.edges]
+        interior = (ef[:, 1] >= 0) & (ef[:, 0] >= 0)
+        self.edges = self.edges[interior]
+        ef = ef[interior]
+        g1, g2 = mesh.face_normals[ef[:, 0]], mesh.face_normals[ef[:, 1]]
+        sharp = row_norm(np.cross(g1, g2)) > 1e-9  # a flat edge's cone is its faces' normal
+        self.edges, self.g1, self.g2 = self.edges[sharp], g1[sharp], g2[sharp]
+        ends = feats.edges[self.edges]
+        self.ea, self.eb = mesh.vertices[ends[:, 0]], mesh.vertices[ends[:, 1]]
+
+
+def _in_wedge(d, g1, g2, slack) -> np.ndarray:
+    """d (m, 3) in the edge cone spanned by g1, g2 (m, 3), or within ``slack`` of one."""
+    a11 = np.einsum("ij,ij->i", g1, g1)
+    a12 = np.einsum("ij,ij->i", g1, g2)
+    a22 = np.einsum("ij,ij->i", g2, g2)
+    b1 = np.einsum("ij,ij->i", g1, d)
+    b2 = np.einsum("ij,ij->i", g2, d)
+    den = a11 * a22 - a12 * a12
+    alpha = (a22 * b1 - a12 * b2) / den
+    beta = (a11 * b2 - a12 * b1) / den
+    rest = d - alpha[:, None] * g1 - beta[:, None] * g2
+    inside = (alpha >= -_WEDGE_TOL) & (beta >= -_WEDGE_TOL) & (row_norm(rest) <= _INSIDE)
+    near = np.maximum(b1, b2) >= np.cos(slack)
+    return inside | near
+
+
+def _vertex_project(mesh, feats, v: int, d: np.ndarray) -> tuple[np.ndarray, float]:
+    """The unit direction of cone(v) nearest d and its angle to d [rad]."""
+    g = feats.vertex_generators(mesh, v)
+    weights, _ = nnls(g.T, d)
+    proj = g.T @ weights
+    norm = float(np.linalg.norm(proj))
+    if norm <= 1e-15:
+        return d, np.pi
+    proj = proj / norm
+    return proj, float(np.arctan2(np.linalg.norm(np.cross(d, proj)), float(d @ proj)))
+
+
+def _in_vertex_cone(mesh, feats, v: int, d: np.ndarray, slack: float) -> bool:
+    g = feats.vertex_generators(mesh, v)
+    if float((g @ d).max()) >= np.cos(slack):
+        return True
+    return _vertex_project(mesh, feats, v, d)[1] <= _INSIDE
+
+
+def _cap(feats, vertices, d, slack) -> np.ndarray:
+    """(m,) d could lie in the vertices' cones (the cap test, a necessary condition)."""
+    cos = np.einsum("ij,ij->i", feats.vertex_axis[vertices], d)
+    return np.arccos(np.clip(cos, -1.0, 1.0)) <= feats.vertex_radius[vertices] + slack + 1e-9
+
+
+def _clip(subject: np.ndarray, clip: np.ndarray) -> np.ndarray:
+    """Sutherland-Hodgman: the convex polygon ``subject`` (k, 2) clipped by the triangle
+    ``clip`` (3, 2) (either winding)."""
+    area = np.cross(clip[1] - clip[0], clip[2] - clip[0])
+    orient = 1.0 if area > 0.0 else -1.0
+    out = subject
+    for i in range(3):
+        a, b = clip[i], clip[(i + 1) % 3]
+        if len(out) == 0:
+            break
+        side = orient * np.cross(b - a, out - a)
+        kept = []
+        for j in range(len(out)):
+            cur, nxt = out[j], out[(j + 1) % len(out)]
+            sc, sn = side[j], side[(j + 1) % len(out)]
+            if sc >= 0.0:
+                kept.append(cur)
+            if (sc >= 0.0) != (sn >= 0.0):
+                kept.append(cur + (nxt - cur) * (sc / (sc - sn)))
+        out = np.array(kept).reshape(-1, 2)
+    return out
+
+
+def _solutions(rows: list) -> DoubleNormal:
+    if not rows:
+        return DoubleNormal(np.empty((0, 2, 3)), np.empty((0, 3)), np.empty(0, "<U2"), np.empty(0))
+    p = np.array([r[0] for r in rows])
+    n = np.array([r[1] for r in rows])
+    return DoubleNormal(p, n, np.array([r[2] for r in rows]), np.array([r[3] for r in rows]))
+
+
+def double_normals_near(
+    mesh, tris1, tris2, *, slack_deg: float = 0.25, squeeze_only: bool = False
+) -> DoubleNormal:
+    """Every generalised double normal (module docstring) with contact 1 on a feature of the
+    triangles ``tris1`` and contact 2 on one of ``tris2``."""
+    feats = mesh_features(mesh)
+    slack = np.radians(float(slack_deg))
+    s1 = _Side(mesh, feats, np.asarray(tris1, dtype=np.int64))
+    s2 = _Side(mesh, feats, np.asarray(tris2, dtype=np.int64))
+    rows: list = []
+    _face_face(mesh, s1, s2, slack, rows)
+    for first, a, b in ((True, s1, s2), (False, s2, s1)):
+        _face_edge(mesh, a, b, slack, first, rows)
+        _face_vertex(mesh, feats, a, b, slack, first, rows)
+        _edge_vertex(mesh, feats, a, b, slack, first, rows)
+    _edge_edge(s1, s2, slack, rows)
+    _vertex_vertex(mesh, feats, s1, s2, slack, rows)
+    out = _solutions(rows)
+    length = mesh.characteristic_length
+    keep = row_norm(out.positions[:, 0] - out.positions[:, 1]) > 1e-9 * length
+    if squeeze_only:
+        keep &= out.sign > 0
+    return DoubleNormal(out.positions[keep], out.normal[keep], out.kind[keep], out.sign[keep])
+
+
+def _add(rows, p1, p2, n1, kind, first: bool):
+    """Append solutions given for (near side, far side); ``first`` False swaps them back."""
+    for a, b, n in zip(p1, p2, n1):
+        t = float((a - b) @ n)
+        sign = 1.0 if t > 0.0 else -1.0
+        if first:
+            rows.append((np.stack([a, b]), n, kind, sign))
+        else:
+            rows.append((np.stack([b, a]), -n, kind[::-1], sign))
+
+
+def _face_face(mesh, s1, s2, slack, rows):
+    n1f, n2f = mesh.face_normals[s1.faces], mesh.face_normals[s2.faces]
+    cos = n1f @ n2f.T
+    i, j = np.nonzero(cos <= -np.cos(2.0 * slack))
+    for a, b in zip(s1.faces[i], s2.faces[j]):
+        fa, fb = mesh.face_normals[a], mesh.face_normals[b]
+        n = fa - fb
+        n /= np.linalg.norm(n)
+        e1 = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(n, e1)
+        basis = np.stack([e1, e2], axis=1)
+        ta = mesh.vertices[mesh.faces[a]]
+        tb = mesh.vertices[mesh.faces[b]]
+        poly = _clip(ta @ basis, tb @ basis)
+        if len(poly) < 3:
+            continue
+        ring = np.roll(poly, -1, axis=0)
+        area = 0.5 * np.sum(poly[:, 0] * ring[:, 1] - ring[:, 0] * poly[:, 1])
+        scale = max(np.ptp(ta @ basis, axis=0).max(), 1e-300)
+        if abs(area) <= 1e-9 * scale**2:
+            continue
+        x = poly.mean(axis=0)
+        base = basis @ x
+        h1 = (ta[0] @ fa - base @ fa) / (n @ fa)
+        h2 = (tb[0] @ fb - base @ fb) / (n @ fb)
+        rows.append((np.stack([base + h1 * n, base + h2 * n]), n, "FF", np.sign(h1 - h2)))
+
+
+def _face_edge(mesh, side_f, side_e, slack, first, rows):
+    if side_e.edges.size == 0:
+        return
+    nf = mesh.face_normals[side_f.faces]
+    axis = _unit(side_e.eb - side_e.ea)
+    # -n_f with its component along the edge removed: the wedge's nearest direction
+    i, j = np.nonzero(np.abs(nf @ axis.T) <= np.sin(slack))
+    if i.size == 0:
+        return
+    f, e = nf[i], axis[j]
+    m = _unit(-(f - np.einsum("ij,ij->i", f, e)[:, None] * e))
+    ok = _in_wedge(m, side_e.g1[j], side_e.g2[j], 0.0)
+    i, j, m = i[ok], j[ok], m[ok]
+    if i.size == 0:
+        return
+    n1 = -m
+    tri = side_f.faces[i]
+    a, b, c = mesh._a[tri], mesh._b[tri], mesh._c[tri]
+    fn = mesh.face_normals[tri]
+    ends = []
+    for lam in (0.0, 1.0):
+        p2 = side_e.ea[j] + lam * (side_e.eb[j] - side_e.ea[j])
+        t = np.einsum("ij,ij->i", a - p2, fn) / np.einsum("ij,ij->i", n1, fn)
+        ends.append(_barycentric(p2 + t[:, None] * n1, a, b, c))
+    w0, w1 = ends
+    lo, hi = np.zeros(len(i)), np.ones(len(i))
+    slope = w1 - w0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bound = -w0 / slope
+    for k in range(3):
+        up = slope[:, k] > 0
+        lo = np.where(up, np.maximum(lo, bound[:, k]), lo)
+        hi = np.where(slope[:, k] < 0, np.minimum(hi, bound[:, k]), hi)
+        lo = np.where((slope[:, k] == 0) & (w0[:, k] < 0), 2.0, lo)
+    good = hi - lo > 1e-9
+    if not good.any():
+        return
+    lam = 0.5 * (lo + hi)[good]
+    jj, n1g, fng, ag = j[good], n1[good], fn[good], a[good]
+    p2 = side_e.ea[jj] + lam[:, None] * (side_e.eb[jj] - side_e.ea[jj])
+    t = np.einsum("ij,ij->i", ag - p2, fng) / np.einsum("ij,ij->i", n1g, fng)
+    p1 = p2 + t[:, None] * n1g
+    _add(rows, p1, p2, n1g, "FE", first)
+
+
+def _face_vertex(mesh, feats, side_f, side_v, slack, first, rows):
+    nf = mesh.face_normals[side_f.faces]
+    verts = side_v.vertices
+    for fi, f in enumerate(side_f.faces):
+        cand = verts[_cap(feats, verts, np.broadcast_to(-nf[fi], (len(verts), 3)), slack)]
+        a, b, c = mesh._a[f], mesh._b[f], mesh._c[f]
+        for v in cand:
+            m, angle = _vertex_project(mesh, feats, int(v), -nf[fi])
+            if angle > slack:
+                continue
+            n1 = -m
+            p2 = mesh.vertices[v]
+            t = float((a - p2) @ nf[fi]) / float(n1 @ nf[fi])
+            p1 = p2 + t * n1
+            w = _barycentric(p1[None], a[None], b[None], c[None])[0]
+            if w.min() >= 0.0:
+                _add(rows, [p1], [p2], [n1], "FV", first)
+
+
+def _edge_vertex(mesh, feats, side_e, side_v, slack, first, rows):
+    if side_e.edges.size == 0:
+        return
+    verts = side_v.vertices
+    pv = mesh.vertices[verts]
+    d = side_e.eb - side_e.ea
+    lam = np.einsum("vk,ek->ve", pv, d) - np.einsum("ek,ek->e", side_e.ea, d)[None]
+    lam /= np.einsum("ek,ek->e", d, d)[None]
+    vi, ei = np.nonzero((lam >= 0.0) & (lam <= 1.0))
+    if vi.size == 0:
+        return
+    foot = side_e.ea[ei] + lam[vi, ei][:, None] * d[ei]
+    u = foot - pv[vi]
+    far = row_norm(u) > 1e-9 * mesh.characteristic_length
+    vi, ei, foot, u = vi[far], ei[far], foot[far], _unit(u[far])
+    for sign in (1.0, -1.0):
+        n1 = sign * u
+        ok = _in_wedge(n1, side_e.g1[ei], side_e.g2[ei], slack)
+        ok &= _cap(feats, verts[vi], -n1, slack)
+        for k in np.flatnonzero(ok):
+            if _in_vertex_cone(mesh, feats, int(verts[vi[k]]), -n1[k], slack):
+                _add(rows, [foot[k]], [pv[vi[k]]], [n1[k]], "EV", first)
+
+
+def _edge_edge(s1, s2, slack, rows):
+    if s1.edges.size == 0 or s2.edges.size == 0:
+        return
+    d1 = (s1.eb - s1.ea)[:, None, :]
+    d2 = (s2.eb - s2.ea)[None, :, :]
+    r = s1.ea[:, None, :] - s2.ea[None, :, :]
+    a = np.einsum("ijk,ijk->ij", d1, d1 + 0 * d2)
+    e = np.einsum("ijk,ijk->ij", d2 + 0 * d1, d2)
+    b = np.einsum("ijk,ijk->ij", d1, d2)
+    c = np.einsum("ijk,ijk->ij", d1, r)
+    f = np.einsum("ijk,ijk->ij", d2, r)
+    den = a * e - b * b
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lam1 = (b * f - c * e) / den
+        lam2 = (a * f - b * c) / den
+    ok = (den > 1e-12 * a * e) & (lam1 >= 0) & (lam1 <= 1) & (lam2 >= 0) & (lam2 <= 1)
+    i, j = np.nonzero(ok)
+    if i.size == 0:
+        return
+    p1 = s1.ea[i] + lam1[i, j][:, None] * (s1.eb - s1.ea)[i]
+    p2 = s2.ea[j] + lam2[i, j][:, None] * (s2.eb - s2.ea)[j]
+    w = p1 - p2
+    far = row_norm(w) > 0.0
+    i, j, p1, p2, u = i[far], j[far], p1[far], p2[far], _unit(w[far])
+    for sign in (1.0, -1.0):
+        n1 = sign * u
+        good = _in_wedge(n1, s1.g1[i], s1.g2[i], slack) & _in_wedge(-n1, s2.g1[j], s2.g2[j], slack)
+        _add(rows, p1[good], p2[good], n1[good], "EE", True)
+
+
+def _vertex_vertex(mesh, feats, s1, s2, slack, rows):
+    v1, v2 = s1.vertices, s2.vertices
+    i, j = np.meshgrid(np.arange(len(v1)), np.arange(len(v2)), indexing="ij")
+    i, j = i.reshape(-1), j.reshape(-1)
+    w = mesh.vertices[v1[i]] - mesh.vertices[v2[j]]
+    far = row_norm(w) > 1e-9 * mesh.characteristic_length
+    i, j, u = i[far], j[far], _unit(w[far])
+    for sign in (1.0, -1.0):
+        n1 = sign * u
+        ok = _cap(feats, v1[i], n1, slack) & _cap(feats, v2[j], -n1, slack)
+        for k in np.flatnonzero(ok):
+            a, b = int(v1[i[k]]), int(v2[j[k]])
+            if _in_vertex_cone(mesh, feats, a, n1[k], slack) and _in_vertex_cone(
+                mesh, feats, b, -n1[k], slack
+            ):
+                _add(rows, [mesh.vertices[a]], [mesh.vertices[b]], [n1[k]], "VV", True)

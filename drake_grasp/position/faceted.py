@@ -1,0 +1,150 @@
+"""Two-contact position optimisation on a mesh's own faces, edges and vertices (the default).
+
+:func:`optimize_on_faces` is what
+:func:`~drake_grasp.position.controllers.optimize_contact_positions` runs on a
+:class:`~drake_grasp.geometry.mesh.MeshShape` with two contacts unless ``normals="smooth"``
+is passed. The result's normals are the ones a simulation sees
+(:mod:`drake_grasp.geometry.normal_cones`): a face's normal inside a face, a direction of the
+normal cone on an edge or at a vertex.
+
+Stages (docs/position_optimization.md, "Meshes: the faces' own normals"):
+
+1. **continuation**: the switching controller on the mesh's smooth (kernel) normal field from
+   the start, as with ``normals="smooth"``; it brings the contacts near an equilibrium of the
+   smoothed surface;
+2. **polish** (``"polish"``): every generalised double normal
+   (:func:`~drake_grasp.position.double_normals.double_normals_near`) with each contact on a
+   feature of the triangles within ``radius`` of where stage 1 stopped (radii 3 and 8 median
+   edge lengths, at least the 12 nearest triangles); the one nearest the stage-1 contacts is
+   taken. This is the equilibrium test: n1 + n2 = 0 exactly and n1 parallel to p1 - p2;
+3. remedies when no double normal is near, in this order (each is measured in
+   ``benchmarks/bench_mesh_families.py``):
+
+   * ``"pinch"``: for each contact, the point where the ray along its inward normal leaves
+     the object (through a thin wall or across a concave region), then polish around the
+     contact and that point: a wall between two antiparallel faces is a double normal;
+   * ``"start"``: polish around the projected start itself (a start on opposite faces);
+   * ``"restart"``: stage 1 and 2 from seeded random pairs of surface points (8 at most).
+
+``max_separation`` (the hand's opening) removes every candidate whose contacts are farther
+apart; ``squeeze_only`` keeps squeezes (each normal points away from the other contact). When
+no candidate survives, the result is not converged and ``remedy`` is ``"none"``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from drake_grasp.geometry.normal_cones import face_angles_deg
+from drake_grasp.geometry.shapes import row_norm
+from drake_grasp.position.double_normals import double_normals_near
+
+__all__ = ["REMEDIES", "optimize_on_faces"]
+
+REMEDIES = ("polish", "pinch", "start", "restart")
+_RADII = (3.0, 8.0)  # polish radii, in median edge lengths
+_MIN_TRIANGLES = 12
+_MAX_TRIANGLES = 400
+_RESTARTS = 8
+
+
+def _median_edge(mesh) -> float:
+    cached = getattr(mesh, "_median_edge_length", None)
+    if cached is None:
+        edges = np.concatenate(
+            [row_norm(mesh._b - mesh._a), row_norm(mesh._c - mesh._b), row_norm(mesh._a - mesh._c)]
+        )
+        cached = float(np.median(edges))
+        mesh._median_edge_length = cached
+    return cached
+
+
+def _near(mesh, point, radius) -> np.ndarray:
+    """Triangles whose centroid is within ``radius`` of ``point`` (at least the nearest
+    ``_MIN_TRIANGLES``, at most ``_MAX_TRIANGLES``), plus the triangle the point is on."""
+    tree = mesh._centroid_tree
+    count = min(len(mesh.faces), _MAX_TRIANGLES)
+    dist, idx = tree.query(point, k=count)
+    idx = np.atleast_1d(idx)
+    dist = np.atleast_1d(dist)
+    keep = (dist <= radius) | (np.arange(len(idx)) < _MIN_TRIANGLES)
+    own = int(mesh.triangle_index(point))
+    return np.unique(np.concatenate([idx[keep], [own]]))
+
+
+def _polish(mesh, reference, *, slack_deg, squeeze_only, max_separation):
+    """The double normal nearest ``reference`` (2, 3) within the polish radii, or None."""
+    edge = _median_edge(mesh)
+    for factor in _RADII:
+        t1 = _near(mesh, reference[0], factor * edge)
+        t2 = _near(mesh, reference[1], factor * edge)
+        found = double_normals_near(mesh, t1, t2, slack_deg=slack_deg, squeeze_only=squeeze_only)
+        p = found.positions
+        if len(p) and max_separation is not None:
+            keep = row_norm(p[:, 0] - p[:, 1]) <= max_separation
+            p, normal = p[keep], found.normal[keep]
+        else:
+            normal = found.normal
+        if len(p):
+            cost = row_norm(p[:, 0] - reference[0]) + row_norm(p[:, 1] - reference[1])
+            best = int(np.argmin(cost))
+            n1 = normal[best] / np.linalg.norm(normal[best])
+            return p[best].copy(), np.stack([n1, -n1])
+    return None
+
+
+def optimize_on_faces(
+    mesh,
+    positions,
+    *,
+    smooth_run,
+    slack_deg: float = 0.25,
+    squeeze_only: bool = False,
+    max_separation: float | None = None,
+    remedies=REMEDIES,
+    seed: int = 0,
+):
+    """Two contacts ``positions`` (2, 3) on ``mesh`` to UFE on its faces' own normals (module
+    docstring). ``smooth_run(start) -> PositionSolution`` is stage 1 (the controllers on the
+    smooth field). Returns ``(positions, normals, converged, remedy, first, attempts)``:
+    ``first`` the stage-1 solution from the start."""
+    start = np.asarray(mesh.project(positions), dtype=float)
+    options = dict(slack_deg=slack_deg, squeeze_only=squeeze_only, max_separation=max_separation)
+    first = smooth_run(start)
+    attempts = 1
+    found = _polish(mesh, np.asarray(first.positions), **options) if "polish" in remedies else None
+    remedy = "polish"
+    if found is None and "pinch" in remedies:
+        remedy = "pinch"
+        for p, n in ((first.positions, first.normals), (start, mesh.normal(start))):
+            for i in range(2):
+                other = np.asarray(mesh.ray_exit(p[i], -np.asarray(n[i])), dtype=float)
+                if np.linalg.norm(other - p[i]) <= 1e-9 * mesh.characteristic_length:
+                    continue
+                pair = np.stack([p[i], other]) if i == 0 else np.stack([other, p[i]])
+                found = _polish(mesh, pair, **options)
+                if found is not None:
+                    break
+            if found is not None:
+                break
+    if found is None and "start" in remedies:
+        remedy = "start"
+        found = _polish(mesh, start, **options)
+    if found is None and "restart" in remedies:
+        remedy = "restart"
+        rng = np.random.default_rng(seed)
+        for _ in range(_RESTARTS):
+            attempts += 1
+            pair = mesh.sample_surface(2, rng)
+            run = smooth_run(pair)
+            found = _polish(mesh, np.asarray(run.positions), **options)
+            if found is not None:
+                break
+    if found is None:
+        return start, np.asarray(mesh.normal(start)), False, "none", first, attempts
+    return found[0], found[1], True, remedy, first, attempts
+
+
+def faceted_summary(mesh, positions, normals) -> tuple[float, ...]:
+    """Per contact, the angle to the nearest face normal (0 inside the cone) [deg]."""
+    return tuple(float(a) for a in face_angles_deg(mesh, positions, normals))
