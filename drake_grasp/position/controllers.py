@@ -199,6 +199,7 @@ _PROGRESS = 1e-9
 _MESH_PROGRESS = 1e-2
 _STALL_ITERATIONS, _MESH_STALL_ITERATIONS = 60, 20
 _MAX_ESCAPES, _MESH_MAX_ESCAPES = 5, 20
+_FACES_STAGE1_ITERATIONS = 60  # the smooth continuation before a mesh's polish (faceted.py)
 
 
 @dataclass(frozen=True, eq=False)
@@ -1272,16 +1273,18 @@ def optimize_contact_positions(
     on_mesh = hasattr(shape, "face_normals") and ctrl.interpolated
     two = points.shape[1] == 2
     if on_mesh and model == "faces" and two and ctrl.parametrization == "pole_free":
+        # stage 1 is a short continuation: the polish and its remedies do the rest
+        stage1 = {"joint_step": False, **options}
         return _on_faces(
             shape,
             points[0],
             dict(
                 controller=controller,
                 tol=tol,
-                max_iterations=max_iterations,
+                max_iterations=min(max_iterations, _FACES_STAGE1_ITERATIONS),
                 stall_iterations=stall_iterations,
-                max_escapes=max_escapes,
-                **options,
+                max_escapes=0 if max_escapes is None else max_escapes,
+                **stage1,
             ),
             max_separation=max_separation,
             squeeze_only=bool(squeeze_only),

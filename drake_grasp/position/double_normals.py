@@ -41,6 +41,8 @@ __all__ = ["DoubleNormal", "double_normals_near"]
 
 _INSIDE = np.radians(INSIDE_DEG)
 _WEDGE_TOL = 1e-12
+_PER_KIND = 4  # solutions kept per pair type that is solved pair by pair
+_MAX_TRIES = 300  # pairs tried per such type
 
 
 @dataclass(frozen=True)
@@ -106,6 +108,14 @@ def _in_wedge(d, g1, g2, slack) -> np.ndarray:
     return inside | near
 
 
+def _angle(a: np.ndarray, b: np.ndarray) -> float:
+    """The angle [rad] between two unit 3-vectors (atan2: exact near 0)."""
+    c0 = a[1] * b[2] - a[2] * b[1]
+    c1 = a[2] * b[0] - a[0] * b[2]
+    c2 = a[0] * b[1] - a[1] * b[0]
+    return float(np.arctan2(np.sqrt(c0 * c0 + c1 * c1 + c2 * c2), float(a @ b)))
+
+
 def _vertex_project(mesh, feats, v: int, d: np.ndarray) -> tuple[np.ndarray, float]:
     """The unit direction of cone(v) nearest d and its angle to d [rad]."""
     g = feats.vertex_generators(mesh, v)
@@ -115,7 +125,7 @@ def _vertex_project(mesh, feats, v: int, d: np.ndarray) -> tuple[np.ndarray, flo
     if norm <= 1e-15:
         return d, np.pi
     proj = proj / norm
-    return proj, float(np.arctan2(np.linalg.norm(np.cross(d, proj)), float(d @ proj)))
+    return proj, _angle(d, proj)
 
 
 def _in_vertex_cone(mesh, feats, v: int, d: np.ndarray, slack: float) -> bool:
@@ -134,14 +144,15 @@ def _cap(feats, vertices, d, slack) -> np.ndarray:
 def _clip(subject: np.ndarray, clip: np.ndarray) -> np.ndarray:
     """Sutherland-Hodgman: the convex polygon ``subject`` (k, 2) clipped by the triangle
     ``clip`` (3, 2) (either winding)."""
-    area = np.cross(clip[1] - clip[0], clip[2] - clip[0])
-    orient = 1.0 if area > 0.0 else -1.0
+    e1, e2 = clip[1] - clip[0], clip[2] - clip[0]
+    orient = 1.0 if e1[0] * e2[1] - e1[1] * e2[0] > 0.0 else -1.0
     out = subject
     for i in range(3):
         a, b = clip[i], clip[(i + 1) % 3]
         if len(out) == 0:
             break
-        side = orient * np.cross(b - a, out - a)
+        ab, rel = b - a, out - a
+        side = orient * (ab[0] * rel[:, 1] - ab[1] * rel[:, 0])
         kept = []
         for j in range(len(out)):
             cur, nxt = out[j], out[(j + 1) % len(out)]
@@ -163,22 +174,33 @@ def _solutions(rows: list) -> DoubleNormal:
 
 
 def double_normals_near(
-    mesh, tris1, tris2, *, slack_deg: float = 0.25, squeeze_only: bool = False
+    mesh,
+    tris1,
+    tris2,
+    reference,
+    *,
+    slack_deg: float = 0.25,
+    squeeze_only: bool = False,
 ) -> DoubleNormal:
-    """Every generalised double normal (module docstring) with contact 1 on a feature of the
-    triangles ``tris1`` and contact 2 on one of ``tris2``."""
+    """Generalised double normals (module docstring) with contact 1 on a feature of the
+    triangles ``tris1`` and contact 2 on one of ``tris2``: every one of the closed-form pair
+    types E-E and F-E, and of the pair types that need a clipping or a cone projection per pair
+    (F-F, F-V, E-V, V-V) the first ``_PER_KIND`` found in the order of a cheap estimate of
+    their distance to ``reference`` (2, 3) (the caller takes the nearest)."""
     feats = mesh_features(mesh)
     slack = np.radians(float(slack_deg))
     s1 = _Side(mesh, feats, np.asarray(tris1, dtype=np.int64))
     s2 = _Side(mesh, feats, np.asarray(tris2, dtype=np.int64))
+    ref = np.asarray(reference, dtype=float)
     rows: list = []
-    _face_face(mesh, s1, s2, slack, rows)
+    _face_face(mesh, s1, s2, slack, ref, rows)
     for first, a, b in ((True, s1, s2), (False, s2, s1)):
+        r = ref if first else ref[::-1]
         _face_edge(mesh, a, b, slack, first, rows)
-        _face_vertex(mesh, feats, a, b, slack, first, rows)
-        _edge_vertex(mesh, feats, a, b, slack, first, rows)
+        _face_vertex(mesh, feats, a, b, slack, first, r, rows)
+        _edge_vertex(mesh, feats, a, b, slack, first, r, rows)
     _edge_edge(s1, s2, slack, rows)
-    _vertex_vertex(mesh, feats, s1, s2, slack, rows)
+    _vertex_vertex(mesh, feats, s1, s2, slack, ref, rows)
     out = _solutions(rows)
     length = mesh.characteristic_length
     keep = row_norm(out.positions[:, 0] - out.positions[:, 1]) > 1e-9 * length
@@ -198,17 +220,29 @@ def _add(rows, p1, p2, n1, kind, first: bool):
             rows.append((np.stack([b, a]), -n, kind[::-1], sign))
 
 
-def _face_face(mesh, s1, s2, slack, rows):
+def _face_face(mesh, s1, s2, slack, ref, rows):
     n1f, n2f = mesh.face_normals[s1.faces], mesh.face_normals[s2.faces]
-    cos = n1f @ n2f.T
-    i, j = np.nonzero(cos <= -np.cos(2.0 * slack))
-    for a, b in zip(s1.faces[i], s2.faces[j]):
+    i, j = np.nonzero(n1f @ n2f.T <= -np.cos(2.0 * slack))
+    if i.size == 0:
+        return
+    a_idx, b_idx = s1.faces[i], s2.faces[j]
+    ca, cb = mesh._centroids[a_idx], mesh._centroids[b_idx]
+    # the projections along n can overlap only if the centroids' offset across n is at most
+    # the sum of the circumradii
+    n = _unit(mesh.face_normals[a_idx] - mesh.face_normals[b_idx])
+    gap = ca - cb
+    across = row_norm(gap - np.einsum("ij,ij->i", gap, n)[:, None] * n)
+    reach = _radius(mesh, a_idx) + _radius(mesh, b_idx)
+    near = across <= reach
+    a_idx, b_idx, n = a_idx[near], b_idx[near], n[near]
+    cost = row_norm(ca[near] - ref[0]) + row_norm(cb[near] - ref[1])
+    found = 0
+    for k in np.argsort(cost, kind="stable")[:_MAX_TRIES]:
+        a, b, nk = a_idx[k], b_idx[k], n[k]
         fa, fb = mesh.face_normals[a], mesh.face_normals[b]
-        n = fa - fb
-        n /= np.linalg.norm(n)
-        e1 = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+        e1 = np.cross(nk, [1.0, 0.0, 0.0] if abs(nk[0]) < 0.9 else [0.0, 1.0, 0.0])
         e1 /= np.linalg.norm(e1)
-        e2 = np.cross(n, e1)
+        e2 = np.cross(nk, e1)
         basis = np.stack([e1, e2], axis=1)
         ta = mesh.vertices[mesh.faces[a]]
         tb = mesh.vertices[mesh.faces[b]]
@@ -220,11 +254,21 @@ def _face_face(mesh, s1, s2, slack, rows):
         scale = max(np.ptp(ta @ basis, axis=0).max(), 1e-300)
         if abs(area) <= 1e-9 * scale**2:
             continue
-        x = poly.mean(axis=0)
-        base = basis @ x
-        h1 = (ta[0] @ fa - base @ fa) / (n @ fa)
-        h2 = (tb[0] @ fb - base @ fb) / (n @ fb)
-        rows.append((np.stack([base + h1 * n, base + h2 * n]), n, "FF", np.sign(h1 - h2)))
+        base = basis @ poly.mean(axis=0)
+        h1 = (ta[0] @ fa - base @ fa) / (nk @ fa)
+        h2 = (tb[0] @ fb - base @ fb) / (nk @ fb)
+        rows.append((np.stack([base + h1 * nk, base + h2 * nk]), nk, "FF", np.sign(h1 - h2)))
+        found += 1
+        if found >= _PER_KIND:
+            return
+
+
+def _radius(mesh, tri) -> np.ndarray:
+    c = mesh._centroids[tri]
+    return np.maximum(
+        np.maximum(row_norm(mesh._a[tri] - c), row_norm(mesh._b[tri] - c)),
+        row_norm(mesh._c[tri] - c),
+    )
 
 
 def _face_edge(mesh, side_f, side_e, slack, first, rows):
@@ -272,26 +316,45 @@ def _face_edge(mesh, side_f, side_e, slack, first, rows):
     _add(rows, p1, p2, n1g, "FE", first)
 
 
-def _face_vertex(mesh, feats, side_f, side_v, slack, first, rows):
-    nf = mesh.face_normals[side_f.faces]
-    verts = side_v.vertices
-    for fi, f in enumerate(side_f.faces):
-        cand = verts[_cap(feats, verts, np.broadcast_to(-nf[fi], (len(verts), 3)), slack)]
-        a, b, c = mesh._a[f], mesh._b[f], mesh._c[f]
-        for v in cand:
-            m, angle = _vertex_project(mesh, feats, int(v), -nf[fi])
-            if angle > slack:
-                continue
-            n1 = -m
-            p2 = mesh.vertices[v]
-            t = float((a - p2) @ nf[fi]) / float(n1 @ nf[fi])
-            p1 = p2 + t * n1
-            w = _barycentric(p1[None], a[None], b[None], c[None])[0]
-            if w.min() >= 0.0:
-                _add(rows, [p1], [p2], [n1], "FV", first)
+def _face_vertex(mesh, feats, side_f, side_v, slack, first, ref, rows):
+    from drake_grasp.geometry.mesh import closest_points_on_triangles
+
+    faces, verts = side_f.faces, side_v.vertices
+    fi, vi = np.meshgrid(np.arange(len(faces)), np.arange(len(verts)), indexing="ij")
+    fi, vi = fi.reshape(-1), vi.reshape(-1)
+    nf = mesh.face_normals[faces[fi]]
+    keep = _cap(feats, verts[vi], -nf, slack)
+    fi, vi, nf = fi[keep], vi[keep], nf[keep]
+    if fi.size == 0:
+        return
+    # where the vertex lands on the face's plane along n_f; a normal within ``slack`` of n_f
+    # moves that point by at most |t| tan(slack)
+    tri = faces[fi]
+    pv = mesh.vertices[verts[vi]]
+    a, b, c = mesh._a[tri], mesh._b[tri], mesh._c[tri]
+    t = np.einsum("ij,ij->i", a - pv, nf)
+    landing = pv + t[:, None] * nf
+    q, _ = closest_points_on_triangles(landing, a, b, c)
+    near = row_norm(q - landing) <= np.abs(t) * np.tan(slack) * 1.01 + 1e-12
+    idx = np.flatnonzero(near)
+    cost = row_norm(landing[idx] - ref[0]) + row_norm(pv[idx] - ref[1])
+    found = 0
+    for k in idx[np.argsort(cost, kind="stable")][:_MAX_TRIES]:
+        m, angle = _vertex_project(mesh, feats, int(verts[vi[k]]), -nf[k])
+        if angle > slack:
+            continue
+        n1 = -m
+        t1 = float((a[k] - pv[k]) @ nf[k]) / float(n1 @ nf[k])
+        p1 = pv[k] + t1 * n1
+        w = _barycentric(p1[None], a[k : k + 1], b[k : k + 1], c[k : k + 1])[0]
+        if w.min() >= 0.0:
+            _add(rows, [p1], [pv[k]], [n1], "FV", first)
+            found += 1
+            if found >= _PER_KIND:
+                return
 
 
-def _edge_vertex(mesh, feats, side_e, side_v, slack, first, rows):
+def _edge_vertex(mesh, feats, side_e, side_v, slack, first, ref, rows):
     if side_e.edges.size == 0:
         return
     verts = side_v.vertices
@@ -310,9 +373,15 @@ def _edge_vertex(mesh, feats, side_e, side_v, slack, first, rows):
         n1 = sign * u
         ok = _in_wedge(n1, side_e.g1[ei], side_e.g2[ei], slack)
         ok &= _cap(feats, verts[vi], -n1, slack)
-        for k in np.flatnonzero(ok):
+        idx = np.flatnonzero(ok)
+        cost = row_norm(foot[idx] - ref[0]) + row_norm(pv[vi[idx]] - ref[1])
+        found = 0
+        for k in idx[np.argsort(cost, kind="stable")][:_MAX_TRIES]:
             if _in_vertex_cone(mesh, feats, int(verts[vi[k]]), -n1[k], slack):
                 _add(rows, [foot[k]], [pv[vi[k]]], [n1[k]], "EV", first)
+                found += 1
+                if found >= _PER_KIND:
+                    break
 
 
 def _edge_edge(s1, s2, slack, rows):
@@ -345,7 +414,7 @@ def _edge_edge(s1, s2, slack, rows):
         _add(rows, p1[good], p2[good], n1[good], "EE", True)
 
 
-def _vertex_vertex(mesh, feats, s1, s2, slack, rows):
+def _vertex_vertex(mesh, feats, s1, s2, slack, ref, rows):
     v1, v2 = s1.vertices, s2.vertices
     i, j = np.meshgrid(np.arange(len(v1)), np.arange(len(v2)), indexing="ij")
     i, j = i.reshape(-1), j.reshape(-1)
@@ -355,9 +424,17 @@ def _vertex_vertex(mesh, feats, s1, s2, slack, rows):
     for sign in (1.0, -1.0):
         n1 = sign * u
         ok = _cap(feats, v1[i], n1, slack) & _cap(feats, v2[j], -n1, slack)
-        for k in np.flatnonzero(ok):
+        idx = np.flatnonzero(ok)
+        cost = row_norm(mesh.vertices[v1[i[idx]]] - ref[0]) + row_norm(
+            mesh.vertices[v2[j[idx]]] - ref[1]
+        )
+        found = 0
+        for k in idx[np.argsort(cost, kind="stable")][:_MAX_TRIES]:
             a, b = int(v1[i[k]]), int(v2[j[k]])
             if _in_vertex_cone(mesh, feats, a, n1[k], slack) and _in_vertex_cone(
                 mesh, feats, b, -n1[k], slack
             ):
                 _add(rows, [mesh.vertices[a]], [mesh.vertices[b]], [n1[k]], "VV", True)
+                found += 1
+                if found >= _PER_KIND:
+                    break

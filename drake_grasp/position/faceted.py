@@ -10,8 +10,8 @@ normal cone on an edge or at a vertex.
 Stages (docs/position_optimization.md, "Meshes: the faces' own normals"):
 
 1. **continuation**: the switching controller on the mesh's smooth (kernel) normal field from
-   the start, as with ``normals="smooth"``; it brings the contacts near an equilibrium of the
-   smoothed surface;
+   the start, as with ``normals="smooth"`` but short (at most 60 steps, no escapes, no joint
+   Gauss-Newton stage); it brings the contacts near an equilibrium of the smoothed surface;
 2. **polish** (``"polish"``): every generalised double normal
    (:func:`~drake_grasp.position.double_normals.double_normals_near`) with each contact on a
    feature of the triangles within ``radius`` of where stage 1 stopped (radii 3 and 8 median
@@ -78,7 +78,9 @@ def _polish(mesh, reference, *, slack_deg, squeeze_only, max_separation):
     for factor in _RADII:
         t1 = _near(mesh, reference[0], factor * edge)
         t2 = _near(mesh, reference[1], factor * edge)
-        found = double_normals_near(mesh, t1, t2, slack_deg=slack_deg, squeeze_only=squeeze_only)
+        found = double_normals_near(
+            mesh, t1, t2, reference, slack_deg=slack_deg, squeeze_only=squeeze_only
+        )
         p = found.positions
         if len(p) and max_separation is not None:
             keep = row_norm(p[:, 0] - p[:, 1]) <= max_separation
