@@ -75,7 +75,7 @@ def run_mesh(mesh: MeshShape, starts: int, seed: int) -> dict:
 
 
 def merge(results: list[dict]) -> dict:
-    return {key: sum((r[key] for r in results), []) for key in results[0]}
+    return {key: [x for r in results for x in r[key]] for key in results[0]}
 
 
 def row(name: str, count: int, r: dict) -> str:

@@ -106,7 +106,16 @@ def _blocks(rng, k: int):
         s1 = s0 + rng.uniform(0.15, 0.5) * width
         h1 = height - arm
         outline = np.array(
-            [[s0, 0], [s1, 0], [s1, h1], [width, h1], [width, height], [0, height], [0, h1], [s0, h1]]
+            [
+                [s0, 0],
+                [s1, 0],
+                [s1, h1],
+                [width, h1],
+                [width, height],
+                [0, height],
+                [0, h1],
+                [s0, h1],
+            ]
         )
         triangles = np.array([[0, 1, 2], [0, 2, 7], [5, 6, 7], [5, 7, 2], [5, 2, 3], [5, 3, 4]])
         kind = "T-block"

@@ -230,12 +230,19 @@ def closing_contacts(
     R = np.eye(3) if R_WO is None else as_finite_array(R_WO, "R_WO", (3, 3))
     yaw = float(pose.pose[3]) + float(base_yaw)  # at rest the object's heading is 0
     a = R.T @ np.array([-math.sin(yaw), math.cos(yaw), 0.0])
-    if float(shape.signed_distance(c)) >= 0.0:
-        raise GraspInputError(f"the fingertip midpoint {c.tolist()} is not inside the object")
+    inside = float(shape.signed_distance(c)) < 0.0
     scale = float(shape.characteristic_length)
     positions, normals = [], []
     for direction in (a, -a):
-        point = np.asarray(shape.ray_exit(c, direction), dtype=float)
+        if inside:
+            point = np.asarray(shape.ray_exit(c, direction), dtype=float)
+        else:
+            # a midpoint in a cavity (a bowl, a mug): where a finger closing from outside
+            # along the line first touches (exit_distance's rule)
+            from drake_grasp.geometry.rays import exit_distance
+
+            reach = exit_distance(shape, c, direction)
+            point = np.asarray(shape.project(c + reach * direction), dtype=float)
         positions.append(point)
         normals.append(np.asarray(shape.normal(point + 1e-6 * scale * direction), dtype=float))
     return _kinematic_grasp(pose, grasp_id, positions, normals)

@@ -37,3 +37,9 @@ def per_finger(prefix: str, forces) -> dict:
     row = {prefix: float(np.mean(forces)) if forces.size else math.nan}
     row.update({f"{prefix}_finger{i}": float(f) for i, f in enumerate(forces)})
     return row
+
+
+def face_angle_columns(prefix: str, angles) -> dict:
+    """Per contact, the angle between its normal and the nearest face normal of a mesh, 0
+    inside an edge's or vertex's normal cone [deg] (:mod:`drake_grasp.geometry.normal_cones`)."""
+    return {f"{prefix}_n{i}_face_angle_deg": float(a) for i, a in enumerate(angles)}

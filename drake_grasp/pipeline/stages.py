@@ -61,7 +61,12 @@ from drake_grasp.initial.standin import (
     initial_grasp_from_trial,
 )
 from drake_grasp.mechanics.grasp import Grasp
-from drake_grasp.pipeline.columns import contacts_columns, per_finger, quality_columns
+from drake_grasp.pipeline.columns import (
+    contacts_columns,
+    face_angle_columns,
+    per_finger,
+    quality_columns,
+)
 from drake_grasp.pipeline.config import GraspJob, PipelineConfig
 from drake_grasp.pipeline.fingertip_stages import (
     fingertip_initial_grasp,
@@ -374,14 +379,23 @@ def position_optimisation(state: GraspState) -> None:
 
     row, config, shape = state.row, state.config, state.grasp_object.shape
     start = time.perf_counter()
+    reach = _reach(state.hand, len(state.initial.positions))
     solution = optimize_contact_positions(
         shape,
         state.initial.positions,
         controller=config.position_controller,
-        **config.position_options,
+        **{**reach, **config.position_options},
     )
     row["position_iterations"] = int(solution.iterations)
     row["position_converged"] = bool(solution.converged)
+    row["position_normals"] = solution.normal_model
+    if solution.remedy:
+        row["position_remedy"] = solution.remedy
+    if solution.remedy == "none" and "max_separation" in reach:
+        row["position_note"] = (
+            f"no equilibrium on the mesh's faces within the hand's opening "
+            f"({reach['max_separation']:.4f} m)"
+        )
     positions, normals = np.asarray(solution.positions), np.asarray(solution.normals)
     row.update(contacts_columns("ufe", positions, normals))
     row["centred"] = False
@@ -389,9 +403,23 @@ def position_optimisation(state: GraspState) -> None:
     if config.centre_on_com:
         positions, normals, row["targets_source"] = _choose_targets(state, positions, normals)
         row["centred"] = row["targets_source"] == "centred"
+    if solution.face_angles_deg:  # a mesh: the chosen targets' normals against its faces
+        from drake_grasp.geometry.normal_cones import face_angles_deg
+
+        row.update(face_angle_columns("optimized", face_angles_deg(shape, positions, normals)))
     row["time_position_opt_s"] = time.perf_counter() - start
     state.record_optimized(positions, normals)
     state.targets = positions
+
+
+def _reach(hand, count: int) -> dict:
+    """The contact search's limits from the hand: two opposed fingers, each of which travels
+    ``finger_travel`` from the grasp centre, reach contacts at most ``2 finger_travel`` apart
+    and squeeze them (docs/position_optimization.md, "The hand's reach")."""
+    travel = getattr(hand, "finger_travel", None)
+    if count != 2 or travel is None:
+        return {}
+    return {"max_separation": 2.0 * float(travel), "squeeze_only": True}
 
 
 def _choose_targets(state: GraspState, positions, normals):
