@@ -220,3 +220,33 @@ def mesh_features(mesh) -> MeshFeatures:
     )
     mesh._normal_cone_features = features
     return features
+
+
+def pair_cone_normals(mesh, positions, slack_deg: float = 0.0):
+    """The equilibrium test of two contacts on a mesh's own normals: outward normals n1 = s u,
+    n2 = -n1 with u = (p1 - p2) / |p1 - p2| and s = +1 (a squeeze) or -1, each in the normal
+    cone of the faces at its contact (:func:`incident_triangles`) or within ``slack_deg`` of
+    one of their face normals. Returns the (2, 3) normals (the squeeze first) or None when
+    neither sign fits (or a contact is off the surface)."""
+    p = np.asarray(positions, dtype=float).reshape(2, 3)
+    w = p[0] - p[1]
+    distance = float(np.linalg.norm(w))
+    if distance <= CONTACT_TOL * mesh.characteristic_length:
+        return None
+    u = w / distance
+    tris = incident_triangles(mesh, p)
+    if any(t.size == 0 for t in tris):
+        return None
+    slack = np.radians(float(slack_deg))
+    for sign in (1.0, -1.0):
+        normals = np.stack([sign * u, -sign * u])
+        ok = True
+        for n, tri in zip(normals, tris):
+            g = mesh.face_normals[tri]
+            near = float((g @ n).max()) >= np.cos(slack) if slack > 0.0 else False
+            if not near and np.degrees(cone_angle(n, g)) > INSIDE_DEG:
+                ok = False
+                break
+        if ok:
+            return normals
+    return None

@@ -1378,19 +1378,25 @@ def _on_faces(shape, points, smooth_options, *, max_separation, squeeze_only, le
     tau = np.cross(positions - positions.mean(axis=0), n).sum(axis=0)
     eps_f, eps_tau = 0.5 * float(f @ f), 0.5 * float(tau @ tau) / length**2
     tol = smooth_options["tol"]
+    if first is None:  # the start is in equilibrium: no step taken
+        rows = [(0, "start", eps_f, eps_tau, 0.0, True, False, False, -1, "")]
+        iterations, controller, parametrization = 0, smooth_options["controller"], "pole_free"
+    else:
+        rows, iterations = first.history_rows, first.iterations
+        controller, parametrization = first.controller, first.parametrization
     return PositionSolution(
         positions=positions,
         normals=n,
         force_residual=eps_f,
         moment_residual=eps_tau * length**2,
         scaled_moment_residual=eps_tau,
-        iterations=first.iterations,
+        iterations=iterations,
         converged=bool(found and eps_f <= tol and eps_tau <= tol),
-        history_rows=first.history_rows,
+        history_rows=rows,
         stalled=not found,
         active=(0, 1),
-        controller=first.controller,
-        parametrization=first.parametrization,
+        controller=controller,
+        parametrization=parametrization,
         length=length,
         normal_model="faces",
         face_angles_deg=tuple(float(a) for a in face_angles_deg(shape, positions, n)),

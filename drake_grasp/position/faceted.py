@@ -9,6 +9,10 @@ normal cone on an edge or at a vertex.
 
 Stages (docs/position_optimization.md, "Meshes: the faces' own normals"):
 
+0. **the equilibrium test at the start** (``"at_start"``): a start that already is a UFE on
+   the cones of its faces, edges or vertices (:func:`pair_cone_normals`, e.g. two contacts on
+   opposite edges of a cube) is returned as it is, after 0 steps;
+
 1. **continuation**: the switching controller on the mesh's smooth (kernel) normal field from
    the start, as with ``normals="smooth"`` but short (at most 60 steps, no escapes, no joint
    Gauss-Newton stage); it brings the contacts near an equilibrium of the smoothed surface;
@@ -35,7 +39,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from drake_grasp.geometry.normal_cones import face_angles_deg
+from drake_grasp.geometry.normal_cones import face_angles_deg, pair_cone_normals
 from drake_grasp.geometry.shapes import row_norm
 from drake_grasp.position.double_normals import double_normals_near
 
@@ -112,6 +116,11 @@ def optimize_on_faces(
     ``first`` the stage-1 solution from the start."""
     start = np.asarray(mesh.project(positions), dtype=float)
     options = dict(slack_deg=slack_deg, squeeze_only=squeeze_only, max_separation=max_separation)
+    at_start = pair_cone_normals(mesh, start)
+    reachable = max_separation is None or np.linalg.norm(start[0] - start[1]) <= max_separation
+    squeeze = at_start is not None and float((start[0] - start[1]) @ at_start[0]) > 0.0
+    if at_start is not None and reachable and (squeeze or not squeeze_only):
+        return start, at_start, True, "at_start", None, 0
     first = smooth_run(start)
     attempts = 1
     found = _polish(mesh, np.asarray(first.positions), **options) if "polish" in remedies else None
