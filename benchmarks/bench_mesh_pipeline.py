@@ -1,0 +1,111 @@
+"""The parallel-jaw pipeline on one generated mesh of each family (issue 19 item 4).
+
+One mesh per family of ``benchmarks/mesh_families.py`` (``--seed``, default 1: not the tuning
+seed): the first low-poly convex shape, the first organic shape, the first bowl (its centre of
+mass lies in its cavity) and the first L-block, written to an OBJ file and run through
+``run_pipeline`` (the default learned initial grasps, simulation on, ``--grasps`` grasps, mass
+``--mass``). The position stage searches equilibria on the mesh's own normals within the
+parallel jaw's opening (docs/position_optimization.md, "The hand's reach"). Reported per
+object: grasps ok, held after the regrasp and with the combined (optimised) forces, where the
+targets came from, the stage that found the equilibrium, the largest angle of an optimised
+contact's normal to its nearest face normal, and the failures.
+
+Usage: ``python benchmarks/bench_mesh_pipeline.py [--grasps 3] [--write]``; ``--write``
+replaces the ``## meshes never seen: pipeline`` section of benchmarks/RESULTS.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import trimesh
+from mesh_families import family_meshes
+from results_md import write_section
+
+from drake_grasp import PipelineConfig, run_pipeline
+
+SECTION = "## meshes never seen: pipeline"
+PICK = {"low_poly_convex": 0, "organic": 0, "cavity": 1, "blocks": 0}
+
+
+def _count(frame, column) -> int:
+    if column not in frame:
+        return 0
+    return int(frame[column].fillna(False).astype(bool).sum())
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--grasps", type=int, default=3)
+    parser.add_argument("--mass", type=float, default=0.2)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--write", action="store_true")
+    args, _ = parser.parse_known_args()
+    rows = []
+    for family, index in PICK.items():
+        name, v, f = family_meshes(family, index + 1, args.seed)[index]
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / (name.replace("/", "_") + ".obj")
+            trimesh.Trimesh(v, f).export(path)
+            config = PipelineConfig(
+                grasps=args.grasps,
+                object=str(path),
+                mass=args.mass,
+                out=str(Path(tmp) / "out"),
+                workers=args.workers,
+                seed=0,
+            )
+            frame = run_pipeline(config)
+        ok = frame[frame["status"] == "ok"]
+        angles = [c for c in frame.columns if c.endswith("_face_angle_deg")]
+        largest = float(np.nanmax(frame[angles].to_numpy())) if angles else float("nan")
+        sources = ok["targets_source"].value_counts().to_dict() if "targets_source" in ok else {}
+        remedies = (
+            frame["position_remedy"].value_counts().to_dict() if "position_remedy" in frame else {}
+        )
+        failures = "; ".join(sorted(set(frame.loc[frame["status"] != "ok", "status"])))
+        notes = "; ".join(sorted(set(frame.get("position_note", frame["status"] * 0).dropna())))
+        rows.append(
+            f"| {name} | {len(f)} | {len(ok)}/{len(frame)} | {_count(ok, 'held_regrasp')} | "
+            f"{_count(ok, 'held_combined')} | "
+            f"{', '.join(f'{k} {v}' for k, v in sources.items()) or '-'} | "
+            f"{', '.join(f'{k} {v}' for k, v in remedies.items()) or '-'} | {largest:.2f} | "
+            f"{failures or '-'}{' / ' + notes if notes else ''} |"
+        )
+        print(rows[-1], flush=True)
+    stamp = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    text = "\n".join(
+        [
+            SECTION,
+            "",
+            f"`python benchmarks/bench_mesh_pipeline.py --seed {args.seed} --grasps "
+            f"{args.grasps}` ({stamp}; shared 2-core machine): one mesh per family of "
+            "`benchmarks/mesh_families.py`, mass "
+            f"{args.mass} kg, parallel jaw, the default initial grasps, simulation on. "
+            "`held regrasp` / `held combined`: of the ok grasps, held after the regrasp to the "
+            "optimised targets and with the combined optimised forces; `remedy`: the position "
+            "stage that found the equilibrium; `face angle`: the largest angle between an "
+            "optimised target's normal and its nearest face normal [deg] (0 inside an edge or "
+            "vertex cone; targets centred on the centre of mass keep the smooth field's normals, "
+            "within the friction cone).",
+            "",
+            "| mesh | triangles | ok | held regrasp | held combined | targets | remedy | "
+            "face angle max | failures |",
+            "|---|---:|---:|---:|---:|---|---|---:|---|",
+            *rows,
+            "",
+        ]
+    )
+    print(text)
+    if args.write:
+        write_section(SECTION, text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
