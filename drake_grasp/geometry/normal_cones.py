@@ -70,9 +70,8 @@ def incident_triangles(mesh, points, tol: float | None = None) -> list[np.ndarra
 def cone_angle(direction, generators) -> float:
     """The angle [rad] between the unit ``direction`` (3,) and the conic hull of the rows of
     ``generators`` (k, 3): 0 inside (to round-off), else the angle to the cone's nearest
-    direction (the Euclidean projection, by non-negative least squares); pi when the cone
-    has no direction within 90 degrees of ``direction``... measured as pi - its largest
-    generator angle bound."""
+    direction (the Euclidean projection, by non-negative least squares). When the whole cone
+    is 90 degrees or more away (the projection is 0), the angle to its nearest generator."""
     d = np.asarray(direction, dtype=float)
     g = np.asarray(generators, dtype=float).reshape(-1, 3)
     weights, _ = nnls(g.T, d)

@@ -1275,7 +1275,9 @@ def optimize_contact_positions(
     if on_mesh and model == "faces" and two and ctrl.parametrization == "pole_free":
         # stage 1 is a short continuation: the polish and its remedies do the rest
         stage1 = {"joint_step": False, **options}
-        return _on_faces(
+        from drake_grasp.position.faceted import solve_on_faces
+
+        return solve_on_faces(
             shape,
             points[0],
             dict(
@@ -1355,52 +1357,6 @@ def optimize_contact_positions(
         controller=ctrl.controller,
         parametrization=ctrl.parametrization,
         length=ctrl.length,
-    )
-
-
-def _on_faces(shape, points, smooth_options, *, max_separation, squeeze_only, length):
-    """Two contacts on a mesh's own normals (:mod:`drake_grasp.position.faceted`)."""
-    from drake_grasp.geometry.normal_cones import face_angles_deg
-    from drake_grasp.position.faceted import optimize_on_faces
-
-    def smooth_run(start):
-        return optimize_contact_positions(shape, start, normals="smooth", **smooth_options)
-
-    positions, normals, found, remedy, first, _ = optimize_on_faces(
-        shape,
-        points,
-        smooth_run=smooth_run,
-        squeeze_only=squeeze_only,
-        max_separation=max_separation,
-    )
-    n = normals / np.linalg.norm(normals, axis=1, keepdims=True)
-    f = n.sum(axis=0)
-    tau = np.cross(positions - positions.mean(axis=0), n).sum(axis=0)
-    eps_f, eps_tau = 0.5 * float(f @ f), 0.5 * float(tau @ tau) / length**2
-    tol = smooth_options["tol"]
-    if first is None:  # the start is in equilibrium: no step taken
-        rows = [(0, "start", eps_f, eps_tau, 0.0, True, False, False, -1, "")]
-        iterations, controller, parametrization = 0, smooth_options["controller"], "pole_free"
-    else:
-        rows, iterations = first.history_rows, first.iterations
-        controller, parametrization = first.controller, first.parametrization
-    return PositionSolution(
-        positions=positions,
-        normals=n,
-        force_residual=eps_f,
-        moment_residual=eps_tau * length**2,
-        scaled_moment_residual=eps_tau,
-        iterations=iterations,
-        converged=bool(found and eps_f <= tol and eps_tau <= tol),
-        history_rows=rows,
-        stalled=not found,
-        active=(0, 1),
-        controller=controller,
-        parametrization=parametrization,
-        length=length,
-        normal_model="faces",
-        face_angles_deg=tuple(float(a) for a in face_angles_deg(shape, positions, n)),
-        remedy=remedy,
     )
 
 

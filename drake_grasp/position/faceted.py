@@ -43,7 +43,7 @@ from drake_grasp.geometry.normal_cones import face_angles_deg, pair_cone_normals
 from drake_grasp.geometry.shapes import row_norm
 from drake_grasp.position.double_normals import double_normals_near
 
-__all__ = ["REMEDIES", "optimize_on_faces"]
+__all__ = ["REMEDIES", "optimize_on_faces", "solve_on_faces"]
 
 REMEDIES = ("polish", "pinch", "start", "restart")
 _RADII = (3.0, 8.0)  # polish radii, in median edge lengths
@@ -156,6 +156,48 @@ def optimize_on_faces(
     return found[0], found[1], True, remedy, first, attempts
 
 
-def faceted_summary(mesh, positions, normals) -> tuple[float, ...]:
-    """Per contact, the angle to the nearest face normal (0 inside the cone) [deg]."""
-    return tuple(float(a) for a in face_angles_deg(mesh, positions, normals))
+def solve_on_faces(shape, points, smooth_options, *, max_separation, squeeze_only, length):
+    """:func:`optimize_on_faces` as a :class:`~drake_grasp.position.controllers.PositionSolution`
+    (what ``optimize_contact_positions`` returns on a mesh with two contacts); stage 1 is
+    ``optimize_contact_positions(..., normals="smooth", **smooth_options)``."""
+    from drake_grasp.position.controllers import PositionSolution, optimize_contact_positions
+
+    def smooth_run(start):
+        return optimize_contact_positions(shape, start, normals="smooth", **smooth_options)
+
+    positions, normals, found, remedy, first, _ = optimize_on_faces(
+        shape,
+        points,
+        smooth_run=smooth_run,
+        squeeze_only=squeeze_only,
+        max_separation=max_separation,
+    )
+    n = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    f = n.sum(axis=0)
+    tau = np.cross(positions - positions.mean(axis=0), n).sum(axis=0)
+    eps_f, eps_tau = 0.5 * float(f @ f), 0.5 * float(tau @ tau) / length**2
+    tol = smooth_options["tol"]
+    if first is None:  # the start is in equilibrium: no step taken
+        rows = [(0, "start", eps_f, eps_tau, 0.0, True, False, False, -1, "")]
+        iterations, controller, parametrization = 0, smooth_options["controller"], "pole_free"
+    else:
+        rows, iterations = first.history_rows, first.iterations
+        controller, parametrization = first.controller, first.parametrization
+    return PositionSolution(
+        positions=positions,
+        normals=n,
+        force_residual=eps_f,
+        moment_residual=eps_tau * length**2,
+        scaled_moment_residual=eps_tau,
+        iterations=iterations,
+        converged=bool(found and eps_f <= tol and eps_tau <= tol),
+        history_rows=rows,
+        stalled=not found,
+        active=(0, 1),
+        controller=controller,
+        parametrization=parametrization,
+        length=length,
+        normal_model="faces",
+        face_angles_deg=tuple(float(a) for a in face_angles_deg(shape, positions, n)),
+        remedy=remedy,
+    )
