@@ -12,6 +12,7 @@ import trimesh
 
 from drake_grasp.errors import GraspInputError
 from drake_grasp.geometry.mesh import MeshShape, closest_points_on_triangles
+from drake_grasp.geometry.normal_cones import strict_equilibrium_check
 from drake_grasp.geometry.shapes import Box, Sphere
 from drake_grasp.mechanics.residuals import force_residual, moment_residual
 from drake_grasp.position.controllers import optimize_contact_positions
@@ -193,14 +194,20 @@ def _l_shape() -> MeshShape:
 
 
 def _assert_mesh_ufe(mesh: MeshShape, solution) -> None:
-    """UFE by the residuals module, contacts on the surface, normals near their triangles'."""
-    p, n = solution.positions, mesh.normal(solution.positions)
+    """UFE by the residuals module, contacts on the surface, normals near their triangles'
+    (the smooth field's at the contacts, or on the faces' own normals the strict check)."""
+    p, n = solution.positions, np.asarray(solution.normals)
+    if solution.normal_model == "smooth":
+        assert np.allclose(n, mesh.normal(p), atol=1e-12)
+    else:
+        assert strict_equilibrium_check(mesh, p, n).ufe
     assert solution.converged
     assert np.abs(mesh.signed_distance(p)).max() < 1e-6
     assert force_residual(n) <= 1e-12
     assert moment_residual(p, n) / mesh.characteristic_length**2 <= 1e-12
-    triangle = mesh.face_normals[mesh.triangle_index(p)]
-    assert _angle_deg(n, triangle).max() < 10.0
+    if solution.normal_model == "smooth":
+        triangle = mesh.face_normals[mesh.triangle_index(p)]
+        assert _angle_deg(n, triangle).max() < 10.0
 
 
 def test_torus_pinch_reaches_ufe_across_the_tube():
@@ -210,7 +217,14 @@ def test_torus_pinch_reaches_ufe_across_the_tube():
     mesh = _torus()
     assert mesh.watertight
     start = np.array([[0.05, 0.0, 0.02], [0.05 * np.cos(0.1), 0.05 * np.sin(0.1), -0.02]])
-    solution = optimize_contact_positions(mesh, start)
+    # on the faces' own normals: a double normal of the tessellated tube, a chord across it
+    faceted = optimize_contact_positions(mesh, start)
+    _assert_mesh_ufe(mesh, faceted)
+    assert np.linalg.norm(faceted.positions[0] - faceted.positions[1]) == pytest.approx(
+        0.04, rel=0.05
+    )
+    # the smooth field: exactly the smooth torus' antipodal pairs
+    solution = optimize_contact_positions(mesh, start, normals="smooth")
     _assert_mesh_ufe(mesh, solution)
     p = solution.positions
     middle = p.mean(axis=0)
@@ -230,7 +244,7 @@ def test_l_shape_same_face_start_escapes_to_the_opposite_face():
     assert mesh.watertight
     # the face x = 0 spans y in [0, 0.06], z in [0, 0.04]; behind y < 0.03 lies x = 0.06
     start = np.array([[0.0, 0.01, 0.025], [0.0, 0.02, 0.01]])
-    solution = optimize_contact_positions(mesh, start)
+    solution = optimize_contact_positions(mesh, start, normals="smooth")  # the controllers
     _assert_mesh_ufe(mesh, solution)
     assert solution.escapes and solution.escapes[0][2] == "opposite"
     assert np.allclose(np.abs(solution.normals[:, 0]), 1.0)
@@ -271,9 +285,9 @@ def test_ycb_sugar_box_start_that_stalled_reaches_ufe_with_joint_steps():
     mesh = MeshShape.from_file(YCB / "004_sugar_box_textured.gltf")
     rng = np.random.default_rng(1)
     starts = [mesh.sample_surface(2, rng) for _ in range(14)]
-    alone = optimize_contact_positions(mesh, starts[13], joint_step=False)
+    alone = optimize_contact_positions(mesh, starts[13], joint_step=False, normals="smooth")
     assert not alone.converged
     assert alone.force_residual > 1e-6
-    solution = optimize_contact_positions(mesh, starts[13])
+    solution = optimize_contact_positions(mesh, starts[13], normals="smooth")
     _assert_mesh_ufe(mesh, solution)
     assert solution.iterations > alone.iterations  # the second stage ran after the first
