@@ -597,7 +597,10 @@ def test_regrasp_targets_are_the_candidate_with_the_lowest_optimal_force(drake_m
     url = "package://drake_models/ycb/003_cracker_box.sdf"
     bound = load_object(url).two_finger_bound()
     pose = InitialPose(0, np.array([0.0, 0.0, -0.03, 0.2]), 100.0)
-    row = process_grasp(GraspJob(0, pose=pose), _no_sim(object=url))
+    # the UFE pair of the smooth field (the scenario above; on the faces' own normals the
+    # centred pair needs 4.83 N, the initial one 4.71 N, and the initial one is chosen)
+    config = _no_sim(object=url, position_options={"normals": "smooth"})
+    row = process_grasp(GraspJob(0, pose=pose), config)
     assert row["status"] == "ok" and row["position_converged"]
     forces = {k: row[f"normal_force_target_{k}"] for k in ("ufe", "centred", "initial")}
     assert forces["ufe"] > 2.0 * bound
