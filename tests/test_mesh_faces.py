@@ -172,3 +172,16 @@ def test_exit_distance_from_a_cavity():
     assert exit_distance(cup, c, [0.0, 0.0, -1.0]) == pytest.approx(c[2], rel=1e-9)
     # up, through the opening: the cup's extent above c
     assert exit_distance(cup, c, [0.0, 0.0, 1.0]) == pytest.approx(0.05 - c[2], rel=1e-9)
+
+
+def test_level_keeps_the_contact_line_horizontal(cube):
+    # a jaw that closes horizontally: from a start on the top and bottom faces (a vertical
+    # pair, a UFE) the search keeps only pairs within 2 degrees of the plane z = 0
+    start = np.array([[0.004, 0.003, 0.025], [0.002, -0.004, -0.025]])
+    free = optimize_contact_positions(cube, start)
+    axis = free.positions[0] - free.positions[1]
+    assert abs(axis[2]) / np.linalg.norm(axis) > 0.9
+    level = optimize_contact_positions(cube, start, level=([0.0, 0.0, 1.0], 2.0))
+    assert level.converged and strict_equilibrium_check(cube, level.positions, level.normals).ufe
+    axis = level.positions[0] - level.positions[1]
+    assert abs(axis[2]) / np.linalg.norm(axis) <= math.sin(math.radians(2.0))

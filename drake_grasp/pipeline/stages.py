@@ -379,7 +379,7 @@ def position_optimisation(state: GraspState) -> None:
 
     row, config, shape = state.row, state.config, state.grasp_object.shape
     start = time.perf_counter()
-    reach = _reach(state.hand, len(state.initial.positions))
+    reach = _reach(state.hand, len(state.initial.positions), state.grasp_object.rest_rotation)
     solution = optimize_contact_positions(
         shape,
         state.initial.positions,
@@ -412,14 +412,26 @@ def position_optimisation(state: GraspState) -> None:
     state.targets = positions
 
 
-def _reach(hand, count: int) -> dict:
+def _reach(hand, count: int, R_WO) -> dict:
     """The contact search's limits from the hand: two opposed fingers, each of which travels
     ``finger_travel`` from the grasp centre, reach contacts at most ``2 finger_travel`` apart
-    and squeeze them (docs/position_optimization.md, "The hand's reach")."""
+    and squeeze them; fingers whose closing directions are horizontal for every palm yaw close
+    along a level line (within ``_LEVEL_TILT_DEG``; ``up`` in O from the rest rotation).
+    docs/position_optimization.md, "The hand's reach"."""
     travel = getattr(hand, "finger_travel", None)
     if count != 2 or travel is None:
         return {}
-    return {"max_separation": 2.0 * float(travel), "squeeze_only": True}
+    reach = {"max_separation": 2.0 * float(travel), "squeeze_only": True}
+    closing = getattr(hand, "closing_directions_W", None)
+    if closing is not None:
+        directions = np.asarray(closing(0.0), dtype=float)
+        if np.abs(directions[:, 2]).max() <= 1e-9:
+            up_O = np.asarray(R_WO, dtype=float).T @ np.array([0.0, 0.0, 1.0])
+            reach["level"] = (up_O, _LEVEL_TILT_DEG)
+    return reach
+
+
+_LEVEL_TILT_DEG = 2.0
 
 
 def _choose_targets(state: GraspState, positions, normals):

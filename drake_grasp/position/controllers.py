@@ -1218,6 +1218,7 @@ def optimize_contact_positions(
     normals: str | None = None,
     max_separation: float | None = None,
     squeeze_only: bool = False,
+    level=None,
     **options,
 ) -> PositionSolution:
     """Move the contacts ``positions`` (n, 3), n >= 2, on ``shape`` towards UFE.
@@ -1255,6 +1256,9 @@ def optimize_contact_positions(
             e.g. a hand's opening; equilibria farther apart are never chosen.
         squeeze_only: (``"faces"``) keep only squeezes (each outward normal pointing away
             from the other contact).
+        level: (``"faces"``) ``(up, max_tilt_deg)``: keep only contact pairs whose line is
+            within ``max_tilt_deg`` of the plane normal to ``up`` (3,) (a jaw closing
+            horizontally; ``up`` in the shape's frame).
 
     Returns:
         A :class:`PositionSolution`. A stalled grasp with >= 3 contacts gets a
@@ -1291,6 +1295,7 @@ def optimize_contact_positions(
             max_separation=max_separation,
             squeeze_only=bool(squeeze_only),
             length=ctrl.length,
+            level=_check_level(level),
         )
     max_escapes_arg = max_escapes
     stall_iterations, max_escapes = _stall_defaults(ctrl, stall_iterations, max_escapes)
@@ -1586,6 +1591,20 @@ def _stall_defaults(ctrl, stall_iterations, max_escapes) -> tuple:
     if max_escapes is None:
         max_escapes = _MESH_MAX_ESCAPES if ctrl.joint_step else _MAX_ESCAPES
     return stall_iterations, max_escapes
+
+
+def _check_level(level):
+    if level is None:
+        return None
+    try:
+        up, tilt = level
+    except (TypeError, ValueError):
+        raise GraspInputError(f"level must be (up, max_tilt_deg), got {level!r}") from None
+    up = as_finite_array(up, "level up", shape=(3,))
+    norm = float(np.linalg.norm(up))
+    if norm == 0.0:
+        raise GraspInputError("level up must be a non-zero vector")
+    return up / norm, as_nonnegative_float(tilt, "level max_tilt_deg")
 
 
 def _check_escapes(value) -> int:

@@ -31,7 +31,9 @@ Stages (docs/position_optimization.md, "Meshes: the faces' own normals"):
    * ``"restart"``: stage 1 and 2 from seeded random pairs of surface points (8 at most).
 
 ``max_separation`` (the hand's opening) removes every candidate whose contacts are farther
-apart; ``squeeze_only`` keeps squeezes (each normal points away from the other contact). When
+apart; ``level = (up, max_tilt_deg)`` every candidate whose line through the contacts is
+tilted more than that out of the plane normal to ``up`` (a jaw that closes horizontally);
+``squeeze_only`` keeps squeezes (each normal points away from the other contact). When
 no candidate survives, the result is not converged and ``remedy`` is ``"none"``.
 """
 
@@ -76,8 +78,10 @@ def _near(mesh, point, radius) -> np.ndarray:
     return np.unique(np.concatenate([idx[keep], [own]]))
 
 
-def _polish(mesh, reference, *, slack_deg, squeeze_only, max_separation):
-    """The double normal nearest ``reference`` (2, 3) within the polish radii, or None."""
+def _polish(mesh, reference, *, slack_deg, squeeze_only, max_separation, level=None):
+    """The double normal nearest ``reference`` (2, 3) within the polish radii, or None.
+    ``level`` = (up (3,), max_tilt_deg): the line through the contacts must be within that
+    angle of the plane normal to ``up``."""
     edge = _median_edge(mesh)
     for factor in _RADII:
         t1 = _near(mesh, reference[0], factor * edge)
@@ -86,11 +90,16 @@ def _polish(mesh, reference, *, slack_deg, squeeze_only, max_separation):
             mesh, t1, t2, reference, slack_deg=slack_deg, squeeze_only=squeeze_only
         )
         p = found.positions
+        normal = found.normal
         if len(p) and max_separation is not None:
             keep = row_norm(p[:, 0] - p[:, 1]) <= max_separation
-            p, normal = p[keep], found.normal[keep]
-        else:
-            normal = found.normal
+            p, normal = p[keep], normal[keep]
+        if len(p) and level is not None:
+            up, tilt = level
+            axis = p[:, 0] - p[:, 1]
+            axis /= row_norm(axis)[:, None]
+            keep = np.abs(axis @ up) <= np.sin(np.radians(tilt))
+            p, normal = p[keep], normal[keep]
         if len(p):
             cost = row_norm(p[:, 0] - reference[0]) + row_norm(p[:, 1] - reference[1])
             best = int(np.argmin(cost))
@@ -107,6 +116,7 @@ def optimize_on_faces(
     slack_deg: float = 0.25,
     squeeze_only: bool = False,
     max_separation: float | None = None,
+    level=None,
     remedies=REMEDIES,
     seed: int = 0,
 ):
@@ -115,9 +125,14 @@ def optimize_on_faces(
     smooth field). Returns ``(positions, normals, converged, remedy, first, attempts)``:
     ``first`` the stage-1 solution from the start."""
     start = np.asarray(mesh.project(positions), dtype=float)
-    options = dict(slack_deg=slack_deg, squeeze_only=squeeze_only, max_separation=max_separation)
+    options = dict(
+        slack_deg=slack_deg, squeeze_only=squeeze_only, max_separation=max_separation, level=level
+    )
     at_start = pair_cone_normals(mesh, start)
     reachable = max_separation is None or np.linalg.norm(start[0] - start[1]) <= max_separation
+    if level is not None:
+        axis = (start[0] - start[1]) / max(np.linalg.norm(start[0] - start[1]), 1e-300)
+        reachable &= abs(float(axis @ level[0])) <= np.sin(np.radians(level[1]))
     squeeze = at_start is not None and float((start[0] - start[1]) @ at_start[0]) > 0.0
     if at_start is not None and reachable and (squeeze or not squeeze_only):
         return start, at_start, True, "at_start", None, 0
@@ -156,7 +171,9 @@ def optimize_on_faces(
     return found[0], found[1], True, remedy, first, attempts
 
 
-def solve_on_faces(shape, points, smooth_options, *, max_separation, squeeze_only, length):
+def solve_on_faces(
+    shape, points, smooth_options, *, max_separation, squeeze_only, length, level=None
+):
     """:func:`optimize_on_faces` as a :class:`~drake_grasp.position.controllers.PositionSolution`
     (what ``optimize_contact_positions`` returns on a mesh with two contacts); stage 1 is
     ``optimize_contact_positions(..., normals="smooth", **smooth_options)``."""
@@ -171,6 +188,7 @@ def solve_on_faces(shape, points, smooth_options, *, max_separation, squeeze_onl
         smooth_run=smooth_run,
         squeeze_only=squeeze_only,
         max_separation=max_separation,
+        level=level,
     )
     n = normals / np.linalg.norm(normals, axis=1, keepdims=True)
     f = n.sum(axis=0)
