@@ -7,8 +7,9 @@ triangles; also with ``normals="phong"`` and with ``kernel_radius=0.006``) and a
 prism (0.06 x 0.06 x 0.04 m, arms 0.03 m wide).
 
 For each mesh, ``--n`` random two-contact starts (uniform by area, seeded) through
-``optimize_contact_positions`` with its defaults (pole-free switching, at most 500 steps, 5
-escapes). Reported:
+``optimize_contact_positions`` with ``normals="smooth"`` (the controllers on the interpolated
+field; the faces' own normals, the default, are measured by ``bench_mesh_families.py``) and
+its other defaults (pole-free switching, at most 500 steps, 5 escapes). Reported:
 the share reaching UFE (eps_f <= 1e-12 and eps_tau / L^2 <= 1e-12), iterations (median, p99),
 CPU time per grasp (median), escapes per grasp, how far the final contacts are from the
 surface and how far their normals are from their triangles' normals; and, for information, the
@@ -73,7 +74,9 @@ def run(mesh: MeshShape, n: int, seed: int) -> dict:
     for _ in range(n):
         start = mesh.sample_surface(2, rng)
         t0 = time.process_time()
-        sol = optimize_contact_positions(mesh, start, max_iterations=MAX_ITERATIONS)
+        sol = optimize_contact_positions(
+            mesh, start, max_iterations=MAX_ITERATIONS, normals="smooth"
+        )
         times.append(time.process_time() - t0)
         ok.append(sol.force_residual <= TOL and sol.scaled_moment_residual <= TOL)
         loose.append(sol.force_residual <= LOOSE and sol.scaled_moment_residual <= LOOSE)
@@ -128,7 +131,7 @@ def main() -> int:
             f"`python benchmarks/bench_mesh_position_optimization.py --n {args.n}` ({stamp}; "
             f"CPython {platform.python_version()}; shared 2-core machine, CPU time of this "
             f"process). {args.n} random two-contact starts per mesh (uniform by area, seeded), "
-            "`optimize_contact_positions` with the defaults (pole-free switching, escapes, "
+            "`optimize_contact_positions(..., normals='smooth')` (pole-free switching, escapes, "
             f"kernel normals) and at most {MAX_ITERATIONS} steps. UFE = eps_f <= 1e-12 and "
             "eps_tau / L^2 <= 1e-12; 'UFE 1e-8' the same at 1e-8 (information only). "
             "'gap' = largest |signed distance| of a final contact; 'normal vs triangle' = "
