@@ -62,7 +62,12 @@ from drake_grasp.initial.standin import (
 )
 from drake_grasp.mechanics.grasp import Grasp
 from drake_grasp.mechanics.wrenches import GRAVITY
-from drake_grasp.pipeline.columns import contacts_columns, per_finger, quality_columns
+from drake_grasp.pipeline.columns import (
+    contacts_columns,
+    face_angle_columns,
+    per_finger,
+    quality_columns,
+)
 from drake_grasp.pipeline.config import GraspJob, PipelineConfig
 from drake_grasp.pipeline.fingertip_stages import (
     fingertip_initial_grasp,
@@ -414,14 +419,23 @@ def position_optimisation(state: GraspState) -> None:
 
     row, config, shape = state.row, state.config, state.grasp_object.shape
     start = time.perf_counter()
+    reach = _reach(state.hand, len(state.initial.positions), state.grasp_object.rest_rotation)
     solution = optimize_contact_positions(
         shape,
         state.initial.positions,
         controller=config.position_controller,
-        **config.position_options,
+        **{**reach, **config.position_options},
     )
     row["position_iterations"] = int(solution.iterations)
     row["position_converged"] = bool(solution.converged)
+    row["position_normals"] = solution.normal_model
+    if solution.remedy:
+        row["position_remedy"] = solution.remedy
+    if solution.remedy == "none" and "max_separation" in reach:
+        row["position_note"] = (
+            f"no equilibrium on the mesh's faces within the hand's opening "
+            f"({reach['max_separation']:.4f} m)"
+        )
     positions, normals = np.asarray(solution.positions), np.asarray(solution.normals)
     row.update(contacts_columns("ufe", positions, normals))
     row["centred"] = False
@@ -429,9 +443,35 @@ def position_optimisation(state: GraspState) -> None:
     if config.centre_on_com:
         positions, normals, row["targets_source"] = _choose_targets(state, positions, normals)
         row["centred"] = row["targets_source"] == "centred"
+    if solution.face_angles_deg:  # a mesh: the chosen targets' normals against its faces
+        from drake_grasp.geometry.normal_cones import face_angles_deg
+
+        row.update(face_angle_columns("optimized", face_angles_deg(shape, positions, normals)))
     row["time_position_opt_s"] = time.perf_counter() - start
     state.record_optimized(positions, normals)
     state.targets = positions
+
+
+def _reach(hand, count: int, R_WO) -> dict:
+    """The contact search's limits from the hand: two opposed fingers, each of which travels
+    ``finger_travel`` from the grasp centre, reach contacts at most ``2 finger_travel`` apart
+    and squeeze them; fingers whose closing directions are horizontal for every palm yaw close
+    along a level line (within ``_LEVEL_TILT_DEG``; ``up`` in O from the rest rotation).
+    docs/position_optimization.md, "The hand's reach"."""
+    travel = getattr(hand, "finger_travel", None)
+    if count != 2 or travel is None:
+        return {}
+    reach = {"max_separation": 2.0 * float(travel), "squeeze_only": True}
+    closing = getattr(hand, "closing_directions_W", None)
+    if closing is not None:
+        directions = np.asarray(closing(0.0), dtype=float)
+        if np.abs(directions[:, 2]).max() <= 1e-9:
+            up_O = np.asarray(R_WO, dtype=float).T @ np.array([0.0, 0.0, 1.0])
+            reach["level"] = (up_O, _LEVEL_TILT_DEG)
+    return reach
+
+
+_LEVEL_TILT_DEG = 2.0
 
 
 def _choose_targets(state: GraspState, positions, normals):

@@ -199,6 +199,7 @@ _PROGRESS = 1e-9
 _MESH_PROGRESS = 1e-2
 _STALL_ITERATIONS, _MESH_STALL_ITERATIONS = 60, 20
 _MAX_ESCAPES, _MESH_MAX_ESCAPES = 5, 20
+_FACES_STAGE1_ITERATIONS = 60  # the smooth continuation before a mesh's polish (faceted.py)
 
 
 @dataclass(frozen=True, eq=False)
@@ -1057,6 +1058,14 @@ class PositionSolution:
             not stalled or no subset converges.
         lifted: indices of fingers actually lifted (``lift="auto"``), else ().
         active: indices of the contacts that the residuals refer to.
+        normal_model: ``"faces"`` (a mesh's own face normals, edge and vertex cones; the
+            default on meshes with two contacts) or ``"smooth"`` (the shape's normal field,
+            interpolated on a mesh).
+        face_angles_deg: on a mesh, per contact the angle between its normal and the nearest
+            face normal at it, 0 inside an edge's or vertex's cone (else ()).
+        remedy: on ``normal_model="faces"``, the stage that found the equilibrium
+            (``"polish"``, ``"pinch"``, ``"start"``, ``"restart"``; ``"none"``: no
+            equilibrium; docs/position_optimization.md).
     """
 
     positions: np.ndarray
@@ -1074,6 +1083,9 @@ class PositionSolution:
     controller: str = "switching"
     parametrization: str = "pole_free"
     length: float = 1.0
+    normal_model: str = "smooth"
+    face_angles_deg: tuple[float, ...] = ()
+    remedy: str = ""
     _history: pd.DataFrame | None = field(default=None, repr=False)
 
     @property
@@ -1203,6 +1215,10 @@ def optimize_contact_positions(
     lift: str | None = None,
     stall_iterations: int | None = None,
     max_escapes: int | None = None,
+    normals: str | None = None,
+    max_separation: float | None = None,
+    squeeze_only: bool = False,
+    level=None,
     **options,
 ) -> PositionSolution:
     """Move the contacts ``positions`` (n, 3), n >= 2, on ``shape`` towards UFE.
@@ -1232,6 +1248,17 @@ def optimize_contact_positions(
         **options: forwarded to :class:`ContactPositionController` (beta, max_backtracks,
             max_step_size, moment_jacobian, sphere_radius, spherical_step, force_step,
             escape).
+        normals: on a :class:`~drake_grasp.geometry.mesh.MeshShape` with two contacts,
+            ``"faces"`` (default: the mesh's own face normals and the cones of its edges and
+            vertices, :mod:`drake_grasp.position.faceted`) or ``"smooth"`` (the controllers on
+            the interpolated normal field only). Ignored on other shapes.
+        max_separation: (``"faces"``) the largest distance between the two contacts [m],
+            e.g. a hand's opening; equilibria farther apart are never chosen.
+        squeeze_only: (``"faces"``) keep only squeezes (each outward normal pointing away
+            from the other contact).
+        level: (``"faces"``) ``(up, max_tilt_deg)``: keep only contact pairs whose line is
+            within ``max_tilt_deg`` of the plane normal to ``up`` (3,) (a jaw closing
+            horizontally; ``up`` in the shape's frame).
 
     Returns:
         A :class:`PositionSolution`. A stalled grasp with >= 3 contacts gets a
@@ -1243,7 +1270,33 @@ def optimize_contact_positions(
     if not single:
         raise GraspInputError(f"positions must have shape (n, 3), got {points.shape}")
     _check_iterations(max_iterations, "max_iterations")
+    model = "faces" if normals is None else choose(normals, "normals", ("faces", "smooth"))
+    if max_separation is not None:
+        max_separation = as_positive_float(max_separation, "max_separation")
     ctrl = ContactPositionController(shape, controller, parametrization, tol=tol, **options)
+    on_mesh = hasattr(shape, "face_normals") and ctrl.interpolated
+    two = points.shape[1] == 2
+    if on_mesh and model == "faces" and two and ctrl.parametrization == "pole_free":
+        # stage 1 is a short continuation: the polish and its remedies do the rest
+        stage1 = {"joint_step": False, **options}
+        from drake_grasp.position.faceted import solve_on_faces
+
+        return solve_on_faces(
+            shape,
+            points[0],
+            dict(
+                controller=controller,
+                tol=tol,
+                max_iterations=min(max_iterations, _FACES_STAGE1_ITERATIONS),
+                stall_iterations=stall_iterations,
+                max_escapes=0 if max_escapes is None else max_escapes,
+                **stage1,
+            ),
+            max_separation=max_separation,
+            squeeze_only=bool(squeeze_only),
+            length=ctrl.length,
+            level=_check_level(level),
+        )
     max_escapes_arg = max_escapes
     stall_iterations, max_escapes = _stall_defaults(ctrl, stall_iterations, max_escapes)
     _check_iterations(stall_iterations, "stall_iterations")
@@ -1271,6 +1324,12 @@ def optimize_contact_positions(
     count = points.shape[0]
     active = tuple(range(count))
     solution = _solution(ctrl, run, active, lifted=())
+    if on_mesh:
+        from drake_grasp.geometry.normal_cones import face_angles_deg
+
+        solution.face_angles_deg = tuple(
+            float(a) for a in face_angles_deg(shape, solution.positions, solution.normals)
+        )
     if not solution.stalled or count < 3:
         return solution
     suggestion, subset_run, subset = _search_lift(
@@ -1532,6 +1591,20 @@ def _stall_defaults(ctrl, stall_iterations, max_escapes) -> tuple:
     if max_escapes is None:
         max_escapes = _MESH_MAX_ESCAPES if ctrl.joint_step else _MAX_ESCAPES
     return stall_iterations, max_escapes
+
+
+def _check_level(level):
+    if level is None:
+        return None
+    try:
+        up, tilt = level
+    except (TypeError, ValueError):
+        raise GraspInputError(f"level must be (up, max_tilt_deg), got {level!r}") from None
+    up = as_finite_array(up, "level up", shape=(3,))
+    norm = float(np.linalg.norm(up))
+    if norm == 0.0:
+        raise GraspInputError("level up must be a non-zero vector")
+    return up / norm, as_nonnegative_float(tilt, "level max_tilt_deg")
 
 
 def _check_escapes(value) -> int:
