@@ -419,7 +419,13 @@ def position_optimisation(state: GraspState) -> None:
 
     row, config, shape = state.row, state.config, state.grasp_object.shape
     start = time.perf_counter()
-    reach = _reach(state.hand, len(state.initial.positions), state.grasp_object.rest_rotation)
+    reach = _reach(
+        state.hand,
+        len(state.initial.positions),
+        state.grasp_object.rest_rotation,
+        top_down=state.job.hand_pose is None,
+    )
+    state.extra["reach"] = reach
     solution = optimize_contact_positions(
         shape,
         state.initial.positions,
@@ -452,18 +458,19 @@ def position_optimisation(state: GraspState) -> None:
     state.targets = positions
 
 
-def _reach(hand, count: int, R_WO) -> dict:
+def _reach(hand, count: int, R_WO, top_down: bool = True) -> dict:
     """The contact search's limits from the hand: two opposed fingers, each of which travels
     ``finger_travel`` from the grasp centre, reach contacts at most ``2 finger_travel`` apart
-    and squeeze them; fingers whose closing directions are horizontal for every palm yaw close
-    along a level line (within ``_LEVEL_TILT_DEG``; ``up`` in O from the rest rotation).
+    and squeeze them; for a top-down grasp, fingers whose closing directions are horizontal for
+    every palm yaw close along a level line (within ``_LEVEL_TILT_DEG``; ``up`` in O from the
+    rest rotation); a 6-DoF grasp turns its closing axis freely.
     docs/position_optimization.md, "The hand's reach"."""
     travel = getattr(hand, "finger_travel", None)
     if count != 2 or travel is None:
         return {}
     reach = {"max_separation": 2.0 * float(travel), "squeeze_only": True}
     closing = getattr(hand, "closing_directions_W", None)
-    if closing is not None:
+    if closing is not None and top_down:
         directions = np.asarray(closing(0.0), dtype=float)
         if np.abs(directions[:, 2]).max() <= 1e-9:
             up_O = np.asarray(R_WO, dtype=float).T @ np.array([0.0, 0.0, 1.0])
@@ -495,8 +502,34 @@ def _choose_targets(state: GraspState, positions, normals):
             candidates.insert(0, ("centred", moved, moved_normals))
     initial = np.asarray(shape.project(state.initial.positions), dtype=float)
     candidates.append(("initial", initial, np.asarray(shape.normal(initial), dtype=float)))
-    name, best, best_normals = state.cheapest(candidates)
+    reach = state.extra.get("reach", {})
+    reachable = [c for c in candidates if _within_reach(reach, c[1])]
+    if not reachable:
+        raise InfeasibleGraspError(
+            "no reachable regrasp targets: every candidate "
+            f"({', '.join(c[0] for c in candidates)}) is farther apart than the hand opens "
+            f"({reach.get('max_separation', float('nan')):.4f} m) or off the level its "
+            "fingers close along"
+        )
+    state.row["targets_unreachable"] = ",".join(c[0] for c in candidates if c not in reachable)
+    name, best, best_normals = state.cheapest(reachable)
     return best, best_normals, name
+
+
+def _within_reach(reach: dict, positions) -> bool:
+    """Whether the hand reaches two target contacts (``_reach``'s limits; any count else)."""
+    p = np.asarray(positions, dtype=float)
+    if len(p) != 2 or not reach:
+        return True
+    d = p[0] - p[1]
+    length = float(np.linalg.norm(d))
+    if length > reach.get("max_separation", math.inf):
+        return False
+    if "level" in reach and length > 0.0:
+        up, tilt_deg = reach["level"]
+        sine = abs(float(d @ np.asarray(up, dtype=float))) / length
+        return math.degrees(math.asin(min(1.0, sine))) <= tilt_deg
+    return True
 
 
 def regrasp(state: GraspState) -> None:
