@@ -141,16 +141,20 @@ def expected_contacts(trial, X_WO, p_WF, yaw: float, half: float) -> np.ndarray:
     return np.array([X_OW @ (p_WF + half * y_W), X_OW @ (p_WF - half * y_W)])
 
 
-def hand_object_penetration(scene, plant_context, grasp_q, q0) -> float:
+def hand_object_penetration(scene, plant_context, grasp_q, q0, palm_only: bool = False) -> float:
     """How deep [m] the open hand at the grasp (carriage ``grasp_q``, fingers as in ``q0``)
     overlaps the object: the deepest hand-object point pair of Drake's penetration query (0
-    when they are apart). Leaves the hand at the grasp pose."""
+    when they are apart); with ``palm_only`` the fingers' geometry is left out. Leaves the
+    hand at the grasp pose."""
     plant = scene.plant
     q = np.array(q0, dtype=float)
     q[scene.palm_positions] = grasp_q
     plant.SetPositions(plant_context, scene.gripper, q)
     query = plant.get_geometry_query_input_port().Eval(plant_context)
     hand = _collision_ids(plant, scene.gripper)
+    if palm_only:
+        for body in scene.finger_bodies:
+            hand -= set(plant.GetCollisionGeometriesForBody(body))
     obj = set(plant.GetCollisionGeometriesForBody(scene.object_body))
     depth = 0.0
     for pair in query.ComputePointPairPenetration():

@@ -136,8 +136,8 @@ class GraspTrial:
     #: grasp is not simulated (its ``status`` says so).
     max_initial_penetration: float = 0.005
     #: Back the hand off along its approach by up to this much [m] (0.5 mm steps) until the
-    #: open hand clears the object at the grasp (0: take the pose as given, as a labeller
-    #: must). The pipeline allows 2 cm: the Panda's palm would otherwise touch a 5 cm cube
+    #: open hand's palm clears the object at the grasp (0: take the pose as given, as a
+    #: labeller must). The pipeline allows 2 cm: the Panda's palm would otherwise touch a 5 cm cube
     #: grasped at its centre (docs/hands.md).
     max_back_off: float = 0.0
     squeeze_force: float = 40.0
@@ -483,15 +483,18 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
     plant.SetPositions(pctx, scene.gripper, q0)
     if scene_config.kind == "table":
         check_table_clearance(scene, pctx, grasp_q, q0)
-    penetration = hand_object_penetration(scene, pctx, grasp_q, q0)
+    # Back off while the palm (not a finger: a finger in the object is the opening's
+    # matter, and backing off would only make it miss) overlaps the object.
     approach_W = grasp.R_WH @ hand.approach_direction_H()
     back_off = 0.0
-    while penetration > 0.0 and back_off + BACK_OFF_STEP <= trial.max_back_off + 1e-12:
-        back_off += BACK_OFF_STEP
-        penetration = hand_object_penetration(
-            scene, pctx, _backed_off(grasp_q, approach_W, back_off), q0
-        )
+    if trial.max_back_off > 0.0:
+        palm = hand_object_penetration(scene, pctx, grasp_q, q0, palm_only=True)
+        while palm > 0.0 and back_off + BACK_OFF_STEP <= trial.max_back_off + 1e-12:
+            back_off += BACK_OFF_STEP
+            moved = _backed_off(grasp_q, approach_W, back_off)
+            palm = hand_object_penetration(scene, pctx, moved, q0, palm_only=True)
     grasp_q = _backed_off(grasp_q, approach_W, back_off)
+    penetration = hand_object_penetration(scene, pctx, grasp_q, q0)
     above_q = _backed_off(above_q, approach_W, back_off)
     q0[scene.palm_positions] = above_q
     plant.SetPositions(pctx, scene.gripper, q0)
