@@ -12,7 +12,12 @@ import importlib
 __version__ = "0.1.0"
 
 _EXPORTS = {
-    "errors": ["GraspInputError", "InfeasibleGraspError", "InaccurateSolutionError"],
+    "errors": [
+        "GraspInputError",
+        "InfeasibleGraspError",
+        "InaccurateSolutionError",
+        "UndecidableGraspError",
+    ],
     "mechanics.contact": ["Contact", "ContactModel", "selection_matrix"],
     "mechanics.grasp": ["Grasp"],
     "mechanics.cones": ["pyramid_edges", "pyramid_matrix"],

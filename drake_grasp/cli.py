@@ -20,6 +20,9 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+#: Exit code of a run that ran out of disk space, quota or file size (sysexits' EX_IOERR).
+EXIT_OUT_OF_SPACE = 74
+
 
 def _positive_int(text: str) -> int:
     value = int(text)
@@ -212,6 +215,7 @@ def _run(args) -> int:
     from drake_grasp.errors import GraspInputError
     from drake_grasp.pipeline.config import PipelineConfig
     from drake_grasp.pipeline.executors import BatchInterrupted
+    from drake_grasp.pipeline.journal import OutOfSpaceError
     from drake_grasp.pipeline.run import run_pipeline
 
     if args.force and not args.resume:
@@ -235,6 +239,20 @@ def _run(args) -> int:
         print(f"drake-grasp run: {exc.message}", file=sys.stderr)
         print(f"resume with: {_resume_command(args.argv)}", file=sys.stderr)
         return 130
+    except OutOfSpaceError as exc:
+        print(
+            f"drake-grasp run: {exc}: an infrastructure failure, the rows written so far are "
+            f"kept; free space, then resume with: {_resume_command(args.argv)}",
+            file=sys.stderr,
+        )
+        return EXIT_OUT_OF_SPACE
+    skipped = results.attrs.get("skipped_journal_lines", 0)
+    if skipped:
+        print(
+            f"drake-grasp run: skipped {skipped} unreadable line(s) of {args.out}/journal.jsonl "
+            "(cut, not UTF-8, not JSON or not a results row)",
+            file=sys.stderr,
+        )
     ok = int((results["status"] == "ok").sum()) if len(results) else 0
     print(f"{ok}/{len(results)} grasps ok; results in {args.out}/ (summary.md, figures/)")
     return 0

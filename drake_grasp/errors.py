@@ -55,3 +55,34 @@ class InaccurateSolutionError(RuntimeError):
         self.solution_result = solution_result
         self.equality_residual = equality_residual
         self.cone_residual = cone_residual
+
+
+class UndecidableGraspError(RuntimeError):
+    """A yes/no question about a grasp that double precision cannot answer honestly.
+
+    Raised by :func:`drake_grasp.is_force_closure` when the grasp sits within the solver's
+    resolution of the force-closure boundary (the certified margin bracket straddles the
+    tolerance), when its normalised grasp matrix is too close to singular for the verdict to
+    mean anything, or when the linear programs fail on it. Not a malformed input (that is
+    :class:`GraspInputError`): a True or False here would be a guess.
+
+    Attributes:
+        lower, upper: the bracket of the force-closure margin t* (a fraction of the total
+            normal force; nan when no linear program succeeded).
+        conditioning: sigma_6 / sigma_1 of the normalised effective grasp matrix (or nan).
+        reason: one line saying why.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        lower: float = float("nan"),
+        upper: float = float("nan"),
+        conditioning: float = float("nan"),
+        reason: str = "",
+    ):
+        super().__init__(message)
+        self.lower = lower
+        self.upper = upper
+        self.conditioning = conditioning
+        self.reason = reason

@@ -187,6 +187,10 @@ class ForceSolution:
             when inside; for the pyramid also alpha's negativity and ``N T x - F W x``).
         cone: ``"lorentz"`` or ``"pyramid"``.
         objective: ``"seed"``, ``"l2"`` or ``"normal_sum"``.
+        edges: s for the pyramid, ``None`` for the exact cone.
+        relative_residual: the larger of the equilibrium and cone residuals relative to the
+            load, torques over the moment arm (see the module docstring); at most
+            ``SOLUTION_TOLERANCE`` (1e-6) for every returned solution.
     """
 
     forces: list[np.ndarray]
@@ -202,6 +206,7 @@ class ForceSolution:
     cone: str = "lorentz"
     objective: str = "seed"
     edges: int | None = field(default=None)
+    relative_residual: float = 0.0
 
     @property
     def stacked_forces(self) -> np.ndarray:
@@ -354,6 +359,8 @@ class GraspForceOptimizer:
         if solver_options:
             self._check_options(dict(solver_options))
         self._result = MathematicalProgramResult()
+        self._solver_options = dict(solver_options or {})
+        self._feasibility_checker: GraspForceOptimizer | None = None
 
         # Structure of f_c.
         sizes = [m.num_components for m in self.models]
@@ -401,6 +408,8 @@ class GraspForceOptimizer:
             *[r * self.num_components + c for r in range(3) for c in force_columns]
         )
         self._torsion_index = soft_starts + 3
+        self._has_torsion = bool(len(soft_starts))
+        self._num_force_columns = len(force_columns)
         self._scale_key: tuple[float, float] | None = None  # (force scale, length scale)
         self._scaled_for: bytes | None = None  # the wrench the scaled right-hand side is for
         self._length = 1.0
@@ -665,25 +674,35 @@ class GraspForceOptimizer:
         else:
             self._cost_factor = force  # sum f_n = F sum y_n
 
-    def _solve(self, g_matrix, mu: float, gamma: float) -> ForceSolution:
-        """Solve for the wrench last given to :meth:`_set_wrench`."""
+    def _solve(
+        self, g_matrix, mu: float, gamma: float, force_unit: float | None = None
+    ) -> ForceSolution:
+        """Solve for the wrench last given to :meth:`_set_wrench` (in the force unit
+        ``force_unit`` [N] when given, else the load's)."""
         if mu != self._mu or gamma != self._gamma:
             self._update_friction(mu, gamma)
         wrench = self._wrench
-        # Length scale: the largest lever-arm entry of G (torque rows of the force columns);
-        # force scale: the wrench with its torque over that length. Both rounded up to powers
-        # of two, so a batch of similar grasps keeps one scaling (no coefficient updates).
-        # Inside the windows (where Clarabel's own equilibration is enough, measured) the
-        # units stay N and m, and the program is the unscaled one.
+        # Length unit: the largest lever-arm entry of G (torque rows of the force columns),
+        # kept at 1 m inside a window where Clarabel's own equilibration suffices; force unit:
+        # the load, always. Both powers of two, so a batch of similar grasps keeps one
+        # scaling (no coefficient updates).
         arms = self._lever_arms(g_matrix[3:].ravel().tolist())
         arm = max(max(arms), -min(arms))
         if arm < MIN_ARM:  # contacts (nearly) at the centre of mass: no length to scale by
             arm = MIN_ARM
         length = 1.0 if _LENGTHS[0] <= arm <= _LENGTHS[1] else _power_of_two(arm)
+        # The load of the accuracy check: the wrench with its torque over the largest moment
+        # arm of a unit contact force (the longest torque column of a force component).
+        k = self._num_force_columns
+        moment_arm = max(map(math.hypot, arms[:k], arms[k : 2 * k], arms[2 * k :]))
+        if moment_arm < MIN_ARM:
+            moment_arm = MIN_ARM
         load = self._force_load
-        if self._torque_load > load * length:
-            load = self._torque_load / length
-        if load == 0.0 or _LOADS[0] <= load <= _LOADS[1]:
+        if self._torque_load > load * moment_arm:
+            load = self._torque_load / moment_arm
+        if force_unit is not None:
+            force = force_unit
+        elif load == 0.0:
             force = 1.0
         else:  # a subnormal load must not make F L underflow to 0 (a NaN row aborts Drake)
             force = _power_of_two(load) if load > MIN_FORCE_UNIT else MIN_FORCE_UNIT
@@ -711,6 +730,8 @@ class GraspForceOptimizer:
         if not success:
             status = result.get_solution_result()
             if status in _INFEASIBLE_RESULTS:
+                if self.objective != "normal_sum" and force_unit is None:
+                    return self._recheck_infeasible(g_matrix, mu, gamma)
                 raise InfeasibleGraspError(
                     f"the grasp is infeasible: no contact forces within the friction cones "
                     f"(mu={mu}, gamma={gamma}, cone={self.cone!r}) resist the external wrench "
@@ -726,33 +747,34 @@ class GraspForceOptimizer:
             )
         y = result.get_x_val()  # scaled, ordered [f_c; alpha_c]
         n = self.num_components
-        # The check, in scaled units (forces / F, torques / (F L)): relative to the load.
-        y_f = y[:n]
-        y_list = y_f.tolist()
-        rows = list(map(_add, scaled_g.dot(y_f).tolist(), self._scaled_wrench_list))
-        scaled_residual = max(map(abs, rows))
-        scaled_cone = self._cone_residual(y, mu, gamma / length, y_list)
-        top = max(map(abs, y_list))
-        reference = load / force if load > 0.0 else 1.0  # the load in the force unit
-        tol = SOLUTION_TOLERANCE * (top if top > reference else reference)
-        if force == 1.0 and length == 1.0:  # unscaled: y is x
-            x, f = y, y_f
-            equality_residual, cone_residual = scaled_residual, scaled_cone
-        else:  # back to N and N m (powers of two: the residuals scale exactly)
-            x = y * self._x_scale
-            f = x[:n]
-            equality_residual = max(map(_abs_mul, rows, self._row_scale_list))
-            cone_residual = (
-                scaled_cone * force if length == 1.0 else self._cone_residual(x, mu, gamma)
-            )
-        if not (scaled_residual <= tol and scaled_cone <= tol):
+        x = y if force == 1.0 and length == 1.0 else y * self._x_scale
+        f = x[:n]
+        # The check (see the module docstring): |G f + w| in N and N m (the scaled rows times
+        # powers of two: exact), torques and torsions over the moment arm, relative to the load.
+        rows = list(map(_add, scaled_g.dot(y[:n]).tolist(), self._scaled_wrench_list))
+        residual = list(map(_abs_mul, rows, self._row_scale_list))
+        equality_residual = max(residual)
+        relative = max(max(residual[:3]), max(residual[3:]) / moment_arm)
+        cone_residual = self._cone_residual(x, mu, gamma)
+        if self._has_torsion:
+            in_arms = x.copy()
+            in_arms[self._torsion_index] /= moment_arm
+            cone_relative = self._cone_residual(in_arms, mu, gamma / moment_arm)
+        else:
+            cone_relative = cone_residual
+        if cone_relative > relative:
+            relative = cone_relative
+        # The reference: the load (below the smallest force unit, that unit; no load: 1 N).
+        relative /= (load if load > MIN_FORCE_UNIT else MIN_FORCE_UNIT) if load > 0.0 else 1.0
+        if not relative <= SOLUTION_TOLERANCE:
             raise InaccurateSolutionError(
                 f"{self.solver_name} reported success for the external wrench "
-                f"{wrench.tolist()} but its solution violates the constraints "
-                f"(equilibrium residual {equality_residual:.3g}, cone residual "
-                f"{cone_residual:.3g}; relative {max(scaled_residual, scaled_cone):.3g}, "
-                f"tolerance {tol:.3g}); tighten the solver's tolerances "
-                "(solver_options) or use another solver",
+                f"{wrench.tolist()} but its solution violates the constraints by "
+                f"{relative:.3g} of the load (tolerance {SOLUTION_TOLERANCE:g}; equilibrium "
+                f"residual {equality_residual:.3g}, cone residual {cone_residual:.3g}, "
+                f"largest force {float(np.abs(f).max()):.3g} N against a load of {load:.3g} "
+                "N): the grasp needs forces too large against its load to be solved to that "
+                "accuracy, or the solver's tolerances are too loose (solver_options)",
                 external_wrench=wrench.copy(),
                 solution_result=SolutionResult.kSolutionFound,
                 equality_residual=equality_residual,
@@ -773,7 +795,45 @@ class GraspForceOptimizer:
             self.cone,
             self.objective,
             self.edges if pyramid else None,
+            relative,
         )
+
+    def _recheck_infeasible(self, g_matrix, mu: float, gamma: float) -> ForceSolution:
+        """Confirm a quadratic objective's infeasibility claim with the feasibility LP.
+
+        Clarabel can report a feasible QP infeasible when its optimum needs forces far above
+        the load (seen from about 100 x the load, with the force unit at the load). The same
+        constraints with the linear objective ``normal_sum`` decide feasibility: infeasible
+        there too raises InfeasibleGraspError; a verified solution there is a witness that
+        the QP is feasible, and the QP is solved again with the force unit at that
+        solution's size; should it still fail, InaccurateSolutionError (never a wrong
+        "infeasible").
+        """
+        checker = self._feasibility_checker
+        if checker is None:
+            checker = self._feasibility_checker = GraspForceOptimizer(
+                self.num_contacts,
+                self.models,
+                cone=self.cone,
+                edges=self.edges,
+                objective="normal_sum",
+                solver=self.solver_key,
+                solver_options=self._solver_options,
+            )
+        checker._set_wrench(self._wrench)
+        witness = checker._solve(g_matrix, mu, gamma)  # raises when infeasible there too
+        size = float(np.abs(witness.stacked_forces).max())
+        unit = _power_of_two(size) if size > MIN_FORCE_UNIT else MIN_FORCE_UNIT
+        try:
+            return self._solve(g_matrix, mu, gamma, force_unit=unit)
+        except InfeasibleGraspError as exc:
+            raise InaccurateSolutionError(
+                f"{self.solver_name} reports the {self.objective!r} program infeasible for the "
+                f"external wrench {self._wrench.tolist()}, but admissible forces exist (the "
+                f"'normal_sum' program found some of up to {size:.3g} N): no verified optimum",
+                external_wrench=self._wrench.copy(),
+                solution_result=exc.solution_result,
+            ) from exc
 
     def _cone_residual(self, x: np.ndarray, mu: float, gamma: float, f_list=None) -> float:
         """The largest constraint violation of x (0 if feasible).

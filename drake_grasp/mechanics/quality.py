@@ -35,7 +35,7 @@ import scipy.optimize
 import scipy.spatial
 
 from drake_grasp._validation import as_positive_float
-from drake_grasp.errors import GraspInputError
+from drake_grasp.errors import GraspInputError, UndecidableGraspError
 from drake_grasp.mechanics.cones import check_edges, pyramid_edges
 from drake_grasp.mechanics.contact import ContactModel
 from drake_grasp.mechanics.grasp import Grasp
@@ -184,7 +184,7 @@ class ForceClosureMargin:
     iterations: int
 
 
-def _exact_margin(f: np.ndarray, layout: list[_EffectiveContact], grasp: Grasp) -> float:
+def _exact_margin(f: np.ndarray, layout: list[_EffectiveContact], mu: float, gamma: float) -> float:
     """The largest t with f - t e in every (exact) cone, e the unit-normal-force direction."""
     margin = math.inf
     for contact in layout:
@@ -192,16 +192,48 @@ def _exact_margin(f: np.ndarray, layout: list[_EffectiveContact], grasp: Grasp) 
         margin = min(margin, fn)
         if contact.tangents is not None:
             ft = math.hypot(f[contact.tangents[0]], f[contact.tangents[1]])
-            margin = min(margin, fn - ft / grasp.friction)
+            margin = min(margin, fn - ft / mu)
         if contact.torsion is not None:
-            margin = min(margin, fn - abs(f[contact.torsion]) / grasp.torsional_friction)
+            margin = min(margin, fn - abs(f[contact.torsion]) / gamma)
     return float(margin)
+
+
+def _normalised_columns(grasp: Grasp):
+    """The effective G (:func:`_effective_columns`) in units free of the length unit.
+
+    With rho the characteristic length of :func:`_torque_scale` (the largest contact distance
+    from the centre of mass), the torque rows are divided by rho and the torsion components
+    are measured in units of rho (tau' = tau / rho, so their columns are multiplied by rho
+    and their bound is |tau'| <= (gamma / rho) f_n). This is an invertible change of rows and
+    variables: ker G, the cones and the margin t* are the same sets in other units, but every
+    entry of G is now at most about 1 whatever the length unit, so that HiGHS' absolute
+    tolerances, the rank test and the certified projection mean the same thing at 1e-9 m
+    and at 1e3 m. Returns (G, layout, columns, rho, gamma / rho).
+    """
+    G, layout, columns = _effective_columns(grasp)
+    rho = _torque_scale(grasp, None)
+    G = G.copy()
+    G[3:] /= rho
+    torsion = [c.torsion for c in layout if c.torsion is not None]
+    G[:, torsion] *= rho
+    return G, layout, columns, rho, grasp.torsional_friction / rho
 
 
 #: HiGHS' feasibility tolerances (default 1e-7) bound how close the bracket can get (a 1e-7
 #: violation of a polygon row costs up to 1e-7 / mu in margin); tightened so that the default
 #: gap of 1e-6 is reached also for small mu.
 _HIGHS_OPTIONS = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10}
+
+#: The linear programs are tried with HiGHS' default choice, then its dual simplex and its
+#: interior-point method at their default tolerances, until one reports optimal or
+#: infeasible: on nearly degenerate grasps one method can stop with "unknown" or
+#: "unbounded" (HiGHS model status 10 or 15) where another still solves it.
+_LP_ATTEMPTS = (("highs", _HIGHS_OPTIONS), ("highs-ds", {}), ("highs-ipm", {}))
+
+#: Decisions below this conditioning (sigma_6 / sigma_1 of the normalised effective G) are
+#: refused as undecidable: a unit wrench then needs contact forces of at least 1 / sigma_6,
+#: beyond what a double-precision force program resolves to 1e-6 of the load.
+MIN_CONDITIONING = 1e-9
 
 
 def _polygon_rows(layout, angles, n: int, mu: float, inner: bool) -> list[np.ndarray]:
@@ -238,11 +270,12 @@ def _margin_bounds(
     max_iterations: int,
     initial_cuts: int = 8,
 ) -> ForceClosureMargin:
-    """Cutting-plane sandwich of t* (see :func:`force_closure_margin`)."""
-    G, layout, columns = _effective_columns(grasp)
+    """Cutting-plane sandwich of t* (see :func:`force_closure_margin`), in the normalised
+    units of :func:`_normalised_columns`."""
+    G, layout, columns, rho, gamma = _normalised_columns(grasp)
     rank = int(np.linalg.matrix_rank(G))
     n = G.shape[1]
-    mu, gamma = grasp.friction, grasp.torsional_friction
+    mu = grasp.friction
     # Variables x = [f_eff (n), t]; minimise -t.
     cost = np.zeros(n + 1)
     cost[-1] = -1.0
@@ -276,16 +309,20 @@ def _margin_bounds(
 
     def solve(inner: bool):
         a_ub = np.vstack([fixed, *_polygon_rows(layout, angles, n, mu, inner)])
-        return scipy.optimize.linprog(
-            cost,
-            A_ub=a_ub,
-            b_ub=np.zeros(len(a_ub)),
-            A_eq=a_eq,
-            b_eq=b_eq,
-            bounds=[(None, None)] * n + [(None, 1.0)],
-            method="highs",
-            options=_HIGHS_OPTIONS,
-        )
+        for method, options in _LP_ATTEMPTS:
+            result = scipy.optimize.linprog(
+                cost,
+                A_ub=a_ub,
+                b_ub=np.zeros(len(a_ub)),
+                A_eq=a_eq,
+                b_eq=b_eq,
+                bounds=[(None, None)] * n + [(None, 1.0)],
+                method=method,
+                options=options,
+            )
+            if result.status in (0, 2):  # optimal, or infeasible
+                break
+        return result
 
     def certify(x: np.ndarray) -> None:
         # Project onto ker G (removes the LP's ~1e-10 equality residual), renormalise, and
@@ -295,7 +332,7 @@ def _margin_bounds(
         total = sum(f[c.normal] for c in layout)
         if total > 0.0:
             f = f / total
-            candidate = _exact_margin(f, layout, grasp)
+            candidate = _exact_margin(f, layout, mu, gamma)
             if candidate > lower:
                 lower, best = candidate, f
 
@@ -305,7 +342,14 @@ def _margin_bounds(
         if outer.status == 2:  # infeasible: no internal force with sum f_n = 1 at all
             return ForceClosureMargin(-math.inf, -math.inf, None, rank, iterations)
         if outer.status != 0:
-            raise RuntimeError(f"linprog failed deciding force closure: {outer.message}")
+            raise UndecidableGraspError(
+                f"the force-closure linear programs failed on this grasp ({outer.message}, "
+                f"after {len(_LP_ATTEMPTS)} HiGHS methods); margin bracket so far "
+                f"[{lower:.3g}, {upper:.3g}]",
+                lower,
+                upper,
+                reason="linear programs failed",
+            )
         upper = min(upper, float(-outer.fun))
         certify(outer.x)
         inner = None
@@ -368,7 +412,10 @@ def _margin_bounds(
             angles[index] = theta
         if not added:
             break
-    if best is not None:  # back to the full stacked layout f_c (2.24), dropped components 0
+    if best is not None:  # back to N m and the full stacked layout f_c (2.24)
+        for contact in layout:
+            if contact.torsion is not None:
+                best[contact.torsion] *= rho
         full = np.zeros(grasp.num_components)
         full[columns] = best
         best = full
@@ -445,11 +492,40 @@ def is_force_closure(grasp: Grasp, tolerance: float = 1e-7, max_iterations: int 
     grasp = _check_grasp(grasp)
     tolerance = as_positive_float(tolerance, "tolerance")
     max_iterations = _check_iterations(max_iterations)
-    G, _, _ = _effective_columns(grasp)
-    if G.shape[1] < 7 or np.linalg.matrix_rank(G) < 6:
+    G = _normalised_columns(grasp)[0]
+    if G.shape[1] < 7:
         return False
+    sigma = np.linalg.svd(G, compute_uv=False)
+    if sigma[5] <= sigma[0] * max(G.shape) * np.finfo(float).eps:  # numpy's rank test
+        return False
+    conditioning = float(sigma[5] / sigma[0])
     bounds = _margin_bounds(grasp, tolerance, 0.01 * tolerance, max_iterations)
-    return bool(bounds.lower > tolerance)
+    certified = bounds.lower > tolerance
+    if bounds.upper <= tolerance and not certified:
+        return False
+    if certified and conditioning >= MIN_CONDITIONING:
+        return True
+    if certified:
+        reason = (
+            f"the normalised grasp matrix is nearly singular (sigma_6 / sigma_1 = "
+            f"{conditioning:.3g} < {MIN_CONDITIONING:g}): resisting a unit wrench needs "
+            f"forces of {1.0 / sigma[5]:.3g} x the load"
+        )
+    elif bounds.lower > bounds.upper:
+        reason = "the linear programs' bounds on the margin contradict each other"
+    else:
+        reason = (
+            f"the margin is within the bracket's resolution of the tolerance {tolerance:g} "
+            f"after {bounds.iterations} linear programs"
+        )
+    raise UndecidableGraspError(
+        f"force closure cannot be decided for this grasp: {reason} (margin bracket "
+        f"[{bounds.lower:.6g}, {bounds.upper:.6g}])",
+        bounds.lower,
+        bounds.upper,
+        conditioning,
+        reason,
+    )
 
 
 def two_finger_force_closure_geometric(grasp: Grasp) -> bool:

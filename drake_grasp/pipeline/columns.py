@@ -6,19 +6,29 @@ import math
 
 import numpy as np
 
+from drake_grasp.errors import UndecidableGraspError
 from drake_grasp.mechanics import quality
 from drake_grasp.mechanics.grasp import Grasp
 
 
+def _force_closure(grasp: Grasp) -> bool | None:
+    """The force-closure verdict, or None (an empty cell) where it cannot be decided."""
+    try:
+        return bool(quality.is_force_closure(grasp))
+    except UndecidableGraspError:
+        return None
+
+
 def quality_columns(grasp: Grasp, suffix: str) -> dict:
-    """Q_MSV, Q_VEW, Q_GII, epsilon (L1, 8 edges), centroid distance and force closure."""
+    """Q_MSV, Q_VEW, Q_GII, epsilon (L1, 8 edges), centroid distance and force closure
+    (None where :func:`~drake_grasp.mechanics.quality.is_force_closure` cannot decide)."""
     return {
         f"q_msv_{suffix}": quality.minimum_singular_value(grasp),
         f"q_vew_{suffix}": quality.ellipsoid_volume(grasp),
         f"q_gii_{suffix}": quality.isotropy_index(grasp),
         f"epsilon_{suffix}": quality.epsilon_metric(grasp),
         f"centroid_distance_{suffix}": quality.centroid_distance(grasp),
-        f"force_closure_{suffix}": bool(quality.is_force_closure(grasp)),
+        f"force_closure_{suffix}": _force_closure(grasp),
     }
 
 

@@ -32,6 +32,7 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from drake_grasp.pipeline.journal import is_out_of_space, out_of_space_message
 from drake_grasp.pipeline.stages import process_grasp
 
 #: Attempts after the first for a grasp whose worker died.
@@ -124,10 +125,17 @@ def interrupted_row(task: Task, why: str) -> dict:
 
 def _error_row(task: Task, exc: BaseException | str) -> dict:
     """``work`` raised (process_grasp never does for a grasp failure): record it as the
-    grasp's row; it is not retried (the same input would raise again)."""
+    grasp's row; it is not retried (the same input would raise again). Out of space is the
+    machine's failure, not the grasp's: an ``"out of space writing ..."`` row, which
+    ``--resume`` runs again."""
     if not isinstance(exc, str):
-        message = str(exc).splitlines()[0] if str(exc) else ""
-        exc = f"{type(exc).__name__}: {message}"
+        if is_out_of_space(exc):
+            exc = out_of_space_message(exc)
+        else:
+            message = str(exc).splitlines()[0] if str(exc) else ""
+            exc = f"{type(exc).__name__}: {message}"
+    if exc.startswith("out of space"):
+        return {"grasp_id": task.job.grasp_id, "status": exc[:300]}
     return {"grasp_id": task.job.grasp_id, "status": f"worker error: {exc}"[:300]}
 
 
@@ -174,8 +182,11 @@ def _worker_main(conn, parent_pid: int, work: Callable) -> None:
             row = work(job, config, replay_dir)
             reply = (index, row, None)
         except Exception as exc:
-            message = str(exc).splitlines()[0] if str(exc) else ""
-            reply = (index, None, f"{type(exc).__name__}: {message}")
+            if is_out_of_space(exc):
+                reply = (index, None, out_of_space_message(exc))
+            else:
+                message = str(exc).splitlines()[0] if str(exc) else ""
+                reply = (index, None, f"{type(exc).__name__}: {message}")
         conn.send(reply)
 
 

@@ -11,16 +11,24 @@ Layout of an output folder ``DIR``::
                         run, also after an interruption
 
 A crash (SIGKILL, power loss) can only cut the line being written; :meth:`ResultsJournal.rows`
-ignores a line that does not parse, so what was on disk before stays readable. When a grasp
+skips, and counts, a line that is not a results row (cut, not UTF-8, not JSON, not an object
+with a ``grasp_id`` and a ``status``), so what was on disk before stays readable. When a grasp
 has several rows (a ``--resume`` re-ran an infrastructure failure) the last one wins.
+
+A full disk (ENOSPC), an exhausted quota (EDQUOT) or the file-size limit (EFBIG) while the run
+writes is an infrastructure failure (:class:`OutOfSpaceError`), never a grasp's result: a
+grasp whose worker could not write gets ``status = "out of space writing ..."``, which
+``--resume`` runs again.
 
 Statuses: ``"ok"``, a grasp failure ``"<stage> failed: ..."`` (kept by ``--resume``), or an
 infrastructure failure (:data:`INFRASTRUCTURE_STATUSES`: ``"worker died: ..."``,
-``"interrupted: ..."``) that ``--resume`` runs again.
+``"interrupted: ..."``, ``"out of space ..."``) that ``--resume`` runs again.
 """
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import fcntl
 import hashlib
 import json
@@ -39,7 +47,10 @@ MANIFEST = "run.json"
 
 #: Status prefixes of rows that failed for an infrastructure reason; ``--resume`` re-runs them.
 #: (``"worker failed"`` is what versions before the journal wrote for a dead worker.)
-INFRASTRUCTURE_STATUSES = ("worker died", "interrupted", "worker failed")
+INFRASTRUCTURE_STATUSES = ("worker died", "interrupted", "worker failed", "out of space")
+
+#: The errors of a write that ran out of room: a full disk, a full quota, the file-size limit.
+OUT_OF_SPACE_ERRNOS = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
 
 #: The settings that decide a run's rows: a ``--resume`` must agree on all of them (or be
 #: forced). The number of grasps, workers, backend and output folder may change.
@@ -96,6 +107,45 @@ class ResumeMismatchError(GraspInputError):
 
 class FolderBusyError(GraspInputError):
     """Another run is writing into the same output folder."""
+
+
+class OutOfSpaceError(RuntimeError):
+    """A run could not write its results: the disk or quota is full, or a file reached the
+    size limit (``ulimit -f``). An infrastructure failure: the rows written so far stay in
+    the journal, and ``--resume`` runs the other grasps once there is room.
+
+    Attributes:
+        path: the file being written, when known.
+    """
+
+    def __init__(self, message: str, path=None):
+        super().__init__(message)
+        self.path = path
+
+
+def is_out_of_space(exc: BaseException | None) -> bool:
+    """True for an OSError with errno ENOSPC, EDQUOT or EFBIG, also as the cause or context
+    of another exception (a library that wraps the OSError it met)."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, OutOfSpaceError):
+            return True
+        if isinstance(exc, OSError) and exc.errno in OUT_OF_SPACE_ERRNOS:
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
+def out_of_space_message(exc: BaseException, path=None) -> str:
+    """``"out of space writing PATH ([Errno 28] No space left on device)"``."""
+    while not isinstance(exc, OSError) and (exc.__cause__ or exc.__context__) is not None:
+        exc = exc.__cause__ or exc.__context__
+    where = path if path is not None else getattr(exc, "filename", None)
+    reason = (
+        f"[Errno {exc.errno}] {exc.strerror}" if isinstance(exc, OSError) and exc.strerror else exc
+    )
+    return f"out of space writing {where} ({reason})" if where else f"out of space ({reason})"
 
 
 def is_infrastructure_failure(status) -> bool:
@@ -175,10 +225,14 @@ def _describe(value) -> str:
 
 def _write_atomically(path: Path, text: str) -> None:
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    with open(tmp, "w") as handle:
-        handle.write(text)
-        handle.flush()
-        os.fsync(handle.fileno())
+    try:
+        with open(tmp, "w") as handle:
+            handle.write(text)
+            handle.flush()
+            os.fsync(handle.fileno())
+    except BaseException:
+        tmp.unlink(missing_ok=True)  # no half-written file left behind (a full disk)
+        raise
     os.replace(tmp, path)
 
 
@@ -200,6 +254,8 @@ class ResultsJournal:
             self._lock.close()
             raise FolderBusyError(f"another drake-grasp run is writing into {self.out}") from None
         self._handle = None
+        #: Lines of the journal that :meth:`rows` skipped on its last read (not rows).
+        self.skipped_lines = 0
 
     # -- state of the folder
 
@@ -256,23 +312,37 @@ class ResultsJournal:
             if cut:  # a line cut by a crash: end it, so that it stays one unreadable line
                 self._handle.write("\n")
         line = json.dumps(row, default=_plain, allow_nan=True)
-        self._handle.write(line + "\n")
-        self._handle.flush()
-        os.fsync(self._handle.fileno())
+        try:
+            self._handle.write(line + "\n")
+            self._handle.flush()
+            os.fsync(self._handle.fileno())
+        except OSError as exc:
+            if not is_out_of_space(exc):
+                raise
+            # Drop the handle (and the unwritten rest of its buffer): a line cut here is
+            # ended by the next append's newline, and skipped by rows().
+            handle, self._handle = self._handle, None
+            with contextlib.suppress(OSError):
+                handle.close()
+            raise OutOfSpaceError(out_of_space_message(exc, self.path), self.path) from exc
 
     def rows(self) -> list[dict]:
-        """Every grasp's last row, in the order grasps first appear in the journal. A line that
-        does not parse (cut by a crash while it was written) is skipped."""
+        """Every grasp's last row, in the order grasps first appear in the journal.
+
+        A line that is not a results row is skipped and counted in :attr:`skipped_lines`:
+        one cut by a crash while it was written, one that is not UTF-8 or not JSON, and a
+        JSON value that is not an object with a ``grasp_id`` (a string or a number) and a
+        string ``status``. Blank lines are not counted."""
         latest: dict = {}
+        self.skipped_lines = 0
         if self.path.exists():
-            with open(self.path) as handle:
+            with open(self.path, "rb") as handle:
                 for line in handle:
-                    try:
-                        row = json.loads(line)
-                    except json.JSONDecodeError:
+                    row = _parse_row(line)
+                    if row is None:
+                        self.skipped_lines += bool(line.strip())
                         continue
-                    if isinstance(row, dict) and "grasp_id" in row:
-                        latest[grasp_key(row["grasp_id"])] = row
+                    latest[grasp_key(row["grasp_id"])] = row
         return list(latest.values())
 
     def import_rows(self, rows: list[dict]) -> None:
@@ -297,6 +367,21 @@ class ResultsJournal:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def _parse_row(line: bytes) -> dict | None:
+    """One journal line as a results row, or None when it is not one (see
+    :meth:`ResultsJournal.rows`)."""
+    try:
+        row = json.loads(line.decode("utf-8"))
+    except (UnicodeDecodeError, ValueError, RecursionError):  # JSONDecodeError is a ValueError
+        return None
+    if not isinstance(row, dict) or not isinstance(row.get("status"), str):
+        return None
+    grasp_id = row.get("grasp_id")
+    if isinstance(grasp_id, bool) or not isinstance(grasp_id, str | int | float):
+        return None
+    return row
 
 
 def _ends_without_newline(path: Path) -> bool:
@@ -329,18 +414,26 @@ def write_table(frame, out: Path) -> None:
     ):
         target = out / name
         tmp = target.with_name(f".{name}.tmp-{os.getpid()}")
-        write(tmp)
+        try:
+            write(tmp)
+        except BaseException:
+            tmp.unlink(missing_ok=True)  # no half-written file left behind (a full disk)
+            raise
         os.replace(tmp, target)
 
 
 __all__ = [
     "INFRASTRUCTURE_STATUSES",
+    "OUT_OF_SPACE_ERRNOS",
     "FolderBusyError",
+    "OutOfSpaceError",
     "ResultsExistError",
     "ResultsJournal",
     "ResumeMismatchError",
     "grasp_key",
     "is_infrastructure_failure",
+    "is_out_of_space",
+    "out_of_space_message",
     "run_identity",
     "write_table",
 ]

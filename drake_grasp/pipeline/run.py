@@ -10,6 +10,7 @@ arrives (:mod:`drake_grasp.pipeline.journal`) and rebuilds ``results.parquet``,
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 from collections.abc import Callable
@@ -43,11 +44,14 @@ from drake_grasp.pipeline.executors import (
     Task,
 )
 from drake_grasp.pipeline.journal import (
+    OutOfSpaceError,
     ResultsExistError,
     ResultsJournal,
     ResumeMismatchError,
     grasp_key,
     is_infrastructure_failure,
+    is_out_of_space,
+    out_of_space_message,
     write_table,
 )
 from drake_grasp.pipeline.report import summary_markdown, write_report
@@ -271,17 +275,43 @@ def run_pipeline(
     if config.out is None:
         return results_frame(run_jobs(jobs, config, config.workers, progress, **options))
     out = Path(config.out)
+    try:
+        return _run_into(out, config, jobs, progress, overwrite, force, options)
+    except OSError as exc:
+        if is_out_of_space(exc):
+            raise OutOfSpaceError(
+                out_of_space_message(exc), getattr(exc, "filename", None)
+            ) from exc
+        raise
+
+
+def _stop_when_out_of_space(journal: ResultsJournal) -> Callable[[dict], None]:
+    """The journal's ``on_row``: append the row; a worker's "out of space" row (recorded, an
+    infrastructure failure) then stops the batch, as a full disk stops every other grasp too."""
+
+    def on_row(row: dict) -> None:
+        journal.append(row)
+        status = row.get("status")
+        if isinstance(status, str) and status.startswith("out of space"):
+            raise OutOfSpaceError(f"grasp {row.get('grasp_id')!r}: {status}")
+
+    return on_row
+
+
+def _run_into(out: Path, config, jobs, progress, overwrite, force, options) -> pd.DataFrame:
+    """:func:`run_pipeline` with an output folder (see there)."""
     with ResultsJournal(out) as journal:
         history = _prepare_folder(journal, config, overwrite, force)
         previous = journal.rows()
+        skipped = journal.skipped_lines
         keep = {
             grasp_key(r["grasp_id"]) for r in previous if not is_infrastructure_failure(r["status"])
         }
         todo = [job for job in jobs if grasp_key(job.grasp_id) not in keep]
-        journal.write_manifest(config, backend, history)
+        journal.write_manifest(config, options["backend"], history)
         replay_dir = None
         # On a Ray cluster the first grasp may run on another machine: no replay there.
-        if config.simulate and not previous and address is None:
+        if config.simulate and not previous and options["address"] is None:
             replay_dir = out / "replay"
             replay_dir.mkdir(exist_ok=True)
         interrupted = None
@@ -292,12 +322,19 @@ def run_pipeline(
                 config.workers,
                 progress,
                 None if replay_dir is None else str(replay_dir),
-                on_row=journal.append,
+                on_row=_stop_when_out_of_space(journal),
                 **options,
             )
         except BatchInterrupted as exc:
             interrupted = exc
+        except OutOfSpaceError:
+            # The table of what the journal holds, if there is room for it (--resume rebuilds
+            # everything otherwise); then the run ends as an infrastructure failure.
+            with contextlib.suppress(OSError):
+                write_table(_order_rows(journal.rows(), jobs), out)
+            raise
         frame = _order_rows(journal.rows(), jobs)
+        frame.attrs["skipped_journal_lines"] = skipped
         # Interrupted: the table and summary.md (after a second Ctrl-C the table only); the
         # figures follow on --resume. A stop must not wait for matplotlib.
         report = "full"

@@ -31,7 +31,10 @@ results row:
 The object's weight is taken in its rest orientation (the grasp is slow; inertial forces are
 left to the safety margin). Mass, friction and shape all come from the run's object
 description (:meth:`PipelineConfig.grasp_object`). A failure in any stage ends that grasp
-with ``status = "<stage> failed: <error>"`` and keeps the columns computed before it.
+with ``status = "<stage> failed: <error>"`` and keeps the columns computed before it; a
+write that ran out of room (ENOSPC, EDQUOT, EFBIG) is not the grasp's failure but the
+machine's: ``status = "out of space writing <file> (<error>) in <stage>"``, which
+``--resume`` runs again.
 """
 
 from __future__ import annotations
@@ -70,6 +73,7 @@ from drake_grasp.pipeline.fingertip_stages import (
     fingertip_validation_combined,
     fingertip_validation_force_only,
 )
+from drake_grasp.pipeline.journal import is_out_of_space, out_of_space_message
 from drake_grasp.position.centring import centre_on_com, unit_residuals
 
 
@@ -597,7 +601,10 @@ def process_grasp(job: GraspJob, config: PipelineConfig, replay_dir: str | None 
             run(state)
     except Exception as exc:  # a failing grasp becomes a row; the batch goes on
         message = str(exc).splitlines()[0] if str(exc) else ""
-        state.row["status"] = f"{stage} failed: {type(exc).__name__}: {message}"[:300]
+        if is_out_of_space(exc):  # the disk, not the grasp: --resume runs it again
+            state.row["status"] = f"{out_of_space_message(exc)} in {stage}"[:300]
+        else:
+            state.row["status"] = f"{stage} failed: {type(exc).__name__}: {message}"[:300]
         state.row["traceback"] = traceback.format_exc(limit=4)[-2000:]
     state.row["time_total_s"] = time.perf_counter() - start
     state.row["cpu_time_s"] = time.process_time() - cpu_start
