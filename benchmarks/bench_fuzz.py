@@ -1,49 +1,68 @@
-"""Benchmark: fuzz the public math API (issue 9, item 8) and count the outcomes.
+"""Benchmark: fuzz the public math API (issue 9, item 8) and its cross-function invariants
+(issue 20, items 9-11), and count the outcomes.
 
-Runs the calls of ``tests/fuzz_public_api.py`` (shapes, contacts, grasps, quality metrics,
-force optimisation, cones) ``--examples`` times (default 10,000) with hypothesis, recording
-instead of failing, and prints the counts: ``ok`` (finite result), ``typed`` (a drake_grasp
-error), and every defect kind (``untyped:<exception>:<call>``, ``silent:<what>:<call>``).
+Two parts, each counted per call:
 
-Usage: ``python benchmarks/bench_fuzz.py [--examples 10000] [--seed 0] [--chunk 1000]``
-(``--chunk`` examples per hypothesis run, seeds ``seed, seed + 1, ...``). To count the code of
-another revision, put its source first on PYTHONPATH (e.g. a ``git archive`` of it).
+* the calls of ``tests/fuzz_public_api.py`` (shapes, contacts, grasps, quality metrics, force
+  optimisation, cones) ``--examples`` times with hypothesis: ``ok`` (finite result), ``typed``
+  (a drake_grasp error) and every defect kind (``untyped:<exception>:<call>``,
+  ``silent:<what>:<call>``);
+* ``--grasps`` seeded grasps of ``tests/fuzz_invariants.py`` (2-5 contacts, lengths from
+  1e-9 m to 1e3 m, degenerate layouts), each through ``is_force_closure`` at three scales,
+  ``epsilon_metric`` at two, ``optimize_grasp_forces`` and ``GraspForceOptimizer.solve`` with
+  both cones, checked against each other and an independent cvxpy SOCP:
+  ``contradiction:<invariant>`` (scale invariance, epsilon > 1e-6 => force closure, force
+  closure => cvxpy margin >= 0 and the force program feasible, the relative equilibrium and
+  cone residual of every returned solution <= 1e-6 of the load), plus ``note:`` tags (force
+  problems refused as inaccurate, undecidable force closure).
+
+Usage: ``python benchmarks/bench_fuzz.py [--examples 10000] [--grasps 1200] [--seed 0]
+[--chunk 1000] [--baseline REV] [--write]``. ``--baseline REV`` counts the same calls on the
+package of git revision REV (a ``git archive`` first on PYTHONPATH, the fuzzers of this
+checkout) in a second process at the same time; ``--write`` puts both in RESULTS.md.
 """
 
 from __future__ import annotations
 
 import argparse
 import collections
+import json
 import logging
+import os
 import signal
+import subprocess
 import sys
+import tempfile
 import time
 import warnings
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent / "tests"))
 
-from fuzz_public_api import calls, outcome
-from hypothesis import HealthCheck, given, seed, settings
+import numpy as np  # noqa: E402
+from fuzz_invariants import check_grasp, random_grasp  # noqa: E402
+from fuzz_public_api import calls, outcome  # noqa: E402
+from hypothesis import HealthCheck, given, seed, settings  # noqa: E402
+
+HEADING = "## fuzz: the audit's invariants (issue 20)"
 
 
 class _Hang(BaseException):
     """Raised by SIGALRM in a call that runs too long (a BaseException: not 'untyped')."""
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--examples", type=int, default=10_000)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--timeout", type=int, default=10, help="seconds per call")
-    parser.add_argument("--chunk", type=int, default=1000, help="examples per hypothesis run")
-    args = parser.parse_args(argv)
+def _on_alarm(signum, frame):
+    raise _Hang
+
+
+def public_api(examples: int, first_seed: int, chunk: int, timeout: int) -> collections.Counter:
     counts: collections.Counter = collections.Counter()
 
-    def run_chunk(chunk_seed: int, examples: int) -> None:
+    def run_chunk(chunk_seed: int, size: int) -> None:
         @seed(chunk_seed)
         @settings(
-            max_examples=examples,
+            max_examples=size,
             deadline=None,
             database=None,
             derandomize=False,
@@ -52,7 +71,7 @@ def main(argv=None) -> int:
         @given(call=calls())
         def run(call):
             name, thunk = call
-            signal.alarm(args.timeout)  # a call running longer is a hang, counted as a defect
+            signal.alarm(timeout)  # a call running longer is a hang, counted as a defect
             try:
                 counts[outcome(name, thunk)] += 1
             except _Hang:
@@ -62,33 +81,162 @@ def main(argv=None) -> int:
 
         run()
 
-    def on_alarm(signum, frame):
-        raise _Hang
+    done, index = 0, 0
+    while done < examples:  # chunks: hypothesis slows down on one very long run
+        size = min(chunk, examples - done)
+        run_chunk(first_seed + index, size)
+        done, index = done + size, index + 1
+    return counts
 
-    signal.signal(signal.SIGALRM, on_alarm)
+
+def invariants(grasps: int, first_seed: int, timeout: int) -> collections.Counter:
+    counts: collections.Counter = collections.Counter()
+    optimizers: dict = {}
+    for i in range(grasps):
+        rng = np.random.default_rng([1000 + first_seed, i])
+        signal.alarm(timeout * 12)  # the dozen calls of one grasp
+        try:
+            for result in check_grasp(random_grasp(rng), rng, optimizers):
+                counts[result] += 1
+        except _Hang:
+            counts["hang:check_grasp"] += 1
+        finally:
+            signal.alarm(0)
+    return counts
+
+
+def summary(counts: collections.Counter) -> dict:
+    calls_ = sum(v for k, v in counts.items() if not k.startswith(("contradiction", "note")))
+
+    def total(prefix):
+        return sum(v for k, v in counts.items() if k.startswith(prefix))
+
+    return {
+        "calls": calls_,
+        "ok": counts["ok"],
+        "typed": counts["typed"],
+        "untyped": total("untyped"),
+        "silent": total("silent"),
+        "hangs": total("hang"),
+        "contradictions": total("contradiction"),
+    }
+
+
+def measure(args) -> dict:
+    signal.signal(signal.SIGALRM, _on_alarm)
     logging.getLogger("drake").setLevel(logging.WARNING)  # Clarabel's INFO lines
     start = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        done, index = 0, 0
-        while done < args.examples:  # chunks: hypothesis slows down on one very long run
-            size = min(args.chunk, args.examples - done)
-            run_chunk(args.seed + index, size)
-            done, index = done + size, index + 1
-    elapsed = time.perf_counter() - start
-    total = sum(counts.values())
-    defects = {k: v for k, v in counts.items() if k not in ("ok", "typed")}
-    print(f"{total} calls in {elapsed:.0f} s: ok {counts['ok']}, typed errors {counts['typed']}")
-    untyped = sum(v for k, v in defects.items() if k.startswith("untyped"))
-    silent = sum(v for k, v in defects.items() if k.startswith("silent"))
-    hangs = sum(v for k, v in defects.items() if k.startswith("hang"))
-    kinds = {k.split(":")[1] for k in defects if k.startswith("untyped")}
-    print(
-        f"defects: {untyped} untyped exceptions of {len(kinds)} kinds, {silent} silent "
-        f"NaN/zero results, {hangs} calls over {args.timeout} s"
+        api = public_api(args.examples, args.seed, args.chunk, args.timeout)
+        middle = time.perf_counter()
+        math_counts = invariants(args.grasps, args.seed, args.timeout)
+    end = time.perf_counter()
+    return {
+        "public_api": dict(api),
+        "invariants": dict(math_counts),
+        "seconds": [middle - start, end - middle],
+    }
+
+
+def _baseline(rev: str, argv: list[str]) -> subprocess.Popen:
+    """This script on the package of ``rev``, in a second process (started, not waited)."""
+    folder = Path(tempfile.mkdtemp(prefix="bench_fuzz_"))
+    archive = subprocess.run(
+        ["git", "archive", rev, "drake_grasp"], cwd=HERE.parent, check=True, capture_output=True
+    ).stdout
+    subprocess.run(["tar", "-x", "-C", str(folder)], input=archive, check=True)
+    env = {**os.environ, "PYTHONPATH": str(folder)}
+    return subprocess.Popen(
+        [sys.executable, str(Path(__file__).resolve()), *argv, "--json"],
+        env=env,
+        stdout=subprocess.PIPE,
+        text=True,
     )
-    for key, value in sorted(defects.items(), key=lambda item: -item[1]):
-        print(f"  {value:6d}  {key}")
+
+
+def _row(label: str, part: str, counts: collections.Counter) -> str:
+    s = summary(counts)
+    return (
+        f"| {label} | {part} | {s['calls']:,} | {s['ok']:,} | {s['typed']:,} | {s['untyped']} "
+        f"| {s['silent']} | {s['contradictions']} | {s['hangs']} |"
+    )
+
+
+def _kinds(counts: dict) -> str:
+    defects = sorted(
+        ((k, v) for k, v in counts.items() if k not in ("ok", "typed")), key=lambda kv: -kv[1]
+    )
+    return ", ".join(f"`{k}` {v}" for k, v in defects) or "none"
+
+
+def report(args, new: dict, old: dict | None) -> str:
+    lines = [
+        HEADING,
+        "",
+        f"`benchmarks/bench_fuzz.py --examples {args.examples} --grasps {args.grasps} --seed "
+        f"{args.seed}` on the shared 2-core machine (other sessions running). Calls of "
+        "`tests/fuzz_public_api.py` (hypothesis, chunks of "
+        f"{args.chunk}) and, per seeded grasp of `tests/fuzz_invariants.py`, `is_force_closure` "
+        "at scales 1, 1e6 and 1e-6, `epsilon_metric` at 1 and 1e6, `optimize_grasp_forces` "
+        "and `GraspForceOptimizer.solve` with the exact and the linearised cone; the "
+        "contradictions are the invariants of item 11 (scale, epsilon > 1e-6 => force "
+        "closure, force closure => independent cvxpy margin >= 0, force closure => the force "
+        "program and an independent cvxpy SOCP feasible) and item 10 (every returned force "
+        "solution within 1e-6 of the load, torques over the moment arm, in equilibrium and "
+        "cones), recomputed from G and f.",
+        "",
+        "| code | part | calls | ok | typed errors | untyped | silent non-finite | "
+        "contradictions | hangs |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    results = ([("before", old)] if old else []) + [("after", new)]
+    for label, result in results:
+        code = f"before ({args.baseline})" if label == "before" else "after (this branch)"
+        api = collections.Counter(result["public_api"])
+        math_ = collections.Counter(result["invariants"])
+        lines.append(_row(code, "public API", api))
+        lines.append(_row(code, "invariants", math_))
+        lines.append(_row(code, "**all**", api + math_))
+    lines.append("")
+    for label, result in results:
+        lines.append(
+            f"Defects and notes {label}: public API {_kinds(result['public_api'])}; "
+            f"invariants {_kinds(result['invariants'])}. Time "
+            f"{result['seconds'][0]:.0f} s + {result['seconds'][1]:.0f} s."
+        )
+        lines.append("")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--examples", type=int, default=10_000)
+    parser.add_argument("--grasps", type=int, default=1200)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--timeout", type=int, default=10, help="seconds per call")
+    parser.add_argument("--chunk", type=int, default=1000, help="examples per hypothesis run")
+    parser.add_argument("--baseline", default=None, help="git revision to count as 'before'")
+    parser.add_argument("--write", action="store_true", help="write the RESULTS.md section")
+    parser.add_argument("--json", action="store_true", help=argparse.SUPPRESS)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = parser.parse_args(argv)
+    if args.json:
+        print(json.dumps(measure(args)))
+        return 0
+    child = None
+    if args.baseline:
+        own = [a for a in argv if a != "--write"]
+        i = own.index("--baseline")
+        child = _baseline(args.baseline, own[:i] + own[i + 2 :])
+    new = measure(args)
+    old = json.loads(child.communicate()[0]) if child is not None else None
+    text = report(args, new, old)
+    print(text)
+    if args.write:
+        from results_md import write_section
+
+        write_section(HEADING, text)
     return 0
 
 

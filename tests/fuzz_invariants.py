@@ -33,6 +33,7 @@ Undecidable verdicts (:class:`drake_grasp.errors.UndecidableGraspError`, a typed
 from __future__ import annotations
 
 import math
+import warnings
 
 import cvxpy as cp
 import numpy as np
@@ -203,7 +204,9 @@ def cvxpy_margin(grasp: dg.Grasp) -> float | None:
     constraints += _blocks(grasp, f, length, t)
     problem = cp.Problem(cp.Maximize(t), constraints)
     try:
-        problem.solve(solver=cp.CLARABEL)
+        with warnings.catch_warnings():  # "may be inaccurate": read from the status below
+            warnings.simplefilter("ignore")
+            problem.solve(solver=cp.CLARABEL)
     except cp.SolverError:
         return None
     if problem.status == cp.INFEASIBLE:
@@ -226,7 +229,9 @@ def cvxpy_force_feasible(grasp: dg.Grasp, wrench: np.ndarray) -> bool | None:
     normals = [block.start for block in grasp.component_slices]
     problem = cp.Problem(cp.Minimize(cp.sum(f[normals])), [G @ f == -w, *_blocks(grasp, f, length)])
     try:
-        problem.solve(solver=cp.CLARABEL)
+        with warnings.catch_warnings():  # "may be inaccurate": read from the status below
+            warnings.simplefilter("ignore")
+            problem.solve(solver=cp.CLARABEL)
     except cp.SolverError:
         return None
     if problem.status == cp.INFEASIBLE:
@@ -290,6 +295,8 @@ def check_grasp(grasp: dg.Grasp, rng: np.random.Generator, optimizers: dict) -> 
         g = grasp if factor == 1.0 else scaled(grasp, factor)
         kind, value = _call("is_force_closure", dg.is_force_closure, g)
         out.append(kind)
+        if kind == "typed" and type(value).__name__ == "UndecidableGraspError":
+            out.append("note:force_closure_undecidable")
         verdicts[factor] = bool(value) if kind == "ok" else None
     kind, epsilon = _call("epsilon_metric", dg.epsilon_metric, grasp)
     out.append(kind)

@@ -10,7 +10,7 @@ classifies it:
   the -inf bounds of a force-closure margin without internal forces) and every returned
   normal / rotation is orthonormal;
 * ``"typed"``: raised a drake_grasp error (GraspInputError, InfeasibleGraspError,
-  InaccurateSolutionError);
+  InaccurateSolutionError, UndecidableGraspError);
 * ``"untyped:<Type>"``: raised anything else (a defect);
 * ``"silent:<what>"``: returned a NaN/inf, or a zero or non-unit normal or frame (a defect).
 """
@@ -24,9 +24,17 @@ import numpy as np
 from hypothesis import strategies as st
 
 import drake_grasp as dg
+from drake_grasp import errors
 from drake_grasp.errors import GraspInputError, InaccurateSolutionError, InfeasibleGraspError
 
-TYPED = (GraspInputError, InfeasibleGraspError, InaccurateSolutionError)
+#: The typed errors (UndecidableGraspError looked up by name, so that bench_fuzz.py can count
+#: a revision from before it existed).
+TYPED = (
+    GraspInputError,
+    InfeasibleGraspError,
+    InaccurateSolutionError,
+    *tuple(getattr(errors, name) for name in ("UndecidableGraspError",) if hasattr(errors, name)),
+)
 
 EXTREMES = [0.0, -0.0, 5e-324, 1e-300, 1e-155, 1e-12, 1e-8, 1e-3, 0.025, 1.0, 1e3, 1e8]
 EXTREMES += [1e12, 1e154, 1e155, 1e200, 1e300, -1e-155, -1.0, -2.0, -1e200]
