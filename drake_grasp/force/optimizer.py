@@ -408,7 +408,6 @@ class GraspForceOptimizer:
             *[r * self.num_components + c for r in range(3) for c in force_columns]
         )
         self._torsion_index = soft_starts + 3
-        self._has_torsion = bool(len(soft_starts))
         self._num_force_columns = len(force_columns)
         self._scale_key: tuple[float, float] | None = None  # (force scale, length scale)
         self._scaled_for: bytes | None = None  # the wrench the scaled right-hand side is for
@@ -755,15 +754,12 @@ class GraspForceOptimizer:
         residual = list(map(_abs_mul, rows, self._row_scale_list))
         equality_residual = max(residual)
         relative = max(max(residual[:3]), max(residual[3:]) / moment_arm)
-        cone_residual = self._cone_residual(x, mu, gamma)
-        if self._has_torsion:
-            in_arms = x.copy()
-            in_arms[self._torsion_index] /= moment_arm
-            cone_relative = self._cone_residual(in_arms, mu, gamma / moment_arm)
-        else:
-            cone_relative = cone_residual
-        if cone_relative > relative:
-            relative = cone_relative
+        forces, torsions = self._violations(x, mu, gamma)
+        cone_residual = forces if forces > torsions else torsions
+        if forces > relative:
+            relative = forces
+        if torsions > relative * moment_arm:
+            relative = torsions / moment_arm
         # The reference: the load (below the smallest force unit, that unit; no load: 1 N).
         relative /= (load if load > MIN_FORCE_UNIT else MIN_FORCE_UNIT) if load > 0.0 else 1.0
         if not relative <= SOLUTION_TOLERANCE:
@@ -841,12 +837,19 @@ class GraspForceOptimizer:
         The same number as the maximum of :func:`~drake_grasp.mechanics.cones.cone_violation`
         (exact cone) or :func:`~drake_grasp.mechanics.cones.pyramid_violation` (pyramid) over
         the contacts (the tests check this), plus, for the pyramid, ``-min(alpha)`` and
-        ``||N T x - F W x||_inf``. Written with Python floats for the handful of
-        components of a grasp (numpy's per-call overhead dominates at this size);
-        ``if v > worst: worst = v`` is ``worst = max(worst, v)`` without the call.
+        ``||N T x - F W x||_inf``.
         """
+        forces, torsions = self._violations(x, mu, gamma, f_list)
+        return forces if forces > torsions else torsions
+
+    def _violations(self, x: np.ndarray, mu: float, gamma: float, f_list=None):
+        """(largest violation of a force bound [N], largest violation of a torsion bound
+        [N m]) of x, each 0 when none is violated (see :meth:`_cone_residual`). Written with
+        Python floats for the handful of components of a grasp (numpy's per-call overhead
+        dominates at this size); ``if v > worst: worst = v`` is ``worst = max(worst, v)``
+        without the call."""
         fl = x[: self.num_components].tolist() if f_list is None else f_list
-        worst = 0.0
+        worst = torsion = 0.0
         if not self._is_pyramid:
             # One pass over the contacts: f_n >= 0, the Lorentz cone, the torsion bound.
             hypot = math.hypot
@@ -861,9 +864,9 @@ class GraspForceOptimizer:
                         worst = v
                     if kind == 2:
                         v = abs(fl[i + 3]) - gamma * f_n
-                        if v > worst:
-                            worst = v
-            return worst
+                        if v > torsion:
+                            torsion = v
+            return worst, torsion
         f = x[: self.num_components]
         for i in self._normal_index_list:
             v = -fl[i]
@@ -876,14 +879,14 @@ class GraspForceOptimizer:
             worst = max(worst, float((tangential - bound).max()))
         for i in self._soft_n_list:
             v = abs(fl[i + 3]) - gamma * fl[i]
-            if v > worst:
-                worst = v
+            if v > torsion:
+                torsion = v
         if self._pyramid is not None:
             alpha = x[self.num_components :]
             worst = max(worst, -float(alpha.min()))
             gap = self._n_matrix @ f - self._f_matrix @ alpha
             worst = max(worst, float(np.abs(gap).max()))
-        return worst
+        return worst, torsion
 
 
 def _abs_mul(a: float, b: float) -> float:
