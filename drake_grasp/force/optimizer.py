@@ -48,23 +48,31 @@ Objectives (``objective=``), always over the FORCE components f_c only (alpha ha
   exact cone).
 * ``"normal_sum"``: ``sum_i f_n,i`` (a linear program / SOCP; the total squeezing force).
 
-Scaling: outside the windows ``2^-6 N <= load <= 2^10 N`` and ``2^-7 m <= arm <= 2^3 m`` the
-program is solved in a force unit F (the power of two above the load
-``max(|force|, |torque| / L)``) and a length unit L (the power of two above the largest
-lever-arm entry of G): forces and alpha in F, torsion in F L, equilibrium rows divided by F
-and F L, gamma / L in the torsion bound, the cost divided by a positive constant (same
-optimum). Results are returned in N and N m. Powers of two keep this exact; it makes loads
-from 1e-10 to 1e4 x the cube's weight solve alike (see ``docs/force_optimization.md``).
+Scaling: the program is solved in a force unit F, the power of two above the load
+``W = max(|force|_inf, |torque|_inf / L_arm)`` (L_arm, the moment arm: the longest torque
+column ``||G[3:, j]||`` of a force component), and, outside ``2^-7 m <= arm <= 2^3 m``, a
+length unit L (the power of two above the largest lever-arm entry of G): forces and alpha in
+F, torsion in F L, equilibrium rows divided by F and F L, gamma / L in the torsion bound, the
+cost divided by a positive constant (same optimum). Results are returned in N and N m. Powers
+of two keep this exact; with the force unit at the load, the solution's size in the program is
+the ratio of the forces to the load (see ``docs/force_optimization.md``).
 
 Accuracy: a solver's success flag is not trusted on its own. Every returned solution has
-been checked, in the scaled units, to satisfy ``||G f_c + w_ext||_inf <= tol`` and every cone
-(exact: :func:`~drake_grasp.mechanics.cones.cone_violation`; pyramid:
-:func:`~drake_grasp.mechanics.cones.pyramid_violation`, ``alpha >= -tol`` and
-``||N T x - F W x||_inf <= tol``) with ``tol = 1e-6 * max(load / F, ||y||_inf)``, y the
-solution in units of F: 1e-6 relative to the load, or to the forces when they are larger. A
-solver that reports success on a solution outside these bounds (SCS stopped after a few
-iterations does) raises :class:`InaccurateSolutionError`; a solver that reports infeasibility raises
-:class:`~drake_grasp.errors.InfeasibleGraspError`. Optimality is the solver's own (Clarabel:
+been checked to be within ``SOLUTION_TOLERANCE = 1e-6`` of the LOAD:
+``max(|r_force|_inf, |r_torque|_inf / L_arm) <= 1e-6 W`` for ``r = G f_c + w_ext``, and every
+cone violation (exact: :func:`~drake_grasp.mechanics.cones.cone_violation`; pyramid:
+:func:`~drake_grasp.mechanics.cones.pyramid_violation`, ``-min(alpha)`` and
+``||N T x - F W x||_inf``; torsion violations over L_arm) at most ``1e-6 W`` (a load below
+2^-600 N is judged against 2^-600 N; no load at all against 1 N). The size of the forces does
+not loosen it: a grasp whose forces must be 1e6 x its load is refused, not answered with a
+residual of 1e-3 of the load. ``ForceSolution.relative_residual`` reports the ratio. A solver
+that reports success on a solution outside these bounds raises
+:class:`InaccurateSolutionError`. A solver that reports infeasibility raises
+:class:`~drake_grasp.errors.InfeasibleGraspError`, after a check for the quadratic objectives:
+the same constraints with the linear objective ``"normal_sum"`` must be infeasible too (Clarabel
+can call a feasible QP infeasible when its forces are far above the load); if that LP finds
+admissible forces, the QP is solved again in their units, and a second failure is an
+InaccurateSolutionError, never "infeasible". Optimality is the solver's own (Clarabel:
 relative duality gap 1e-8): the optimal value is that accurate, but forces the objective
 barely penalises can sit ~1e-4 N inside a bound they touch at the exact optimum (tighten
 ``tol_gap_abs`` / ``tol_gap_rel`` through ``solver_options`` if that matters).
@@ -150,13 +158,11 @@ SOLVERS = {
 #: Relative/absolute tolerance of the post-solve check (see the module docstring).
 SOLUTION_TOLERANCE = 1e-6
 
-#: Loads [N] and lever arms [m] solved in N and m, unscaled (the program is then exactly the
-#: one before scaling, as fast): the unscaled program met the relative 1e-6 check from 2e-4 N
-#: to 2e4 N with every objective (benchmarks/bench_force_scaling.py); outside these windows
-#: forces and lengths are rescaled by powers of two.
-_LOADS = (2.0**-6, 2.0**10)
 MIN_ARM = 2.0**-30  # about 1e-9 m
 MIN_FORCE_UNIT = 2.0**-600  # F L stays a normal float for every L
+#: Lever arms [m] solved in m; outside this window lengths are rescaled by powers of two.
+#: Forces are always solved in units of the load: in N, Clarabel calls a feasible QP
+#: infeasible when a 682 N load needs forces of 240 x its size (tests/test_fuzz_invariants.py).
 _LENGTHS = (2.0**-7, 2.0**3)
 
 _SOLUTION_FOUND = SolutionResult.kSolutionFound
