@@ -12,7 +12,8 @@ per call, ``"ok"``, ``"typed"`` (a drake_grasp error), ``"untyped:<Type>:<call>"
 
 * **scale**: ``is_force_closure`` gives the same verdict on the grasp with every length
   (positions, centre of mass, gamma) multiplied by 1e6 and by 1e-6 (both decided); the
-  epsilon metric is the same to 1e-6 relative;
+  epsilon metric is the same to 1e-6 relative plus Qhull's resolution (1e-9 of the largest
+  primitive wrench, the one ``epsilon_metric`` uses for "on the boundary");
 * **epsilon**: ``epsilon_metric > EPSILON_TOLERANCE`` implies ``is_force_closure`` (the pyramid
   is inscribed in the exact cone);
 * **margin**: a True verdict has an independent margin t* >= -1e-6 (cvxpy, exact Lorentz
@@ -309,7 +310,10 @@ def check_grasp(grasp: dg.Grasp, rng: np.random.Generator, optimizers: dict) -> 
         if verdict is not None and verdicts[factor] is not None and verdicts[factor] != verdict:
             out.append("contradiction:scale")
     if kind == "ok" and kind_big == "ok":
-        if abs(epsilon - epsilon_big) > 1e-6 * max(abs(epsilon), 1e-9):
+        # Qhull's facet offsets are accurate to about 1e-9 of the primitive wrenches (the
+        # resolution epsilon_metric itself uses for "on the boundary"): relative 1e-6 above it.
+        resolution = 1e-9 * float(np.abs(dg.primitive_wrenches(grasp)).max())
+        if abs(epsilon - epsilon_big) > 1e-6 * abs(epsilon) + resolution:
             out.append("contradiction:epsilon_scale")
     if kind == "ok" and epsilon > EPSILON_TOLERANCE and verdict is False:
         out.append("contradiction:epsilon>tol_not_force_closure")

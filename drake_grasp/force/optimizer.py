@@ -158,6 +158,16 @@ SOLVERS = {
 #: Relative/absolute tolerance of the post-solve check (see the module docstring).
 SOLUTION_TOLERANCE = 1e-6
 
+#: Clarabel's tolerances (defaults 1e-8; tol_ktratio 1e-6) for the one repeat of a solve whose
+#: answer fails the check or that stops without a verdict: a grasp whose forces are 100-1000 x
+#: its load needs about 1e-9 of the solution's size to be within 1e-6 of the load.
+TIGHT_CLARABEL_OPTIONS = {
+    "tol_feas": 1e-12,
+    "tol_gap_abs": 1e-12,
+    "tol_gap_rel": 1e-12,
+    "tol_ktratio": 1e-10,
+}
+
 MIN_ARM = 2.0**-30  # about 1e-9 m
 MIN_FORCE_UNIT = 2.0**-600  # F L stays a normal float for every L
 #: Lever arms [m] solved in m; outside this window lengths are rescaled by powers of two.
@@ -366,6 +376,12 @@ class GraspForceOptimizer:
             self._check_options(dict(solver_options))
         self._result = MathematicalProgramResult()
         self._solver_options = dict(solver_options or {})
+        # A second try for answers that fail the accuracy check (Clarabel, default options).
+        self._tight_options = None
+        if self.solver_key == "clarabel" and not solver_options:
+            self._tight_options = SolverOptions()
+            for key, value in TIGHT_CLARABEL_OPTIONS.items():
+                self._tight_options.SetOption(self._solver.solver_id(), key, value)
         self._feasibility_checker: GraspForceOptimizer | None = None
 
         # Structure of f_c.
@@ -680,10 +696,17 @@ class GraspForceOptimizer:
             self._cost_factor = force  # sum f_n = F sum y_n
 
     def _solve(
-        self, g_matrix, mu: float, gamma: float, force_unit: float | None = None
+        self, g_matrix, mu: float, gamma: float, force_unit: float | None = None, options=None
     ) -> ForceSolution:
         """Solve for the wrench last given to :meth:`_set_wrench` (in the force unit
-        ``force_unit`` [N] when given, else the load's)."""
+        ``force_unit`` [N] when given, else the load's), with ``options`` (default: the
+        optimizer's). A solve that fails the accuracy check, or stops without a verdict, is
+        repeated once with :data:`TIGHT_CLARABEL_OPTIONS` when those apply."""
+        if options is None:
+            options = self._options
+            retry = self._tight_options
+        else:
+            retry = None
         if mu != self._mu or gamma != self._gamma:
             self._update_friction(mu, gamma)
         wrench = self._wrench
@@ -718,7 +741,7 @@ class GraspForceOptimizer:
         self._equilibrium.UpdateCoefficients(scaled_g, self._minus_scaled_wrench)
         result = self._result
         start = _perf_counter()
-        self._solver.Solve(self._prog, None, self._options, result)
+        self._solver.Solve(self._prog, None, options, result)
         solve_time = _perf_counter() - start
         success = result.is_success()
         if not success and result.get_solution_result() not in _INFEASIBLE_RESULTS:
@@ -729,7 +752,7 @@ class GraspForceOptimizer:
             self._scale(force, length)
             self._equilibrium.UpdateCoefficients(scaled_g, self._minus_scaled_wrench)
             start = _perf_counter()
-            self._solver.Solve(self._prog, None, self._options, result)
+            self._solver.Solve(self._prog, None, options, result)
             solve_time += _perf_counter() - start
             success = result.is_success()
         if not success:
@@ -744,6 +767,8 @@ class GraspForceOptimizer:
                     external_wrench=wrench.copy(),
                     solution_result=status,
                 )
+            if retry is not None:
+                return self._solve(g_matrix, mu, gamma, force_unit, retry)
             raise InaccurateSolutionError(
                 f"{self.solver_name} returned {status.name} for the external wrench "
                 f"{wrench.tolist()}: no verified solution",
@@ -769,6 +794,8 @@ class GraspForceOptimizer:
         # The reference: the load (below the smallest force unit, that unit; no load: 1 N).
         relative /= (load if load > MIN_FORCE_UNIT else MIN_FORCE_UNIT) if load > 0.0 else 1.0
         if not relative <= SOLUTION_TOLERANCE:
+            if retry is not None:
+                return self._solve(g_matrix, mu, gamma, force_unit, retry)
             raise InaccurateSolutionError(
                 f"{self.solver_name} reported success for the external wrench "
                 f"{wrench.tolist()} but its solution violates the constraints by "
