@@ -65,14 +65,15 @@ cone violation (exact: :func:`~drake_grasp.mechanics.cones.cone_violation`; pyra
 ``||N T x - F W x||_inf``; torsion violations over L_arm) at most ``1e-6 W`` (a load below
 2^-600 N is judged against 2^-600 N; no load at all against 1 N). The size of the forces does
 not loosen it: a grasp whose forces must be 1e6 x its load is refused, not answered with a
-residual of 1e-3 of the load. ``ForceSolution.relative_residual`` reports the ratio. A solver
-that reports success on a solution outside these bounds raises
-:class:`InaccurateSolutionError`. A solver that reports infeasibility raises
-:class:`~drake_grasp.errors.InfeasibleGraspError`, after a check for the quadratic objectives:
-the same constraints with the linear objective ``"normal_sum"`` must be infeasible too (Clarabel
-can call a feasible QP infeasible when its forces are far above the load); if that LP finds
-admissible forces, the QP is solved again in their units, and a second failure is an
-InaccurateSolutionError, never "infeasible". Optimality is the solver's own (Clarabel:
+residual of 1e-3 of the load. ``ForceSolution.relative_residual`` reports the ratio. A
+Clarabel solve (default options) that fails the check or stops without a verdict is repeated
+once with :data:`TIGHT_CLARABEL_OPTIONS`; a solver that still reports success on a solution
+outside these bounds raises :class:`InaccurateSolutionError`. A solver that reports
+infeasibility raises :class:`~drake_grasp.errors.InfeasibleGraspError`, after a check for the
+quadratic objectives: the same constraints with the linear objective ``"normal_sum"`` must be
+infeasible too (Clarabel can call a feasible QP infeasible when its forces are far above the
+load); if that LP finds admissible forces, the QP is solved again in their units, and a second
+failure is an InaccurateSolutionError, never "infeasible". Optimality is the solver's own (Clarabel:
 relative duality gap 1e-8): the optimal value is that accurate, but forces the objective
 barely penalises can sit ~1e-4 N inside a bound they touch at the exact optimum (tighten
 ``tol_gap_abs`` / ``tol_gap_rel`` through ``solver_options`` if that matters).
