@@ -92,6 +92,18 @@ def test_resume_over_a_journal_with_bad_lines_runs_on_and_reports_them(tmp_path,
     assert list(table["grasp_id"]) == [0, 1]
 
 
+@pytest.mark.parametrize("content", [b"\xff\xfe", b"{not json", b"[1, 2]"])
+def test_a_manifest_that_is_not_one_is_one_line_exit_2(tmp_path, capsys, content):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "journal.jsonl").write_text('{"grasp_id": 0, "status": "ok"}\n')
+    (out / "run.json").write_bytes(content)
+    capsys.readouterr()
+    assert main([*BASE, "--out", str(out), "--grasps", "1", "--resume"]) == 2
+    err = _messages(capsys.readouterr().err)
+    assert len(err) == 1 and "run.json is not a drake-grasp manifest" in err[0], err
+
+
 # ----------------------------------------------------------------------------- item 13
 
 

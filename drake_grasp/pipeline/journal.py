@@ -264,10 +264,18 @@ class ResultsJournal:
         return self.path.exists() or (self.out / "results.parquet").exists()
 
     def manifest(self) -> dict | None:
+        """The stored ``run.json``, None when there is none; GraspInputError when it is not a
+        manifest (not UTF-8, not JSON, not an object)."""
         path = self.out / MANIFEST
         if not path.exists():
             return None
-        return json.loads(path.read_text())
+        try:
+            manifest = json.loads(path.read_bytes().decode("utf-8"))
+        except (UnicodeDecodeError, ValueError, RecursionError) as exc:
+            raise GraspInputError(f"{path} is not a drake-grasp manifest: {exc}") from exc
+        if not isinstance(manifest, dict):
+            raise GraspInputError(f"{path} is not a drake-grasp manifest: not a JSON object")
+        return manifest
 
     def write_manifest(self, config, backend: str, history: list | None = None) -> None:
         """Store the run's settings beside its results (``run.json``, written then renamed)."""
