@@ -20,6 +20,8 @@ Usage: ``python benchmarks/bench_fuzz.py [--examples 10000] [--grasps 1200] [--s
 [--chunk 1000] [--baseline REV] [--write]``. ``--baseline REV`` counts the same calls on the
 package of git revision REV (a ``git archive`` first on PYTHONPATH, the fuzzers of this
 checkout) in a second process at the same time; ``--write`` puts both in RESULTS.md.
+``--verdicts --baseline REV`` pairs the force-program verdicts of the two revisions instead
+(what became of each refusal; its own RESULTS.md section).
 """
 
 from __future__ import annotations
@@ -46,6 +48,7 @@ from fuzz_public_api import calls, outcome  # noqa: E402
 from hypothesis import HealthCheck, given, seed, settings  # noqa: E402
 
 HEADING = "## fuzz: the audit's invariants (issue 20)"
+VERDICTS_HEADING = "## fuzz: force-program verdicts before and after (issue 20)"
 
 
 class _Hang(BaseException):
@@ -103,6 +106,66 @@ def invariants(grasps: int, first_seed: int, timeout: int) -> collections.Counte
         finally:
             signal.alarm(0)
     return counts
+
+
+def force_verdicts(grasps: int, first_seed: int) -> dict:
+    """``optimize_grasp_forces`` on the grasps and wrenches of :func:`invariants` (the same
+    draws), one verdict per (grasp, cone): ``ok`` (within 1e-6 of the load, recomputed),
+    ``inaccurate answer`` (returned, but off by more), or the exception's name."""
+    from fuzz_invariants import moment_arm, random_wrench, relative_residuals
+
+    import drake_grasp as dg
+
+    verdicts = {}
+    for i in range(grasps):
+        rng = np.random.default_rng([1000 + first_seed, i])
+        grasp = random_grasp(rng)
+        wrench = random_wrench(rng, moment_arm(grasp))  # as check_grasp draws it
+        for cone in ("lorentz", "pyramid"):
+            objective = str(rng.choice(["seed", "l2", "normal_sum"]))
+            try:
+                solution = dg.optimize_grasp_forces(
+                    grasp, wrench, cone=cone, edges=8, objective=objective
+                )
+            except Exception as exc:
+                verdicts[f"{i}:{cone}"] = type(exc).__name__
+                continue
+            worst = max(relative_residuals(grasp, solution, wrench))
+            verdicts[f"{i}:{cone}"] = "ok" if worst <= 1e-6 else "inaccurate answer"
+    return verdicts
+
+
+def verdicts_report(args, new: dict, old: dict) -> str:
+    pairs = collections.Counter((old[k], new[k]) for k in new)
+    lines = [
+        VERDICTS_HEADING,
+        "",
+        f"`benchmarks/bench_fuzz.py --verdicts --grasps {args.grasps} --seed {args.seed} "
+        f"--baseline {args.baseline}`: `optimize_grasp_forces` on the {len(new):,} grasp-wrench "
+        "pairs of the invariants part (both cones, the objective drawn per pair), old code "
+        "and new, in two processes. `inaccurate answer`: returned, but G f misses -w or the "
+        "cones by more than 1e-6 of the load (recomputed from G and f).",
+        "",
+        f"| before ({args.baseline}) | after (this branch) | pairs |",
+        "|---|---|---|",
+    ]
+    for (before, after), count in sorted(pairs.items(), key=lambda kv: -kv[1]):
+        lines.append(f"| {before} | {after} | {count:,} |")
+    refused = {b: c for (b, a), c in pairs.items() if a == "InaccurateSolutionError"}
+
+    def count(side: int, verdict: str) -> int:
+        return sum(c for pair, c in pairs.items() if pair[side] == verdict)
+
+    lines += [
+        "",
+        f"Refused now (InaccurateSolutionError): {sum(refused.values())}, of which before "
+        + ", ".join(f"{b} {c}" for b, c in sorted(refused.items(), key=lambda kv: -kv[1]))
+        + f". Answered within 1e-6 of the load now: {count(1, 'ok')}, before "
+        f"{count(0, 'ok')}. Answers off by more than 1e-6 of the load: before "
+        f"{count(0, 'inaccurate answer')}, now {count(1, 'inaccurate answer')}.",
+        "",
+    ]
+    return "\n".join(lines)
 
 
 def summary(counts: collections.Counter) -> dict:
@@ -218,25 +281,47 @@ def main(argv=None) -> int:
     parser.add_argument("--chunk", type=int, default=1000, help="examples per hypothesis run")
     parser.add_argument("--baseline", default=None, help="git revision to count as 'before'")
     parser.add_argument("--write", action="store_true", help="write the RESULTS.md section")
+    parser.add_argument(
+        "--verdicts",
+        action="store_true",
+        help="only the force-program verdicts, paired with --baseline's",
+    )
     parser.add_argument("--json", action="store_true", help=argparse.SUPPRESS)
     argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
     if args.json:
-        print(json.dumps(measure(args)))
+        if args.verdicts:
+            logging.getLogger("drake").setLevel(logging.WARNING)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                print(json.dumps(force_verdicts(args.grasps, args.seed)))
+        else:
+            print(json.dumps(measure(args)))
         return 0
     child = None
     if args.baseline:
         own = [a for a in argv if a != "--write"]
         i = own.index("--baseline")
         child = _baseline(args.baseline, own[:i] + own[i + 2 :])
-    new = measure(args)
-    old = json.loads(child.communicate()[0]) if child is not None else None
-    text = report(args, new, old)
+    if args.verdicts:
+        if child is None:
+            parser.error("--verdicts compares with --baseline REV")
+        logging.getLogger("drake").setLevel(logging.WARNING)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            new = force_verdicts(args.grasps, args.seed)
+        text = verdicts_report(args, new, json.loads(child.communicate()[0]))
+        heading = VERDICTS_HEADING
+    else:
+        new = measure(args)
+        old = json.loads(child.communicate()[0]) if child is not None else None
+        text = report(args, new, old)
+        heading = HEADING
     print(text)
     if args.write:
         from results_md import write_section
 
-        write_section(HEADING, text)
+        write_section(heading, text)
     return 0
 
 
