@@ -832,7 +832,8 @@ class GraspForceOptimizer:
         """Confirm a quadratic objective's infeasibility claim with the feasibility LP.
 
         Clarabel can report a feasible QP infeasible when its optimum needs forces far above
-        the load (seen from about 100 x the load, with the force unit at the load). The same
+        the load (seen in the fuzz at 1e4 to 1e6 x the load, with the force unit at the load;
+        at 240 x with the force unit at 1 N). The same
         constraints with the linear objective ``normal_sum`` decide feasibility: infeasible
         there too raises InfeasibleGraspError; a verified solution there is a witness that
         the QP is feasible, and the QP is solved again with the force unit at that
