@@ -48,23 +48,32 @@ Objectives (``objective=``), always over the FORCE components f_c only (alpha ha
   exact cone).
 * ``"normal_sum"``: ``sum_i f_n,i`` (a linear program / SOCP; the total squeezing force).
 
-Scaling: outside the windows ``2^-6 N <= load <= 2^10 N`` and ``2^-7 m <= arm <= 2^3 m`` the
-program is solved in a force unit F (the power of two above the load
-``max(|force|, |torque| / L)``) and a length unit L (the power of two above the largest
-lever-arm entry of G): forces and alpha in F, torsion in F L, equilibrium rows divided by F
-and F L, gamma / L in the torsion bound, the cost divided by a positive constant (same
-optimum). Results are returned in N and N m. Powers of two keep this exact; it makes loads
-from 1e-10 to 1e4 x the cube's weight solve alike (see ``docs/force_optimization.md``).
+Scaling: the program is solved in a force unit F, the power of two above the load
+``W = max(|force|_inf, |torque|_inf / L_arm)`` (L_arm, the moment arm: the longest torque
+column ``||G[3:, j]||`` of a force component), and, outside ``2^-7 m <= arm <= 2^3 m``, a
+length unit L (the power of two above the largest lever-arm entry of G): forces and alpha in
+F, torsion in F L, equilibrium rows divided by F and F L, gamma / L in the torsion bound, the
+cost divided by a positive constant (same optimum). Results are returned in N and N m. Powers
+of two keep this exact; with the force unit at the load, the solution's size in the program is
+the ratio of the forces to the load (see ``docs/force_optimization.md``).
 
 Accuracy: a solver's success flag is not trusted on its own. Every returned solution has
-been checked, in the scaled units, to satisfy ``||G f_c + w_ext||_inf <= tol`` and every cone
-(exact: :func:`~drake_grasp.mechanics.cones.cone_violation`; pyramid:
-:func:`~drake_grasp.mechanics.cones.pyramid_violation`, ``alpha >= -tol`` and
-``||N T x - F W x||_inf <= tol``) with ``tol = 1e-6 * max(load / F, ||y||_inf)``, y the
-solution in units of F: 1e-6 relative to the load, or to the forces when they are larger. A
-solver that reports success on a solution outside these bounds (SCS stopped after a few
-iterations does) raises :class:`InaccurateSolutionError`; a solver that reports infeasibility raises
-:class:`~drake_grasp.errors.InfeasibleGraspError`. Optimality is the solver's own (Clarabel:
+been checked to be within ``SOLUTION_TOLERANCE = 1e-6`` of the LOAD:
+``max(|r_force|_inf, |r_torque|_inf / L_arm) <= 1e-6 W`` for ``r = G f_c + w_ext``, and every
+cone violation (exact: :func:`~drake_grasp.mechanics.cones.cone_violation`; pyramid:
+:func:`~drake_grasp.mechanics.cones.pyramid_violation`, ``-min(alpha)`` and
+``||N T x - F W x||_inf``; torsion violations over L_arm) at most ``1e-6 W`` (a load below
+2^-600 N is judged against 2^-600 N; no load at all against 1 N). The size of the forces does
+not loosen it: a grasp whose forces must be 1e6 x its load is refused, not answered with a
+residual of 1e-3 of the load. ``ForceSolution.relative_residual`` reports the ratio. A
+Clarabel solve (default options) that fails the check or stops without a verdict is repeated
+once with :data:`TIGHT_CLARABEL_OPTIONS`; a solver that still reports success on a solution
+outside these bounds raises :class:`InaccurateSolutionError`. A solver that reports
+infeasibility raises :class:`~drake_grasp.errors.InfeasibleGraspError`, after a check for the
+quadratic objectives: the same constraints with the linear objective ``"normal_sum"`` must be
+infeasible too (Clarabel can call a feasible QP infeasible when its forces are far above the
+load); if that LP finds admissible forces, the QP is solved again in their units, and a second
+failure is an InaccurateSolutionError, never "infeasible". Optimality is the solver's own (Clarabel:
 relative duality gap 1e-8): the optimal value is that accurate, but forces the objective
 barely penalises can sit ~1e-4 N inside a bound they touch at the exact optimum (tighten
 ``tol_gap_abs`` / ``tol_gap_rel`` through ``solver_options`` if that matters).
@@ -150,13 +159,21 @@ SOLVERS = {
 #: Relative/absolute tolerance of the post-solve check (see the module docstring).
 SOLUTION_TOLERANCE = 1e-6
 
-#: Loads [N] and lever arms [m] solved in N and m, unscaled (the program is then exactly the
-#: one before scaling, as fast): the unscaled program met the relative 1e-6 check from 2e-4 N
-#: to 2e4 N with every objective (benchmarks/bench_force_scaling.py); outside these windows
-#: forces and lengths are rescaled by powers of two.
-_LOADS = (2.0**-6, 2.0**10)
+#: Clarabel's tolerances (defaults 1e-8; tol_ktratio 1e-6) for the one repeat of a solve whose
+#: answer fails the check or that stops without a verdict: a grasp whose forces are 100-1000 x
+#: its load needs about 1e-9 of the solution's size to be within 1e-6 of the load.
+TIGHT_CLARABEL_OPTIONS = {
+    "tol_feas": 1e-12,
+    "tol_gap_abs": 1e-12,
+    "tol_gap_rel": 1e-12,
+    "tol_ktratio": 1e-10,
+}
+
 MIN_ARM = 2.0**-30  # about 1e-9 m
 MIN_FORCE_UNIT = 2.0**-600  # F L stays a normal float for every L
+#: Lever arms [m] solved in m; outside this window lengths are rescaled by powers of two.
+#: Forces are always solved in units of the load: in N, Clarabel calls a feasible QP
+#: infeasible when a 682 N load needs forces of 240 x its size (tests/test_fuzz_invariants.py).
 _LENGTHS = (2.0**-7, 2.0**3)
 
 _SOLUTION_FOUND = SolutionResult.kSolutionFound
@@ -187,6 +204,10 @@ class ForceSolution:
             when inside; for the pyramid also alpha's negativity and ``N T x - F W x``).
         cone: ``"lorentz"`` or ``"pyramid"``.
         objective: ``"seed"``, ``"l2"`` or ``"normal_sum"``.
+        edges: s for the pyramid, ``None`` for the exact cone.
+        relative_residual: the larger of the equilibrium and cone residuals relative to the
+            load, torques over the moment arm (see the module docstring); at most
+            ``SOLUTION_TOLERANCE`` (1e-6) for every returned solution.
     """
 
     forces: list[np.ndarray]
@@ -202,6 +223,7 @@ class ForceSolution:
     cone: str = "lorentz"
     objective: str = "seed"
     edges: int | None = field(default=None)
+    relative_residual: float = 0.0
 
     @property
     def stacked_forces(self) -> np.ndarray:
@@ -354,6 +376,14 @@ class GraspForceOptimizer:
         if solver_options:
             self._check_options(dict(solver_options))
         self._result = MathematicalProgramResult()
+        self._solver_options = dict(solver_options or {})
+        # A second try for answers that fail the accuracy check (Clarabel, default options).
+        self._tight_options = None
+        if self.solver_key == "clarabel" and not solver_options:
+            self._tight_options = SolverOptions()
+            for key, value in TIGHT_CLARABEL_OPTIONS.items():
+                self._tight_options.SetOption(self._solver.solver_id(), key, value)
+        self._feasibility_checker: GraspForceOptimizer | None = None
 
         # Structure of f_c.
         sizes = [m.num_components for m in self.models]
@@ -401,6 +431,7 @@ class GraspForceOptimizer:
             *[r * self.num_components + c for r in range(3) for c in force_columns]
         )
         self._torsion_index = soft_starts + 3
+        self._num_force_columns = len(force_columns)
         self._scale_key: tuple[float, float] | None = None  # (force scale, length scale)
         self._scaled_for: bytes | None = None  # the wrench the scaled right-hand side is for
         self._length = 1.0
@@ -665,25 +696,42 @@ class GraspForceOptimizer:
         else:
             self._cost_factor = force  # sum f_n = F sum y_n
 
-    def _solve(self, g_matrix, mu: float, gamma: float) -> ForceSolution:
-        """Solve for the wrench last given to :meth:`_set_wrench`."""
+    def _solve(
+        self, g_matrix, mu: float, gamma: float, force_unit: float | None = None, options=None
+    ) -> ForceSolution:
+        """Solve for the wrench last given to :meth:`_set_wrench` (in the force unit
+        ``force_unit`` [N] when given, else the load's), with ``options`` (default: the
+        optimizer's). A solve that fails the accuracy check, or stops without a verdict, is
+        repeated once with :data:`TIGHT_CLARABEL_OPTIONS` when those apply."""
+        if options is None:
+            options = self._options
+            retry = self._tight_options
+        else:
+            retry = None
         if mu != self._mu or gamma != self._gamma:
             self._update_friction(mu, gamma)
         wrench = self._wrench
-        # Length scale: the largest lever-arm entry of G (torque rows of the force columns);
-        # force scale: the wrench with its torque over that length. Both rounded up to powers
-        # of two, so a batch of similar grasps keeps one scaling (no coefficient updates).
-        # Inside the windows (where Clarabel's own equilibration is enough, measured) the
-        # units stay N and m, and the program is the unscaled one.
+        # Length unit: the largest lever-arm entry of G (torque rows of the force columns),
+        # kept at 1 m inside a window where Clarabel's own equilibration suffices; force unit:
+        # the load, always. Both powers of two, so a batch of similar grasps keeps one
+        # scaling (no coefficient updates).
         arms = self._lever_arms(g_matrix[3:].ravel().tolist())
         arm = max(max(arms), -min(arms))
         if arm < MIN_ARM:  # contacts (nearly) at the centre of mass: no length to scale by
             arm = MIN_ARM
         length = 1.0 if _LENGTHS[0] <= arm <= _LENGTHS[1] else _power_of_two(arm)
+        # The load of the accuracy check: the wrench with its torque over the largest moment
+        # arm of a unit contact force (the longest torque column of a force component).
+        k = self._num_force_columns
+        moment_arm = max(map(math.hypot, arms[:k], arms[k : 2 * k], arms[2 * k :]))
+        if moment_arm < MIN_ARM:
+            moment_arm = MIN_ARM
         load = self._force_load
-        if self._torque_load > load * length:
-            load = self._torque_load / length
-        if load == 0.0 or _LOADS[0] <= load <= _LOADS[1]:
+        if self._torque_load > load * moment_arm:
+            load = self._torque_load / moment_arm
+        if force_unit is not None:
+            force = force_unit
+        elif load == 0.0:
             force = 1.0
         else:  # a subnormal load must not make F L underflow to 0 (a NaN row aborts Drake)
             force = _power_of_two(load) if load > MIN_FORCE_UNIT else MIN_FORCE_UNIT
@@ -694,7 +742,7 @@ class GraspForceOptimizer:
         self._equilibrium.UpdateCoefficients(scaled_g, self._minus_scaled_wrench)
         result = self._result
         start = _perf_counter()
-        self._solver.Solve(self._prog, None, self._options, result)
+        self._solver.Solve(self._prog, None, options, result)
         solve_time = _perf_counter() - start
         success = result.is_success()
         if not success and result.get_solution_result() not in _INFEASIBLE_RESULTS:
@@ -705,12 +753,14 @@ class GraspForceOptimizer:
             self._scale(force, length)
             self._equilibrium.UpdateCoefficients(scaled_g, self._minus_scaled_wrench)
             start = _perf_counter()
-            self._solver.Solve(self._prog, None, self._options, result)
+            self._solver.Solve(self._prog, None, options, result)
             solve_time += _perf_counter() - start
             success = result.is_success()
         if not success:
             status = result.get_solution_result()
             if status in _INFEASIBLE_RESULTS:
+                if self.objective != "normal_sum" and force_unit is None:
+                    return self._recheck_infeasible(g_matrix, mu, gamma)
                 raise InfeasibleGraspError(
                     f"the grasp is infeasible: no contact forces within the friction cones "
                     f"(mu={mu}, gamma={gamma}, cone={self.cone!r}) resist the external wrench "
@@ -718,6 +768,8 @@ class GraspForceOptimizer:
                     external_wrench=wrench.copy(),
                     solution_result=status,
                 )
+            if retry is not None:
+                return self._solve(g_matrix, mu, gamma, force_unit, retry)
             raise InaccurateSolutionError(
                 f"{self.solver_name} returned {status.name} for the external wrench "
                 f"{wrench.tolist()}: no verified solution",
@@ -726,33 +778,33 @@ class GraspForceOptimizer:
             )
         y = result.get_x_val()  # scaled, ordered [f_c; alpha_c]
         n = self.num_components
-        # The check, in scaled units (forces / F, torques / (F L)): relative to the load.
-        y_f = y[:n]
-        y_list = y_f.tolist()
-        rows = list(map(_add, scaled_g.dot(y_f).tolist(), self._scaled_wrench_list))
-        scaled_residual = max(map(abs, rows))
-        scaled_cone = self._cone_residual(y, mu, gamma / length, y_list)
-        top = max(map(abs, y_list))
-        reference = load / force if load > 0.0 else 1.0  # the load in the force unit
-        tol = SOLUTION_TOLERANCE * (top if top > reference else reference)
-        if force == 1.0 and length == 1.0:  # unscaled: y is x
-            x, f = y, y_f
-            equality_residual, cone_residual = scaled_residual, scaled_cone
-        else:  # back to N and N m (powers of two: the residuals scale exactly)
-            x = y * self._x_scale
-            f = x[:n]
-            equality_residual = max(map(_abs_mul, rows, self._row_scale_list))
-            cone_residual = (
-                scaled_cone * force if length == 1.0 else self._cone_residual(x, mu, gamma)
-            )
-        if not (scaled_residual <= tol and scaled_cone <= tol):
+        x = y if force == 1.0 and length == 1.0 else y * self._x_scale
+        f = x[:n]
+        # The check (see the module docstring): |G f + w| in N and N m (the scaled rows times
+        # powers of two: exact), torques and torsions over the moment arm, relative to the load.
+        rows = list(map(_add, scaled_g.dot(y[:n]).tolist(), self._scaled_wrench_list))
+        residual = list(map(_abs_mul, rows, self._row_scale_list))
+        equality_residual = max(residual)
+        relative = max(max(residual[:3]), max(residual[3:]) / moment_arm)
+        forces, torsions = self._violations(x, mu, gamma)
+        cone_residual = forces if forces > torsions else torsions
+        if forces > relative:
+            relative = forces
+        if torsions > relative * moment_arm:
+            relative = torsions / moment_arm
+        # The reference: the load (below the smallest force unit, that unit; no load: 1 N).
+        relative /= (load if load > MIN_FORCE_UNIT else MIN_FORCE_UNIT) if load > 0.0 else 1.0
+        if not relative <= SOLUTION_TOLERANCE:
+            if retry is not None:
+                return self._solve(g_matrix, mu, gamma, force_unit, retry)
             raise InaccurateSolutionError(
                 f"{self.solver_name} reported success for the external wrench "
-                f"{wrench.tolist()} but its solution violates the constraints "
-                f"(equilibrium residual {equality_residual:.3g}, cone residual "
-                f"{cone_residual:.3g}; relative {max(scaled_residual, scaled_cone):.3g}, "
-                f"tolerance {tol:.3g}); tighten the solver's tolerances "
-                "(solver_options) or use another solver",
+                f"{wrench.tolist()} but its solution violates the constraints by "
+                f"{relative:.3g} of the load (tolerance {SOLUTION_TOLERANCE:g}; equilibrium "
+                f"residual {equality_residual:.3g}, cone residual {cone_residual:.3g}, "
+                f"largest force {float(np.abs(f).max()):.3g} N against a load of {load:.3g} "
+                "N): the grasp needs forces too large against its load to be solved to that "
+                "accuracy, or the solver's tolerances are too loose (solver_options)",
                 external_wrench=wrench.copy(),
                 solution_result=SolutionResult.kSolutionFound,
                 equality_residual=equality_residual,
@@ -773,7 +825,46 @@ class GraspForceOptimizer:
             self.cone,
             self.objective,
             self.edges if pyramid else None,
+            relative,
         )
+
+    def _recheck_infeasible(self, g_matrix, mu: float, gamma: float) -> ForceSolution:
+        """Confirm a quadratic objective's infeasibility claim with the feasibility LP.
+
+        Clarabel can report a feasible QP infeasible when its optimum needs forces far above
+        the load (seen in the fuzz at 1e4 to 1e6 x the load, with the force unit at the load;
+        at 240 x with the force unit at 1 N). The same
+        constraints with the linear objective ``normal_sum`` decide feasibility: infeasible
+        there too raises InfeasibleGraspError; a verified solution there is a witness that
+        the QP is feasible, and the QP is solved again with the force unit at that
+        solution's size; should it still fail, InaccurateSolutionError (never a wrong
+        "infeasible").
+        """
+        checker = self._feasibility_checker
+        if checker is None:
+            checker = self._feasibility_checker = GraspForceOptimizer(
+                self.num_contacts,
+                self.models,
+                cone=self.cone,
+                edges=self.edges,
+                objective="normal_sum",
+                solver=self.solver_key,
+                solver_options=self._solver_options,
+            )
+        checker._set_wrench(self._wrench)
+        witness = checker._solve(g_matrix, mu, gamma)  # raises when infeasible there too
+        size = float(np.abs(witness.stacked_forces).max())
+        unit = _power_of_two(size) if size > MIN_FORCE_UNIT else MIN_FORCE_UNIT
+        try:
+            return self._solve(g_matrix, mu, gamma, force_unit=unit)
+        except InfeasibleGraspError as exc:
+            raise InaccurateSolutionError(
+                f"{self.solver_name} reports the {self.objective!r} program infeasible for the "
+                f"external wrench {self._wrench.tolist()}, but admissible forces exist (the "
+                f"'normal_sum' program found some of up to {size:.3g} N): no verified optimum",
+                external_wrench=self._wrench.copy(),
+                solution_result=exc.solution_result,
+            ) from exc
 
     def _cone_residual(self, x: np.ndarray, mu: float, gamma: float, f_list=None) -> float:
         """The largest constraint violation of x (0 if feasible).
@@ -781,12 +872,19 @@ class GraspForceOptimizer:
         The same number as the maximum of :func:`~drake_grasp.mechanics.cones.cone_violation`
         (exact cone) or :func:`~drake_grasp.mechanics.cones.pyramid_violation` (pyramid) over
         the contacts (the tests check this), plus, for the pyramid, ``-min(alpha)`` and
-        ``||N T x - F W x||_inf``. Written with Python floats for the handful of
-        components of a grasp (numpy's per-call overhead dominates at this size);
-        ``if v > worst: worst = v`` is ``worst = max(worst, v)`` without the call.
+        ``||N T x - F W x||_inf``.
         """
+        forces, torsions = self._violations(x, mu, gamma, f_list)
+        return forces if forces > torsions else torsions
+
+    def _violations(self, x: np.ndarray, mu: float, gamma: float, f_list=None):
+        """(largest violation of a force bound [N], largest violation of a torsion bound
+        [N m]) of x, each 0 when none is violated (see :meth:`_cone_residual`). Written with
+        Python floats for the handful of components of a grasp (numpy's per-call overhead
+        dominates at this size); ``if v > worst: worst = v`` is ``worst = max(worst, v)``
+        without the call."""
         fl = x[: self.num_components].tolist() if f_list is None else f_list
-        worst = 0.0
+        worst = torsion = 0.0
         if not self._is_pyramid:
             # One pass over the contacts: f_n >= 0, the Lorentz cone, the torsion bound.
             hypot = math.hypot
@@ -801,9 +899,9 @@ class GraspForceOptimizer:
                         worst = v
                     if kind == 2:
                         v = abs(fl[i + 3]) - gamma * f_n
-                        if v > worst:
-                            worst = v
-            return worst
+                        if v > torsion:
+                            torsion = v
+            return worst, torsion
         f = x[: self.num_components]
         for i in self._normal_index_list:
             v = -fl[i]
@@ -816,14 +914,14 @@ class GraspForceOptimizer:
             worst = max(worst, float((tangential - bound).max()))
         for i in self._soft_n_list:
             v = abs(fl[i + 3]) - gamma * fl[i]
-            if v > worst:
-                worst = v
+            if v > torsion:
+                torsion = v
         if self._pyramid is not None:
             alpha = x[self.num_components :]
             worst = max(worst, -float(alpha.min()))
             gap = self._n_matrix @ f - self._f_matrix @ alpha
             worst = max(worst, float(np.abs(gap).max()))
-        return worst
+        return worst, torsion
 
 
 def _abs_mul(a: float, b: float) -> float:
