@@ -580,9 +580,19 @@ def _protocol_squeeze(state: GraspState, grasp) -> float | None:
 def force_combined(state: GraspState) -> None:
     regrasped = state.extra["regrasped"]
     grasp = state.grasp(regrasped.positions, regrasped.normals)
-    state.combined = state.optimizer(grasp.num_contacts).solve(grasp, state.wrench)
-    state.row.update(per_finger("normal_force_combined", state.combined.normal_forces))
-    state.extra["protocol_squeeze"] = _protocol_squeeze(state, grasp)
+    points = getattr(regrasped, "points", None)
+    try:
+        state.combined = state.optimizer(grasp.num_contacts).solve(grasp, state.wrench)
+    except InfeasibleGraspError as exc:
+        # One soft finger per pad, at the pad's mean point and normal, can misread a pad that
+        # straddles an edge; the per-pad model of its measured points then sizes the squeeze.
+        if points is None or state.hand.squeeze_along_closing_lines or state.hand.drive != "radial":
+            raise
+        state.combined = None
+        state.row["combined_soft_finger_status"] = f"infeasible: {str(exc).splitlines()[0]}"[:200]
+    if state.combined is not None:
+        state.row.update(per_finger("normal_force_combined", state.combined.normal_forces))
+        state.extra["protocol_squeeze"] = _protocol_squeeze(state, grasp)
     if state.hand.squeeze_along_closing_lines:
         # The squeeze the measured contacts need along the closing lines; when the measured
         # normals admit none (a contact read on an edge), the palm-pose optimum's prediction.
@@ -595,7 +605,6 @@ def force_combined(state: GraspState) -> None:
             state.row["squeeze_combined_source"] = "predicted"
         state.extra["squeeze_combined"] = squeeze
         return
-    points = getattr(regrasped, "points", None)
     if points is not None:
         try:
             pad = optimize_pad_forces(points, state.wrench, state.grasp_object.friction)
@@ -603,6 +612,16 @@ def force_combined(state: GraspState) -> None:
             state.extra["combined_pad"] = pad
         except InfeasibleGraspError as exc:
             state.row["combined_pad_status"] = f"infeasible: {str(exc).splitlines()[0]}"[:200]
+            if state.combined is None:
+                raise InfeasibleGraspError(
+                    "the regrasp's measured contacts admit no forces, as soft fingers or as "
+                    f"pads: {str(exc).splitlines()[0]}"
+                ) from exc
+        if state.combined is None and state.config.trial_options.get("protocol", "lift") != "lift":
+            raise InfeasibleGraspError(
+                "the regrasp's measured contacts admit no soft-finger forces to size the "
+                "protocol's loads with"
+            )
 
 
 def _force_only_squeeze(state: GraspState) -> float | None:
@@ -657,9 +676,17 @@ def validation_combined(state: GraspState) -> None:
     if required is not None:  # a radial hand's closing-line squeeze
         row["combined_model"] = "closing_lines"
     else:
-        forces = state.combined.normal_forces
-        row["combined_model"] = "soft_finger"
-        if state.config.combined_model == "pad" and "combined_pad" in state.extra:
+        if state.combined is None:  # the soft-finger model was infeasible (force_combined)
+            forces = np.asarray(state.extra["combined_pad"], dtype=float)
+            row["combined_model"] = "pad"
+        else:
+            forces = state.combined.normal_forces
+            row["combined_model"] = "soft_finger"
+        if (
+            state.combined is not None
+            and state.config.combined_model == "pad"
+            and "combined_pad" in state.extra
+        ):
             # what the pads can transmit: the per-pad optimum on the regrasp's measured points
             # (the larger of it and the soft-finger optimum)
             forces = np.maximum(np.max(state.extra["combined_pad"]), np.max(forces))
