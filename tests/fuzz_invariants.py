@@ -203,18 +203,21 @@ def cvxpy_margin(grasp: dg.Grasp) -> float | None:
     normals = [block.start for block in grasp.component_slices]
     constraints = [G @ f == 0, cp.sum(f[normals]) == 1, t <= 1]
     constraints += _blocks(grasp, f, length, t)
-    problem = cp.Problem(cp.Maximize(t), constraints)
+    status = _solve(cp.Problem(cp.Maximize(t), constraints))
+    if status == cp.INFEASIBLE:
+        return -math.inf
+    return float(t.value) if status == cp.OPTIMAL else None
+
+
+def _solve(problem) -> str | None:
+    """The problem's status after Clarabel, None when cvxpy raises."""
     try:
-        with warnings.catch_warnings():  # "may be inaccurate": read from the status below
+        with warnings.catch_warnings():  # "may be inaccurate": read from the status
             warnings.simplefilter("ignore")
             problem.solve(solver=cp.CLARABEL)
     except cp.SolverError:
         return None
-    if problem.status == cp.INFEASIBLE:
-        return -math.inf
-    if problem.status != cp.OPTIMAL:
-        return None
-    return float(t.value)
+    return problem.status
 
 
 def cvxpy_force_feasible(grasp: dg.Grasp, wrench: np.ndarray) -> bool | None:
@@ -229,17 +232,10 @@ def cvxpy_force_feasible(grasp: dg.Grasp, wrench: np.ndarray) -> bool | None:
     f = cp.Variable(G.shape[1])
     normals = [block.start for block in grasp.component_slices]
     problem = cp.Problem(cp.Minimize(cp.sum(f[normals])), [G @ f == -w, *_blocks(grasp, f, length)])
-    try:
-        with warnings.catch_warnings():  # "may be inaccurate": read from the status below
-            warnings.simplefilter("ignore")
-            problem.solve(solver=cp.CLARABEL)
-    except cp.SolverError:
-        return None
-    if problem.status == cp.INFEASIBLE:
+    status = _solve(problem)
+    if status == cp.INFEASIBLE:
         return False
-    if problem.status == cp.OPTIMAL:
-        return True
-    return None
+    return True if status == cp.OPTIMAL else None
 
 
 def relative_residuals(grasp: dg.Grasp, solution, wrench: np.ndarray) -> tuple[float, float]:
