@@ -142,6 +142,7 @@ def _ycb_grasps(path: Path, count: int, seed: int) -> Path:
 
 
 @pytest.mark.slow
+@pytest.mark.usefixtures("drake_models_path")
 def test_label_round_trip_on_a_ycb_object(tmp_path):
     from drake_grasp.cli import main
 
@@ -161,6 +162,7 @@ def test_label_round_trip_on_a_ycb_object(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.usefixtures("drake_models_path")
 def test_ctrl_c_and_resume_of_a_label_run(tmp_path):
     source = _ycb_grasps(tmp_path / "cracker.h5", 6, seed=1)
     out, log = tmp_path / "out", tmp_path / "log.txt"
@@ -194,6 +196,7 @@ def test_ctrl_c_and_resume_of_a_label_run(tmp_path):
     assert not table["status"].str.startswith("interrupted").any()
 
 
+@pytest.mark.usefixtures("drake_models_path")
 def test_the_sampled_ycb_grasps_open_around_the_box(tmp_path):
     """The round trip's grasps are sound before any physics: proper poses whose open
     fingers (x = +-0.041 m) straddle the box's thin side and whose pads reach into it."""
@@ -211,6 +214,7 @@ def test_the_sampled_ycb_grasps_open_around_the_box(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.usefixtures("drake_models_path")
 def test_refine_runs_the_pipeline_and_keeps_holding_grasps_with_less_squeeze(tmp_path):
     """Two Panda proposals on the YCB cracker box (0.411 kg), labelled at the 20 N limit:
     both hold; refined (UFE contacts on the thin faces, the squeeze sized by the force
@@ -234,6 +238,7 @@ def test_refine_runs_the_pipeline_and_keeps_holding_grasps_with_less_squeeze(tmp
 
 
 @pytest.mark.slow
+@pytest.mark.usefixtures("drake_models_path")
 def test_label_on_ray_gives_the_rows_of_the_process_backend(tmp_path):
     from drake_grasp.cli import main
 

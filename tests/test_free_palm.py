@@ -91,6 +91,7 @@ APPROACHES = {
 }
 
 
+@pytest.mark.usefixtures("drake_models_path")
 @pytest.mark.parametrize("direction", sorted(APPROACHES))
 def test_panda_holds_above_and_drops_below_the_bound_from_every_direction(direction):
     pose = _panda_pose(*APPROACHES[direction])
@@ -123,6 +124,7 @@ def test_panda_holds_above_and_drops_below_the_bound_from_every_direction(direct
         assert not dropped.held or slipped, (f_star, dropped.summary())
 
 
+@pytest.mark.usefixtures("drake_models_path")
 def test_panda_acronym_pose_puts_the_pads_on_the_object():
     """An ACRONYM-convention pose (z approach, x closing; pads between z = 0.066 and 0.112 m)
     from the side: its origin 0.109 m from the cube's centre along -A_z (the palm clears the
@@ -167,6 +169,7 @@ def test_parallel_jaw_tilted_about_its_closing_axis_holds_at_the_bound(tilt_deg)
         assert result.status == "ok" and result.held == expect, (factor, result.summary())
 
 
+@pytest.mark.usefixtures("drake_models_path")
 def test_a_hand_pose_into_the_table_is_refused_naming_the_clearance():
     """The Panda from below the cube in the table scene: its fingers would be in the table."""
     pose = _panda_pose((0, 0, 1), (0, 1, 0))
@@ -175,6 +178,7 @@ def test_a_hand_pose_into_the_table_is_refused_naming_the_clearance():
         run_grasp_trial(trial)
 
 
+@pytest.mark.usefixtures("drake_models_path")
 def test_hand_pose_input_errors():
     good = _panda_pose((0, 0, -1), (1, 0, 0))
     bad_rotation = np.array(good)
@@ -193,6 +197,7 @@ def test_hand_pose_input_errors():
         GraspTrial(hand_pose=good, pose_convention="acronym").validated()
 
 
+@pytest.mark.usefixtures("drake_models_path")
 def test_panda_description_is_read_from_the_urdf():
     """Numbers from panda_hand.urdf: effort 20 N, travel 0.045 m per finger, finger joints at
     z = 0.0584 m with pad spheres at z = 0.04 and 0.05 m in the finger frames."""

@@ -11,7 +11,7 @@ import pytest
 
 from drake_grasp.cli import main
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("drake_models_path")]
 
 
 def test_panda_free_scene_run_holds_every_grasp(tmp_path):

@@ -21,7 +21,7 @@ from drake_grasp import GraspTrial, run_grasp_trial
 from drake_grasp.errors import GraspInputError
 from drake_grasp.hands import load_hand
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("drake_models_path")]
 
 MASS = 0.5
 FAST = {"time_step": 4e-3, "log_period": 0.04}
