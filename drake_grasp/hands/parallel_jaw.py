@@ -1,9 +1,8 @@
 """The parallel-jaw gripper (models/parallel_jaw_gripper.sdf) as a hand description.
 
 Frames: P the palm (y = closing axis, fingers along -z), F the midpoint between the two pad
-faces, ``p_PF = (0, 0, -finger_length)``. The palm's joints are ``[x, y, z, yaw]`` of P in W
-(three carriages and a yaw joint starting at the world origin), position-controlled by the
-model's PD gains; each finger is force-controlled along its opening axis (the actuation is the
+faces, ``p_PF = (0, 0, -finger_length)``. The palm is the model's free base body, driven by the
+scene's six-joint carriage (:mod:`drake_grasp.sim.palm_carriage`); each finger is force-controlled along its opening axis (the actuation is the
 force, negative squeezes), its joint coordinate the pad face's offset from the closing-axis
 midpoint. Limits (finger travel, force) are the SDF's joint limits.
 """

@@ -4,15 +4,16 @@ Frames: P the palm (z up, the fingers hang along -P_z), F the grasp centre on th
 at fingertip height, ``p_PF = (0, 0, -finger_length)``. Finger i moves along its opening axis
 ``u_i`` (a horizontal unit vector in P, read from the SDF joint axis); its joint coordinate q_i
 is the distance of its fingertip's innermost point from the palm axis, and it closes along
-``-u_i``. The palm's joints are ``[x, y, z, yaw]`` of P in W, position-controlled by the model's
-PD gains, shared with the parallel jaw (a parallel jaw is the radial hand with two fingers at
-180 degrees, :class:`~drake_grasp.hands.parallel_jaw.ParallelJawHand`). Limits (travel, force)
-are the SDF's joint limits.
+``-u_i``. The palm P is the model's free base body (the hand frame H); the scene's six-joint
+carriage drives it (:mod:`drake_grasp.sim.palm_carriage`), the same for every hand (a parallel
+jaw is the radial hand with two fingers at 180 degrees,
+:class:`~drake_grasp.hands.parallel_jaw.ParallelJawHand`). Limits (travel, force) are the
+SDF's joint limits.
 
-What the scene, the trial and the pipeline ask of a hand (the interface another hand, e.g. an
-Allegro hand, implements):
+What the scene, the trial and the pipeline ask of a radial hand, besides the
+:class:`~drake_grasp.hands.base.Hand` interface:
 
-* ``name``, ``model_url``, ``palm_joints``, ``finger_joints``, ``finger_bodies``,
+* ``name``, ``model_url``, ``base_body``, ``finger_joints``, ``finger_bodies``,
   ``finger_labels`` (log column prefixes), ``num_fingers``, ``max_force``, ``finger_travel``,
   ``contact_model`` (the force optimiser's model of one fingertip);
 * :meth:`check_squeeze` (a squeeze above the limit is an error, never clipped);
