@@ -2,9 +2,10 @@
 
 Frames: P the palm (y = closing axis, fingers along -z), F the midpoint between the two pad
 faces, ``p_PF = (0, 0, -finger_length)``. The palm is the model's free base body, driven by the
-scene's six-joint carriage (:mod:`drake_grasp.sim.palm_carriage`); each finger is force-controlled along its opening axis (the actuation is the
-force, negative squeezes), its joint coordinate the pad face's offset from the closing-axis
-midpoint. Limits (finger travel, force) are the SDF's joint limits.
+scene's six-joint carriage (:mod:`drake_grasp.sim.palm_carriage`); each finger is
+force-controlled along its opening axis (the actuation is the force, negative squeezes), its
+joint coordinate the pad face's offset from the closing-axis midpoint. Limits (finger travel,
+force) are the SDF's joint limits.
 """
 
 from __future__ import annotations
