@@ -157,6 +157,7 @@ from drake_grasp._validation import (
 )
 from drake_grasp.errors import GraspInputError
 from drake_grasp.geometry.shapes import ConvexPolyhedron
+from drake_grasp.position.faceted import solve_on_faces
 from drake_grasp.position.state import (
     DONE,
     FORCE,
@@ -1278,20 +1279,25 @@ def optimize_contact_positions(
     two = points.shape[1] == 2
     if on_mesh and model == "faces" and two and ctrl.parametrization == "pole_free":
         # stage 1 is a short continuation: the polish and its remedies do the rest
-        stage1 = {"joint_step": False, **options}
-        from drake_grasp.position.faceted import solve_on_faces
+        smooth = dict(
+            controller=controller,
+            tol=tol,
+            max_iterations=min(max_iterations, _FACES_STAGE1_ITERATIONS),
+            stall_iterations=stall_iterations,
+            max_escapes=0 if max_escapes is None else max_escapes,
+            **{"joint_step": False, **options},
+        )
+
+        def smooth_run(start):
+            return optimize_contact_positions(shape, start, normals="smooth", **smooth)
 
         return solve_on_faces(
             shape,
             points[0],
-            dict(
-                controller=controller,
-                tol=tol,
-                max_iterations=min(max_iterations, _FACES_STAGE1_ITERATIONS),
-                stall_iterations=stall_iterations,
-                max_escapes=0 if max_escapes is None else max_escapes,
-                **stage1,
-            ),
+            smooth_run,
+            PositionSolution,
+            controller=controller,
+            tol=tol,
             max_separation=max_separation,
             squeeze_only=bool(squeeze_only),
             length=ctrl.length,

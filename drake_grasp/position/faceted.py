@@ -172,16 +172,22 @@ def optimize_on_faces(
 
 
 def solve_on_faces(
-    shape, points, smooth_options, *, max_separation, squeeze_only, length, level=None
+    shape,
+    points,
+    smooth_run,
+    solution_type,
+    *,
+    controller,
+    tol,
+    max_separation,
+    squeeze_only,
+    length,
+    level=None,
 ):
-    """:func:`optimize_on_faces` as a :class:`~drake_grasp.position.controllers.PositionSolution`
-    (what ``optimize_contact_positions`` returns on a mesh with two contacts); stage 1 is
-    ``optimize_contact_positions(..., normals="smooth", **smooth_options)``."""
-    from drake_grasp.position.controllers import PositionSolution, optimize_contact_positions
-
-    def smooth_run(start):
-        return optimize_contact_positions(shape, start, normals="smooth", **smooth_options)
-
+    """:func:`optimize_on_faces` as a ``solution_type``
+    (:class:`~drake_grasp.position.controllers.PositionSolution`, what
+    ``optimize_contact_positions`` returns on a mesh with two contacts); ``smooth_run(start)``
+    is stage 1, the smooth controllers' run, and ``controller`` / ``tol`` its settings."""
     positions, normals, found, remedy, first, _ = optimize_on_faces(
         shape,
         points,
@@ -194,14 +200,13 @@ def solve_on_faces(
     f = n.sum(axis=0)
     tau = np.cross(positions - positions.mean(axis=0), n).sum(axis=0)
     eps_f, eps_tau = 0.5 * float(f @ f), 0.5 * float(tau @ tau) / length**2
-    tol = smooth_options["tol"]
     if first is None:  # the start is in equilibrium: no step taken
         rows = [(0, "start", eps_f, eps_tau, 0.0, True, False, False, -1, "")]
-        iterations, controller, parametrization = 0, smooth_options["controller"], "pole_free"
+        iterations, parametrization = 0, "pole_free"
     else:
         rows, iterations = first.history_rows, first.iterations
         controller, parametrization = first.controller, first.parametrization
-    return PositionSolution(
+    return solution_type(
         positions=positions,
         normals=n,
         force_residual=eps_f,
