@@ -267,7 +267,8 @@ def test_python_values_of_the_wrong_type_are_typed_errors():
 
 
 def test_the_number_of_simulated_steps_is_capped(tmp_path, capsys):
-    from drake_grasp.sim.trial import MAX_STEPS, GraspTrial
+    from drake_grasp.sim.trial import GraspTrial
+    from drake_grasp.sim.trial_types import MAX_STEPS
 
     trial = GraspTrial(hold_duration=1e9, time_step=1e-9)
     with pytest.raises(GraspInputError, match=r"hold_duration 1e\+09 s.*time_step 1e-09 s"):

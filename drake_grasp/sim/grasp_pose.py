@@ -163,6 +163,32 @@ def hand_object_penetration(scene, plant_context, grasp_q, q0, palm_only: bool =
     return depth
 
 
+#: The step [m] of the back-off that clears the open hand's palm of the object.
+BACK_OFF_STEP = 5e-4
+
+
+def backed_off(q_palm, approach_W, distance: float) -> np.ndarray:
+    """Carriage coordinates moved back by ``distance`` against the approach direction."""
+    q = np.array(q_palm, dtype=float)
+    q[:3] -= distance * np.asarray(approach_W, dtype=float)
+    return q
+
+
+def palm_back_off(scene, plant_context, grasp_q, q0, approach_W, max_back_off: float) -> float:
+    """How far [m] (in :data:`BACK_OFF_STEP` steps, at most ``max_back_off``) the hand backs
+    off along its approach until its palm clears the object. Only the palm counts: a finger in
+    the object is the opening's matter, and backing off would only make it miss."""
+    back_off = 0.0
+    if max_back_off <= 0.0:
+        return back_off
+    palm = hand_object_penetration(scene, plant_context, grasp_q, q0, palm_only=True)
+    while palm > 0.0 and back_off + BACK_OFF_STEP <= max_back_off + 1e-12:
+        back_off += BACK_OFF_STEP
+        moved = backed_off(grasp_q, approach_W, back_off)
+        palm = hand_object_penetration(scene, plant_context, moved, q0, palm_only=True)
+    return back_off
+
+
 def _collision_ids(plant, instance) -> set:
     return {
         g
