@@ -251,7 +251,8 @@ def test_the_pipelines_squeeze_covers_the_protocol_loads():
     from drake_grasp.mechanics.grasp import Grasp
     from drake_grasp.objects import load_object
     from drake_grasp.pipeline.config import PipelineConfig
-    from drake_grasp.pipeline.stages import GraspState, _protocol_squeeze
+    from drake_grasp.pipeline.stages import GraspState
+    from drake_grasp.pipeline.targets import protocol_squeeze
 
     cube = load_object("cube")
     grasp = Grasp(
@@ -263,7 +264,7 @@ def test_the_pipelines_squeeze_covers_the_protocol_loads():
         config = PipelineConfig(simulate=False, trial_options={"protocol": protocol})
         state = GraspState(SimpleNamespace(grasp_id=0), config, None, {})
         state.grasp_object, state.hand = cube, load_hand("parallel_jaw")
-        need = _protocol_squeeze(state, grasp)
+        need = protocol_squeeze(state, grasp)
         assert need == (None if expected is None else pytest.approx(expected, rel=1e-4))
 
 

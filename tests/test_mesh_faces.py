@@ -191,11 +191,11 @@ def test_regrasp_candidates_outside_the_hands_reach_are_never_chosen():
     """A top-down jaw (travel 0.04 m, level within 2 degrees): targets 0.05 m apart on a level
     line are reachable; 0.09 m apart, or 0.05 m apart with one 5 mm higher (5.7 degrees),
     are not."""
-    from drake_grasp.pipeline.stages import _within_reach
+    from drake_grasp.pipeline.targets import within_reach
 
     reach = {"max_separation": 0.08, "level": (np.array([0.0, 0.0, 1.0]), 2.0)}
-    assert _within_reach(reach, [[0.0, 0.025, 0.0], [0.0, -0.025, 0.0]])
-    assert not _within_reach(reach, [[0.0, 0.045, 0.0], [0.0, -0.045, 0.0]])
-    assert not _within_reach(reach, [[0.0, 0.025, 0.005], [0.0, -0.025, 0.0]])
-    assert _within_reach(reach, [[0.0, 0.025, 0.0015], [0.0, -0.025, 0.0]])  # 1.7 degrees
-    assert _within_reach({}, [[0.0, 1.0, 0.0], [0.0, -1.0, 0.0]])  # no limits known
+    assert within_reach(reach, [[0.0, 0.025, 0.0], [0.0, -0.025, 0.0]])
+    assert not within_reach(reach, [[0.0, 0.045, 0.0], [0.0, -0.045, 0.0]])
+    assert not within_reach(reach, [[0.0, 0.025, 0.005], [0.0, -0.025, 0.0]])
+    assert within_reach(reach, [[0.0, 0.025, 0.0015], [0.0, -0.025, 0.0]])  # 1.7 degrees
+    assert within_reach({}, [[0.0, 1.0, 0.0], [0.0, -1.0, 0.0]])  # no limits known

@@ -19,7 +19,7 @@ results row:
 4. ``position optimisation``: the switching controller (3.4) from the measured contacts, then
    (an extension, on by default) the regrasp targets chosen among the UFE grasp slid onto the
    centre of mass (:func:`~drake_grasp.position.centring.centre_on_com`), the UFE grasp and
-   the initial contacts by their optimal force (``_choose_targets``).
+   the initial contacts by their optimal force (``choose_targets``).
 5. ``regrasp``: the gripper commanded to the optimised targets with the initial squeeze: the
    contacts the fingers really make there.
 6. ``force optimisation (combined)``: minimal forces on the regrasped contacts.
@@ -64,7 +64,6 @@ from drake_grasp.initial.standin import (
     initial_grasp_from_trial,
 )
 from drake_grasp.mechanics.grasp import Grasp
-from drake_grasp.mechanics.wrenches import GRAVITY
 from drake_grasp.pipeline.columns import (
     contacts_columns,
     face_angle_columns,
@@ -80,7 +79,13 @@ from drake_grasp.pipeline.fingertip_stages import (
     fingertip_validation_force_only,
 )
 from drake_grasp.pipeline.journal import is_out_of_space, out_of_space_message
-from drake_grasp.position.centring import centre_on_com, unit_residuals
+from drake_grasp.pipeline.targets import (
+    choose_targets,
+    protocol_squeeze,
+    reach_limits,
+    target_grasp,
+)
+from drake_grasp.position.centring import unit_residuals
 
 
 @dataclass
@@ -320,16 +325,6 @@ def _initial_grasp_6dof(state: GraspState) -> None:
     state.initial = initial_grasp_from_trial(result, job.grasp_id)
 
 
-def _target_grasp(state: GraspState) -> dict:
-    """The trial fields that put the fingers on ``state.targets``: contact targets for a
-    top-down grasp, or the hand pose closing on them from the 6-DoF grasp's direction."""
-    reference = state.extra.get("reference_X_OH")
-    if reference is None:
-        return {"contact_targets": state.targets.tolist()}
-    X_OH = state.hand.hand_pose_for_targets(state.targets, reference)
-    return {"hand_pose": X_OH.tolist()}
-
-
 def residuals_and_quality_initial(state: GraspState) -> None:
     initial = state.initial
     eps_f, eps_tau = unit_residuals(initial.positions, initial.normals)
@@ -423,7 +418,7 @@ def position_optimisation(state: GraspState) -> None:
 
     row, config, shape = state.row, state.config, state.grasp_object.shape
     start = time.perf_counter()
-    reach = _reach(
+    reach = reach_limits(
         state.hand,
         len(state.initial.positions),
         state.grasp_object.rest_rotation,
@@ -451,7 +446,7 @@ def position_optimisation(state: GraspState) -> None:
     row["centred"] = False
     row["targets_source"] = "ufe"
     if config.centre_on_com:
-        positions, normals, row["targets_source"] = _choose_targets(state, positions, normals)
+        positions, normals, row["targets_source"] = choose_targets(state, positions, normals)
         row["centred"] = row["targets_source"] == "centred"
     if solution.face_angles_deg:  # a mesh: the chosen targets' normals against its faces
         from drake_grasp.geometry.normal_cones import face_angles_deg
@@ -462,86 +457,12 @@ def position_optimisation(state: GraspState) -> None:
     state.targets = positions
 
 
-def _reach(hand, count: int, R_WO, top_down: bool = True) -> dict:
-    """The contact search's limits from the hand: two opposed fingers, each of which travels
-    ``finger_travel`` from the grasp centre, reach contacts at most ``2 finger_travel`` apart
-    and squeeze them; for a top-down grasp, fingers whose closing directions are horizontal for
-    every palm yaw close along a level line (within ``_LEVEL_TILT_DEG``; ``up`` in O from the
-    rest rotation); a 6-DoF grasp turns its closing axis freely.
-    docs/position_optimization.md, "The hand's reach"."""
-    travel = getattr(hand, "finger_travel", None)
-    if count != 2 or travel is None:
-        return {}
-    reach = {"max_separation": 2.0 * float(travel), "squeeze_only": True}
-    closing = getattr(hand, "closing_directions_W", None)
-    if closing is not None and top_down:
-        directions = np.asarray(closing(0.0), dtype=float)
-        if np.abs(directions[:, 2]).max() <= 1e-9:
-            up_O = np.asarray(R_WO, dtype=float).T @ np.array([0.0, 0.0, 1.0])
-            reach["level"] = (up_O, _LEVEL_TILT_DEG)
-    return reach
-
-
-_LEVEL_TILT_DEG = 2.0
-
-
-def _choose_targets(state: GraspState, positions, normals):
-    """The regrasp targets: of the UFE grasp, the UFE grasp slid onto the centre of mass
-    (:func:`centre_on_com`, normals allowed to turn within the friction cone, atan mu) and the
-    initial contacts (projected onto the shape), the one whose optimal normal force (the
-    combined stage's soft-finger model on the shape's normals) is lowest; ties go to the
-    centred grasp, then the UFE one. On a scanned surface exact UFE points are isolated and
-    may lie far from the centre of mass (the cracker box: 8 cm, 8 x m g / (2 mu) through the
-    pads' limited torsion), while a centred pair a few degrees off antipodal needs about the
-    two-finger bound
-    (docs/pipeline.md, "Choosing the regrasp targets")."""
-    obj, shape = state.grasp_object, state.grasp_object.shape
-    candidates = [("ufe", positions, normals)]
-    if len(positions) == 2:
-        cone_deg = float(np.degrees(np.arctan(obj.friction)))
-        moved, moved_normals, ok = centre_on_com(
-            shape, positions, normals, center_of_mass=obj.center_of_mass, angle_tol_deg=cone_deg
-        )
-        if ok:
-            candidates.insert(0, ("centred", moved, moved_normals))
-    initial = np.asarray(shape.project(state.initial.positions), dtype=float)
-    candidates.append(("initial", initial, np.asarray(shape.normal(initial), dtype=float)))
-    reach = state.extra.get("reach", {})
-    reachable = [c for c in candidates if _within_reach(reach, c[1])]
-    if not reachable:
-        raise InfeasibleGraspError(
-            "no reachable regrasp targets: every candidate "
-            f"({', '.join(c[0] for c in candidates)}) is farther apart than the hand opens "
-            f"({reach.get('max_separation', float('nan')):.4f} m) or off the level its "
-            "fingers close along"
-        )
-    state.row["targets_unreachable"] = ",".join(c[0] for c in candidates if c not in reachable)
-    name, best, best_normals = state.cheapest(reachable)
-    return best, best_normals, name
-
-
-def _within_reach(reach: dict, positions) -> bool:
-    """Whether the hand reaches two target contacts (``_reach``'s limits; any count else)."""
-    p = np.asarray(positions, dtype=float)
-    if len(p) != 2 or not reach:
-        return True
-    d = p[0] - p[1]
-    length = float(np.linalg.norm(d))
-    if length > reach.get("max_separation", math.inf):
-        return False
-    if "level" in reach and length > 0.0:
-        up, tilt_deg = reach["level"]
-        sine = abs(float(d @ np.asarray(up, dtype=float))) / length
-        return math.degrees(math.asin(min(1.0, sine))) <= tilt_deg
-    return True
-
-
 def regrasp(state: GraspState) -> None:
     pose = state.job.pose or state.job.hand_pose
     squeeze = float(pose.squeeze_force) if pose is not None else 100.0
     if state.simulation is not None:
         result = state.trial(
-            "regrasp", state.config.regrasp_options, squeeze_force=squeeze, **_target_grasp(state)
+            "regrasp", state.config.regrasp_options, squeeze_force=squeeze, **target_grasp(state)
         )
         state.row["held_regrasp"] = bool(result.held)
         state.row["target_residual_regrasp"] = float(result.target_residual)
@@ -556,25 +477,6 @@ def regrasp(state: GraspState) -> None:
         )
     state.row.update(contacts_columns("regrasp", regrasped.positions, regrasped.normals))
     state.extra["regrasped"] = regrasped
-
-
-def _protocol_squeeze(state: GraspState, grasp) -> float | None:
-    """The largest optimal normal force over the loads of a trial protocol other than lift
-    (:func:`drake_grasp.sim.protocols.protocol_loads`, turned into O at rest), None for lift."""
-    from drake_grasp.sim.protocols import protocol_loads
-
-    protocol = state.config.trial_options.get("protocol", "lift")
-    if protocol == "lift":
-        return None
-    obj = state.grasp_object
-    R_OW = np.asarray(obj.rest_rotation, dtype=float).T
-    need = 0.0
-    for force_W in protocol_loads(protocol, obj.mass, GRAVITY):
-        wrench = np.concatenate([R_OW @ force_W, np.zeros(3)])
-        solution = state.optimizer(grasp.num_contacts).solve(grasp, wrench)
-        need = max(need, float(np.max(solution.normal_forces)))
-    state.row["normal_force_combined_protocol"] = need
-    return need
 
 
 def force_combined(state: GraspState) -> None:
@@ -592,7 +494,7 @@ def force_combined(state: GraspState) -> None:
         state.row["combined_soft_finger_status"] = f"infeasible: {str(exc).splitlines()[0]}"[:200]
     if state.combined is not None:
         state.row.update(per_finger("normal_force_combined", state.combined.normal_forces))
-        state.extra["protocol_squeeze"] = _protocol_squeeze(state, grasp)
+        state.extra["protocol_squeeze"] = protocol_squeeze(state, grasp)
     if state.hand.squeeze_along_closing_lines:
         # The squeeze the measured contacts need along the closing lines; when the measured
         # normals admit none (a contact read on an edge), the palm-pose optimum's prediction.
@@ -703,7 +605,7 @@ def validation_combined(state: GraspState) -> None:
         "combined",
         squeeze_force=row["squeeze_combined"],
         replay_path=state.replay("combined"),
-        **_target_grasp(state),
+        **target_grasp(state),
     )
     row["held_combined"] = bool(result.held)
     row["slip_combined"] = float(result.slip)

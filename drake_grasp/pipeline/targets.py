@@ -1,0 +1,128 @@
+"""Where the regrasp goes: the hand's reach, the choice of targets, the hand pose that closes on
+them, and the squeeze a trial protocol's loads need (docs/pipeline.md, "Choosing the regrasp
+targets"; docs/position_optimization.md, "The hand's reach"). Functions of a
+:class:`~drake_grasp.pipeline.stages.GraspState`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from drake_grasp.errors import InfeasibleGraspError
+from drake_grasp.mechanics.wrenches import GRAVITY
+from drake_grasp.position.centring import centre_on_com
+
+
+def target_grasp(state) -> dict:
+    """The trial fields that put the fingers on ``state.targets``: contact targets for a
+    top-down grasp, or the hand pose closing on them from the 6-DoF grasp's direction."""
+    reference = state.extra.get("reference_X_OH")
+    if reference is None:
+        return {"contact_targets": state.targets.tolist()}
+    X_OH = state.hand.hand_pose_for_targets(state.targets, reference)
+    return {"hand_pose": X_OH.tolist()}
+
+
+def reach_limits(hand, count: int, R_WO, top_down: bool = True) -> dict:
+    """The contact search's limits from the hand: two opposed fingers, each of which travels
+    ``finger_travel`` from the grasp centre, reach contacts at most ``2 finger_travel`` apart
+    and squeeze them; for a top-down grasp, fingers whose closing directions are horizontal for
+    every palm yaw close along a level line (within ``LEVEL_TILT_DEG``; ``up`` in O from the
+    rest rotation); a 6-DoF grasp turns its closing axis freely.
+    docs/position_optimization.md, "The hand's reach"."""
+    travel = getattr(hand, "finger_travel", None)
+    if count != 2 or travel is None:
+        return {}
+    reach = {"max_separation": 2.0 * float(travel), "squeeze_only": True}
+    closing = getattr(hand, "closing_directions_W", None)
+    if closing is not None and top_down:
+        directions = np.asarray(closing(0.0), dtype=float)
+        if np.abs(directions[:, 2]).max() <= 1e-9:
+            up_O = np.asarray(R_WO, dtype=float).T @ np.array([0.0, 0.0, 1.0])
+            reach["level"] = (up_O, LEVEL_TILT_DEG)
+    return reach
+
+
+LEVEL_TILT_DEG = 2.0
+
+
+def choose_targets(state, positions, normals):
+    """The regrasp targets: of the UFE grasp, the UFE grasp slid onto the centre of mass
+    (:func:`centre_on_com`, normals allowed to turn within the friction cone, atan mu) and the
+    initial contacts (projected onto the shape), the one whose optimal normal force (the
+    combined stage's soft-finger model on the shape's normals) is lowest; ties go to the
+    centred grasp, then the UFE one. On a scanned surface exact UFE points are isolated and
+    may lie far from the centre of mass (the cracker box: 8 cm, 8 x m g / (2 mu) through the
+    pads' limited torsion), while a centred pair a few degrees off antipodal needs about the
+    two-finger bound
+    (docs/pipeline.md, "Choosing the regrasp targets")."""
+    obj, shape = state.grasp_object, state.grasp_object.shape
+    candidates = [("ufe", positions, normals)]
+    if len(positions) == 2:
+        cone_deg = float(np.degrees(np.arctan(obj.friction)))
+        moved, moved_normals, ok = centre_on_com(
+            shape, positions, normals, center_of_mass=obj.center_of_mass, angle_tol_deg=cone_deg
+        )
+        if ok:
+            candidates.insert(0, ("centred", moved, moved_normals))
+    initial = np.asarray(shape.project(state.initial.positions), dtype=float)
+    candidates.append(("initial", initial, np.asarray(shape.normal(initial), dtype=float)))
+    reach = state.extra.get("reach", {})
+    reachable = [c for c in candidates if within_reach(reach, c[1])]
+    if not reachable:
+        raise InfeasibleGraspError(
+            "no reachable regrasp targets: every candidate "
+            f"({', '.join(c[0] for c in candidates)}) is farther apart than the hand opens "
+            f"({reach.get('max_separation', float('nan')):.4f} m) or off the level its "
+            "fingers close along"
+        )
+    state.row["targets_unreachable"] = ",".join(c[0] for c in candidates if c not in reachable)
+    name, best, best_normals = state.cheapest(reachable)
+    return best, best_normals, name
+
+
+def within_reach(reach: dict, positions) -> bool:
+    """Whether the hand reaches two target contacts (``reach_limits``'s limits; any count else)."""
+    p = np.asarray(positions, dtype=float)
+    if len(p) != 2 or not reach:
+        return True
+    d = p[0] - p[1]
+    length = float(np.linalg.norm(d))
+    if length > reach.get("max_separation", math.inf):
+        return False
+    if "level" in reach and length > 0.0:
+        up, tilt_deg = reach["level"]
+        sine = abs(float(d @ np.asarray(up, dtype=float))) / length
+        return math.degrees(math.asin(min(1.0, sine))) <= tilt_deg
+    return True
+
+
+def protocol_squeeze(state, grasp) -> float | None:
+    """The largest optimal normal force over the loads of a trial protocol other than lift
+    (:func:`drake_grasp.sim.protocols.protocol_loads`, turned into O at rest), None for lift."""
+    from drake_grasp.sim.protocols import protocol_loads
+
+    protocol = state.config.trial_options.get("protocol", "lift")
+    if protocol == "lift":
+        return None
+    obj = state.grasp_object
+    R_OW = np.asarray(obj.rest_rotation, dtype=float).T
+    need = 0.0
+    for force_W in protocol_loads(protocol, obj.mass, GRAVITY):
+        wrench = np.concatenate([R_OW @ force_W, np.zeros(3)])
+        solution = state.optimizer(grasp.num_contacts).solve(grasp, wrench)
+        need = max(need, float(np.max(solution.normal_forces)))
+    state.row["normal_force_combined_protocol"] = need
+    return need
+
+
+__all__ = [
+    "LEVEL_TILT_DEG",
+    "choose_targets",
+    "protocol_squeeze",
+    "reach_limits",
+    "target_grasp",
+    "within_reach",
+]
