@@ -107,14 +107,12 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
     """
     from drake_grasp.hands import load_hand
 
-    if load_hand(trial.hand).drive == "fingertips":
+    hand = load_hand(trial.hand)
+    if hand.drive == "fingertips":
         return _fingertip_trial(trial)
     trial = trial.validated()
     wall_start = time.perf_counter()
     grasp_object = trial.grasp_object()
-    from drake_grasp.hands import load_hand
-
-    hand = load_hand(trial.hand)
     scene_config = SceneConfig(
         kind=trial.scene,
         object_pose=trial.object_pose,
@@ -455,9 +453,7 @@ def _regrasp(runner: TrialRunner, contacts: list) -> RegraspResult:
     reference = runner.palm_reference()
     driver.set_palm_segment(root, reference, reference, 0.0, 1.0)
     driver.set_fingers(root, FINGER_FORCE, (trial.squeeze_force,) * len(scene.finger_bodies))
-    from drake_grasp.hands import load_hand
-
-    hand = load_hand(trial.hand)
+    hand = scene.hand
     runner.advance(
         "regrasp_close", close_time(trial, scene, hand.finger_joints, hand.finger_travel)
     )
