@@ -2,20 +2,23 @@
 the grasp, so the object and the fingers are in view (issue: the 5 cm cube used to fill about
 1 % of a browser window at Meshcat's default camera)."""
 
+import os
 import shutil
+import signal
 import subprocess
+import time
 
 import numpy as np
 import pytest
+from PIL import Image
 
 pytestmark = pytest.mark.slow
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
 
-def screenshot(html, png, tmp_path):
-    """Render ``html`` (a file) with Debian's Chromium, headless, software WebGL."""
-    subprocess.run(
+def _launch(html, png, profile):
+    return subprocess.Popen(
         [
             CHROMIUM,
             "--headless",
@@ -26,7 +29,7 @@ def screenshot(html, png, tmp_path):
             "--disable-background-networking",
             "--disable-component-update",
             "--disable-sync",
-            f"--user-data-dir={tmp_path / 'chromium'}",
+            f"--user-data-dir={profile}",
             "--use-gl=swiftshader",
             "--enable-unsafe-swiftshader",
             "--window-size=800,600",
@@ -34,13 +37,45 @@ def screenshot(html, png, tmp_path):
             f"--screenshot={png}",
             html.as_uri(),
         ],
-        check=True,
-        capture_output=True,
-        timeout=120,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
     )
-    from PIL import Image
 
-    return np.asarray(Image.open(png).convert("RGB")).astype(int)
+
+def screenshot(html, png, tmp_path, attempts=3, wait=90.0):
+    """Render ``html`` (a file) with Debian's Chromium, headless, software WebGL.
+
+    Headless Chromium on a loaded CI machine sometimes writes the screenshot and then does not
+    exit, or hangs before rendering. The PNG is taken as soon as it is complete (its size stops
+    changing), the browser's process group is killed, and a launch that produced nothing within
+    ``wait`` seconds is retried with a fresh profile."""
+    for attempt in range(attempts):
+        png.unlink(missing_ok=True)
+        process = _launch(html, png, tmp_path / f"chromium{attempt}")
+        deadline = time.monotonic() + wait
+        size = -1
+        try:
+            while time.monotonic() < deadline:
+                exited = process.poll() is not None
+                if png.exists() and png.stat().st_size > 0:
+                    if exited or png.stat().st_size == size:
+                        break
+                    size = png.stat().st_size
+                elif exited:
+                    break
+                time.sleep(0.5)
+        finally:
+            if process.poll() is None:
+                os.killpg(process.pid, signal.SIGKILL)
+            process.wait()
+        if png.exists() and png.stat().st_size > 0:
+            try:
+                with Image.open(png) as image:
+                    return np.asarray(image.convert("RGB")).astype(int)
+            except OSError:  # a PNG cut short by the kill: launch again
+                continue
+    raise AssertionError(f"Chromium produced no screenshot of {html} in {attempts} launches")
 
 
 @pytest.mark.skipif(CHROMIUM is None, reason="Chromium is not installed (.ci/run installs it)")
