@@ -44,7 +44,8 @@ def _meshes(folder: Path) -> dict[str, str]:
 def _collision_volume(model_url: str) -> tuple[int, float]:
     import trimesh
 
-    from drake_grasp.model_files import read_sdf, resolve_url
+    from drake_grasp.model_io.packages import resolve_url
+    from drake_grasp.model_io.sdf import read_sdf
 
     path = resolve_url(model_url)
     pieces = read_sdf(model_url).links[next(iter(read_sdf(model_url).links))].collisions

@@ -62,7 +62,7 @@ def initial_grasps(n: int, seed: int, policy: str, workers: int) -> list[dict]:
     from drake_grasp.initial.standin import sample_initial_poses
     from drake_grasp.learning.policy import MLPPolicy
     from drake_grasp.learning.spec import pose_in_object_frame
-    from drake_grasp.objects import load_object
+    from drake_grasp.objects.load import load_object
 
     cube = load_object("cube")
     sources = {

@@ -45,7 +45,7 @@ def trial(object_name: str, squeeze: float, time_step: float, lift: float, hold:
 
 
 def main() -> int:
-    from drake_grasp.objects import load_object
+    from drake_grasp.objects.load import load_object
 
     parser = argparse.ArgumentParser()
     steps = [5e-4, 1e-3, 2e-3, 3e-3, 4e-3, 5e-3]

@@ -60,9 +60,11 @@ _EXPORTS = {
         "ParallelJawGeometry",
         "gripper_command_from_targets",
     ],
-    "objects": ["GraspObject", "load_object"],
+    "objects.description": ["GraspObject"],
+    "objects.load": ["load_object"],
+    "model_io.packages": ["configure_parser"],
     "hands": ["load_hand", "ParallelJawHand", "RadialHand"],
-    "sim.scene": ["SceneConfig", "build_scene", "configure_parser"],
+    "sim.scene": ["SceneConfig", "build_scene"],
     "sim.trial": [
         "Disturbance",
         "RegraspResult",

@@ -108,7 +108,7 @@ def reproducers(folder: Path) -> list[tuple[int, str, object]]:
     """(audit item, what, thunk) for every reproducer; files go into ``folder``."""
     from drake_grasp import Contact, Grasp, load_object
     from drake_grasp.initial.policy import policy_initial_poses
-    from drake_grasp.model_files import read_sdf
+    from drake_grasp.model_io.sdf import read_sdf
     from drake_grasp.sim.trial import GraspTrial
     from drake_grasp.typed_config import load_yaml
 

@@ -27,7 +27,7 @@ def hand():
 
 @pytest.fixture(scope="module")
 def cube_scene(hand):
-    from drake_grasp.objects import load_object
+    from drake_grasp.objects.load import load_object
     from drake_grasp.sim.allegro_scene import build_allegro_scene
 
     return build_allegro_scene(load_object("cube", mass=0.3), hand)
@@ -179,14 +179,16 @@ def test_allegro_holds_the_cube_with_optimised_forces_and_drops_below_the_bound(
 def test_allegro_holds_the_soup_can_standing_and_drops_it_below_the_bound(hand):
     """The Allegro's can stands (its stable rest pose: lying, it rolled away under the pinch);
     the thumb's friction carries half the weight, f_thumb >= m g / (2 mu) = 3.42 N."""
-    from drake_grasp.objects import load_object
+    from drake_grasp.objects.load import load_object
     from drake_grasp.sim.allegro_trial import (
         AllegroTrial,
         pinch_contact_positions,
         run_allegro_trial,
     )
 
-    lying = load_object(SOUP_CAN)
+    from drake_grasp.hands import load_hand
+
+    lying = load_object(SOUP_CAN, hand=load_hand("parallel_jaw"))
     can = lying.resting(hand.stable_rest)
     # The SDF's collision cylinder: radius 0.03185 m, length 0.0999 m (posed at -1.57 rad).
     assert lying.rest_pose[2] == pytest.approx(0.03185, abs=1e-9)  # the parallel jaw's
@@ -233,7 +235,7 @@ def test_a_pinch_is_optimised_through_its_virtual_finger():
     """Thumb against index and middle on the cube (no simulation): the pair thumb / virtual
     finger reaches UFE and is centred on the centre of mass, so the thumb sits at the -y face
     centre and the fingers 12 mm either side of the +y face centre (a = z x d = -x)."""
-    from drake_grasp.objects import load_object
+    from drake_grasp.objects.load import load_object
     from drake_grasp.position.centring import unit_residuals
     from drake_grasp.position.virtual_finger import pinch_candidates
 

@@ -30,7 +30,8 @@ from drake_grasp import Contact, Grasp, load_object
 from drake_grasp._validation import MAX_FRICTION
 from drake_grasp.cli import main
 from drake_grasp.errors import GraspInputError
-from drake_grasp.model_files import read_sdf, resolve_url
+from drake_grasp.model_io.packages import resolve_url
+from drake_grasp.model_io.sdf import read_sdf
 
 
 def write(tmp_path, text: str, name: str = "box.sdf"):
@@ -187,7 +188,7 @@ def test_physics_that_cannot_exist_is_refused_before_any_grasp(tmp_path, capsys,
 def test_triangle_inequality_matches_drake_and_a_hand_check():
     """Inertias of a solid box (b^2 + c^2) m / 12 obey it; the audit's (1e-3, 1e-4, 1e-4)
     does not, by hand: 1e-4 + 1e-4 < 1e-3."""
-    from drake_grasp.model_facts import check_inertia
+    from drake_grasp.model_io.facts import check_inertia
 
     m, (a, b, c) = 0.5, (0.05, 0.1, 0.2)
     box = np.diag([(b * b + c * c), (a * a + c * c), (a * a + b * b)]) * m / 12
@@ -372,7 +373,7 @@ def test_without_drake_models_path_the_package_resolves_through_drake(tmp_path, 
     it fetches the real one over the network) and the URL resolves inside what it fetched."""
     from pydrake.multibody.parsing import PackageMap
 
-    import drake_grasp.model_files as model_files
+    import drake_grasp.model_io.packages as packages
 
     source = tmp_path / "drake_models"
     source.mkdir()
@@ -394,7 +395,7 @@ def test_without_drake_models_path_the_package_resolves_through_drake(tmp_path, 
     monkeypatch.delenv("DRAKE_MODELS_PATH", raising=False)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     (tmp_path / "cache").mkdir()
-    monkeypatch.setattr(model_files, "drake_package_map", package_map)
+    monkeypatch.setattr(packages, "drake_package_map", package_map)
     path = resolve_url("package://drake_models/thing.sdf")
     assert path.is_relative_to(tmp_path / "cache" / "drake" / "package_map")
     assert path.read_text() == (source / "thing.sdf").read_text()

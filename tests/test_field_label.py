@@ -189,7 +189,7 @@ def _task(protocol="lift"):
 
 
 def test_row_from_result_maps_the_verdicts():
-    from drake_grasp.objects import load_object
+    from drake_grasp.objects.load import load_object
 
     cube = load_object("cube")
     row = row_from_result(_task(), load_protocol("lift"), _result(), cube, 50.0)
@@ -213,7 +213,7 @@ def test_row_from_result_maps_the_verdicts():
 
 
 def test_row_from_result_names_missing_result_fields():
-    from drake_grasp.objects import load_object
+    from drake_grasp.objects.load import load_object
 
     result = _result()
     del result.outcome
@@ -249,7 +249,7 @@ def test_the_pipelines_squeeze_covers_the_protocol_loads():
 
     from drake_grasp.mechanics.contact import Contact
     from drake_grasp.mechanics.grasp import Grasp
-    from drake_grasp.objects import load_object
+    from drake_grasp.objects.load import load_object
     from drake_grasp.pipeline.config import PipelineConfig
     from drake_grasp.pipeline.stages import GraspState
     from drake_grasp.pipeline.targets import protocol_squeeze

@@ -113,7 +113,7 @@ def _ycb_grasps(path: Path, count: int, seed: int) -> Path:
     its middle axis from the + side with the fingertips 2 cm past the edge, offsets along the
     long axis and a tilt about the closing axis drawn with ``seed``."""
     from drake_grasp.field.grasp_set import PAD_Z_MAX
-    from drake_grasp.objects import load_object
+    from drake_grasp.objects.load import load_object
 
     box = load_object(_CRACKER)
     vertices = np.asarray(box.shape.vertices)
@@ -201,7 +201,7 @@ def test_the_sampled_ycb_grasps_open_around_the_box(tmp_path):
     """The round trip's grasps are sound before any physics: proper poses whose open
     fingers (x = +-0.041 m) straddle the box's thin side and whose pads reach into it."""
     from drake_grasp.field.grasp_set import FINGER_X, PAD_Z_MAX, PAD_Z_MIN, invert
-    from drake_grasp.objects import load_object
+    from drake_grasp.objects.load import load_object
 
     path = _ycb_grasps(tmp_path / "cracker.h5", 8, seed=0)
     grasps = read_grasps(path, require_mesh=False)

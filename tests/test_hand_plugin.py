@@ -90,7 +90,7 @@ def mini_jaw(tmp_path):
 
     # The whole description: the parallel jaw's reader on this file.
     def describe():
-        from drake_grasp.model_files import read_sdf
+        from drake_grasp.model_io.sdf import read_sdf
 
         return ParallelJawHand.from_fingers(
             url,

@@ -15,7 +15,7 @@ from drake_grasp.initial.standin import sample_initial_poses
 from drake_grasp.learning import GraspEnv, MLPPolicy, OnnxPolicy, load_policy, spec
 from drake_grasp.learning.cem import CEMConfig, train_cem
 from drake_grasp.learning.policy import shipped_policy_info, shipped_policy_path
-from drake_grasp.objects import load_object
+from drake_grasp.objects.load import load_object
 
 CUBE_BOUND = 2.0 * 9.81 / (2 * 0.33)  # m g / (2 mu) = 29.73 N
 

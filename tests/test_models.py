@@ -19,13 +19,13 @@ from pydrake.systems.framework import DiagramBuilder
 
 from drake_grasp.geometry.shapes import ConvexPolyhedron
 from drake_grasp.hands import load_hand
-from drake_grasp.objects import REGISTERED, load_object
+from drake_grasp.model_io.packages import configure_parser, models_directory
+from drake_grasp.objects.load import load_object
+from drake_grasp.objects.registry import REGISTERED
 from drake_grasp.sim.scene import (
     TABLE_URL,
     SceneConfig,
     build_scene,
-    configure_parser,
-    models_directory,
 )
 
 REPO = Path(__file__).resolve().parents[1]
@@ -205,7 +205,7 @@ def test_models_ship_in_the_wheel_and_load_from_an_install(tmp_path):
         assert f"drake_grasp/models/{model}" in names
     zipfile.ZipFile(wheel).extractall(target)
     code = (
-        "import drake_grasp, drake_grasp.sim.scene as s\n"
+        "import drake_grasp, drake_grasp.model_io.packages as s\n"
         "from pydrake.multibody.parsing import Parser\n"
         "from pydrake.multibody.plant import MultibodyPlant\n"
         "plant = MultibodyPlant(0.001)\n"

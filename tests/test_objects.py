@@ -7,7 +7,8 @@ import pytest
 from drake_grasp import GraspObject, load_object
 from drake_grasp.errors import GraspInputError
 from drake_grasp.hands import load_hand
-from drake_grasp.model_files import read_sdf, resolve_url
+from drake_grasp.model_io.packages import resolve_url
+from drake_grasp.model_io.sdf import read_sdf
 
 G = 9.81
 
@@ -158,10 +159,10 @@ def test_a_ycb_model_loads_with_its_mass_and_a_mesh_on_its_collision_box(drake_m
     said so), the visual glTF mesh (turned z-up as Drake reads glTF) lying on the collision
     box, resting on the table with its thin side across the jaw."""
     from drake_grasp.geometry.mesh import MeshShape
-    from drake_grasp.model_files import geometry_points
+    from drake_grasp.model_io.facts import geometry_points
 
     url = "package://drake_models/ycb/006_mustard_bottle.sdf"
-    bottle = load_object(url)
+    bottle = load_object(url, hand=load_hand("parallel_jaw"))
     assert (bottle.mass, bottle.friction, bottle.friction_source) == (0.603, 0.5, "default")
     assert isinstance(bottle.shape, MeshShape) and bottle.model_url == url
     box = read_sdf(url).link("base_link_mustard").collisions[0]
@@ -363,7 +364,7 @@ def test_the_light_gelatin_box_holds_above_the_bound_and_drops_below(drake_model
 def test_support_margin_by_hand():
     """A 0.1 m square base: the centre of mass 0.05 m inside its edges, 0.02 m when it sits
     0.03 m off-centre; a cylinder lying on its side touches along a line: margin 0."""
-    from drake_grasp.object_files import support_margin
+    from drake_grasp.objects.rest_pose import support_margin
 
     base = np.array([[x, y, 0.0] for x in (0.0, 0.1) for y in (0.0, 0.1)])
     box = np.vstack([base, base + np.array([0.0, 0.0, 0.2])])
@@ -373,3 +374,34 @@ def test_support_margin_by_hand():
     ring = np.column_stack([np.zeros(64), 0.03 * np.cos(angles), 0.03 * np.sin(angles)])
     lying = np.vstack([ring + np.array([x, 0.0, 0.03]) for x in (-0.05, 0.05)])
     assert support_margin(lying, np.array([0.0, 0.0, 0.03])) == 0.0
+
+
+@pytest.mark.usefixtures("drake_models_path")
+def test_a_rest_pose_is_for_the_hand_given():
+    """A file's object rests with its side across the closing inside the given hand's
+    opening: the parallel jaw's fingers travel 4 cm each, less 5 mm of clearance, so the
+    mustard bottle (9.0 x 5.2 x 19.5 cm collision box) stands with its 5.2 cm side across
+    the jaw; without a hand (no limit) it lies on its widest face, 5.2 cm high."""
+    from drake_grasp.objects.rest_pose import hand_opening
+
+    jaw = load_hand("parallel_jaw")
+    assert hand_opening(jaw) == pytest.approx(2 * jaw.finger_travel - 0.01, abs=1e-15)
+    assert hand_opening(None) == np.inf
+    url = "package://drake_models/ycb/006_mustard_bottle.sdf"
+    standing, lying = load_object(url, hand=jaw), load_object(url)
+    corners = geometry_points_of(url)
+    up = corners @ standing.rest_rotation.T
+    assert np.ptp(up[:, 1]) == pytest.approx(0.0522, abs=1e-9)  # across the jaw
+    assert np.ptp(up[:, 2]) > 0.04  # stands at least two pad heights tall
+    flat = corners @ lying.rest_rotation.T
+    assert np.ptp(flat[:, 2]) == pytest.approx(0.0522, abs=1e-9)  # on its widest face
+    assert lying.rest_pose[2] == pytest.approx(-flat[:, 2].min(), abs=1e-12)
+    with pytest.raises(GraspInputError, match="parallel_jaw"):
+        load_object(url, hand="parallel_jaw")
+
+
+def geometry_points_of(url):
+    from drake_grasp.model_io.facts import geometry_points
+
+    link = read_sdf(url).link("base_link_mustard")
+    return np.vstack([geometry_points(g) for g in link.collisions if g.kind == "box"])

@@ -537,7 +537,7 @@ def test_hexagonal_prism_centred_grasp_without_simulation_by_hand():
 
 
 def test_sampled_offsets_map_to_the_prism_frame():
-    from drake_grasp.objects import load_object
+    from drake_grasp.objects.load import load_object
     from drake_grasp.pipeline.run import sampled_pose_in_object_frame
 
     pose = InitialPose(0, np.array([0.004, 0.0, 0.007, 0.1]), 80.0)

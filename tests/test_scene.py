@@ -11,6 +11,7 @@ from pydrake.multibody.plant import MultibodyPlant
 
 from drake_grasp.errors import GraspInputError
 from drake_grasp.hands import load_hand
+from drake_grasp.model_io.packages import configure_parser, models_directory
 from drake_grasp.sim.scene import (
     FINGER_FORCE,
     FINGER_FORCE_INPUT,
@@ -18,9 +19,7 @@ from drake_grasp.sim.scene import (
     GripperCommand,
     SceneConfig,
     build_scene,
-    configure_parser,
     min_jerk,
-    models_directory,
 )
 
 

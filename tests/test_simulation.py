@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 from drake_grasp.errors import GraspInputError
 from drake_grasp.mechanics.contact import Contact, ContactModel
 from drake_grasp.mechanics.grasp import Grasp
-from drake_grasp.objects import load_object
+from drake_grasp.objects.load import load_object
 from drake_grasp.sim.trial import (
     Disturbance,
     GraspTrial,

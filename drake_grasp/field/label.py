@@ -270,7 +270,7 @@ def object_frame_offset(source: str, scale: float = 1.0) -> np.ndarray:
     """X_OM: the simulation's object frame O in the frame M of the model file ``source``. A
     bare mesh's O is M shifted to the centre of mass of the scaled mesh (X_OM = translation
     by -p_M,com); a model file's O is its body frame (identity)."""
-    from drake_grasp.grasp_object import MESH_SUFFIXES
+    from drake_grasp.objects.description import MESH_SUFFIXES
 
     X = np.eye(4)
     if Path(str(source)).suffix.lower() in MESH_SUFFIXES:
@@ -300,8 +300,8 @@ def object_source(grasp_set: GraspSet, options: LabelOptions) -> tuple[str, floa
 def build_tasks(grasp_set: GraspSet, options: LabelOptions) -> list[LabelTask]:
     """One :class:`LabelTask` per grasp (module docstring for the frames); checks the object,
     the hand and the squeeze (GraspInputError)."""
-    from drake_grasp.hands import load_hand
-    from drake_grasp.objects import load_object
+    from drake_grasp.hands import load_hand, rest_pose_hand
+    from drake_grasp.objects.load import load_object
 
     load_protocol(options.protocol)
     hand = load_hand(options.hand)
@@ -311,7 +311,7 @@ def build_tasks(grasp_set: GraspSet, options: LabelOptions) -> list[LabelTask]:
     friction = options.friction
     if friction is None:
         friction = getattr(reference, "friction", None)
-    load_object(source, mass=mass, friction=friction, scale=scale)
+    load_object(source, hand=rest_pose_hand(), mass=mass, friction=friction, scale=scale)
     squeeze = hand.max_force if options.squeeze is None else float(options.squeeze)
     hand.check_squeeze(squeeze)
     X_OM = object_frame_offset(source, scale)

@@ -51,6 +51,14 @@ def load_hand(name_or_hand=DEFAULT_HAND):
     return HANDS[name_or_hand]()
 
 
+def rest_pose_hand():
+    """The hand whose opening a file object's rest pose fits
+    (:func:`drake_grasp.objects.rest_pose.hand_opening`), whichever hand grasps it: the default
+    hand, so that an object rests alike for every hand (the figures of benchmarks/RESULTS.md
+    were measured at these rest poses)."""
+    return load_hand(DEFAULT_HAND)
+
+
 __all__ = [
     "DEFAULT_HAND",
     "HANDS",
@@ -61,4 +69,5 @@ __all__ = [
     "RadialHand",
     "load_hand",
     "register_hand",
+    "rest_pose_hand",
 ]

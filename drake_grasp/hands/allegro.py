@@ -104,7 +104,7 @@ class AllegroHand:
     @classmethod
     def from_model(cls, model_url: str = MODEL_URL) -> AllegroHand:
         """Read the fingers, tip spheres and limits from the model file."""
-        from drake_grasp.model_files import read_sdf
+        from drake_grasp.model_io.sdf import read_sdf
 
         facts = read_sdf(model_url)
         fingers = []

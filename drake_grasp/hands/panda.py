@@ -56,7 +56,7 @@ class PandaHand(ParallelJawHand):
     @classmethod
     def from_model(cls, model_url: str = MODEL_URL) -> PandaHand:
         """Read the fingers' joints, travel, force limit and pads from the URDF."""
-        from drake_grasp.model_files import read_sdf
+        from drake_grasp.model_io.sdf import read_sdf
 
         facts = read_sdf(model_url)
         joints = [facts.joint(name) for name in FINGER_JOINTS]

@@ -48,7 +48,7 @@ class ParallelJawHand(RadialHand):
     @classmethod
     def from_model(cls, model_url: str = MODEL_URL) -> ParallelJawHand:
         """Read the geometry and limits from the model file."""
-        from drake_grasp.model_files import read_sdf
+        from drake_grasp.model_io.sdf import read_sdf
 
         return cls.from_fingers(
             model_url,

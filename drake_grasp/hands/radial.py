@@ -100,7 +100,7 @@ class RadialHand(Hand):
     def from_model(cls, model_url: str = THREE_FINGER_URL, name: str = "three_finger"):
         """Read the fingers (joints ``finger_<i>_joint``, bodies ``finger_<i>``), their axes,
         length, travel, force limit and fingertip radius from the model file."""
-        from drake_grasp.model_files import read_sdf
+        from drake_grasp.model_io.sdf import read_sdf
 
         facts = read_sdf(model_url)
         indices = sorted(

@@ -40,10 +40,10 @@ def policy_initial_poses(
 ) -> list[InitialPose]:
     """``num_grasps`` initial poses chosen by ``policy`` (``"learned"``, a path to an ONNX
     file, or a policy object: :func:`drake_grasp.learning.policy.load_policy`) for
-    ``grasp_object`` (a name or :class:`~drake_grasp.objects.GraspObject`, with its mass and
-    shape as the policy's observation). The squeeze is scaled to ``hand``'s force limit."""
-    from drake_grasp.hands import load_hand
-    from drake_grasp.objects import load_object
+    ``grasp_object`` (a name or :class:`~drake_grasp.objects.description.GraspObject`, with its
+    mass and shape as the policy's observation). The squeeze is scaled to ``hand``'s force limit."""
+    from drake_grasp.hands import load_hand, rest_pose_hand
+    from drake_grasp.objects.load import load_object
 
     if isinstance(num_grasps, bool) or not isinstance(num_grasps, int | np.integer):
         raise GraspInputError(f"num_grasps must be an integer >= 0, got {num_grasps!r}")
@@ -62,7 +62,7 @@ def policy_initial_poses(
             f"{hand.name}; use --policy standin or a policy trained for that hand"
         )
     actor = load_policy(policy)
-    obj = load_object(grasp_object)
+    obj = load_object(grasp_object, hand=rest_pose_hand())
     max_force = hand.max_force
     features = object_features(obj)
     ids = range(first_id, first_id + int(num_grasps))

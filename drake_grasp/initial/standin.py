@@ -178,7 +178,7 @@ def _kinematic_grasp(pose: InitialPose, grasp_id, positions, normals) -> Initial
 
 def _cube_half_extents() -> np.ndarray:
     """The thesis cube's half edges, from its object description."""
-    from drake_grasp.objects import load_object
+    from drake_grasp.objects.load import load_object
 
     return load_object("cube").shape.half
 
@@ -229,7 +229,7 @@ def closing_contacts(
     as a = R_OW a_W (``R_WO``: the object's rest orientation, identity by default; at rest
     the object's heading is 0), the convention of
     :class:`drake_grasp.sim.trial.GraspTrial`'s ``initial_gripper_pose``; ``base_yaw`` is the
-    object's default grasp yaw (:attr:`drake_grasp.objects.GraspObject.grasp_yaw`)."""
+    object's default grasp yaw (:attr:`drake_grasp.objects.description.GraspObject.grasp_yaw`)."""
     c = np.asarray(pose.pose[:3], dtype=float)
     R = np.eye(3) if R_WO is None else as_finite_array(R_WO, "R_WO", (3, 3))
     yaw = float(pose.pose[3]) + float(base_yaw)  # at rest the object's heading is 0

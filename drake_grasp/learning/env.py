@@ -28,7 +28,8 @@ Reward of an attempt (weights :data:`REWARD_WEIGHTS`), from the simulated trial 
   of a box reached along an axis yawed by psi have eps_tau = 0.5 w^2 tan^2(psi), so the
   normalised value is tan^2(psi) for them); the full penalty if a finger made no contact;
 * ``- squeeze * max(0, ln(f / (target f*)))``: the squeeze f above ``target`` (1.5) times the
-  object's bound f* = m g / (2 mu) (:meth:`~drake_grasp.objects.GraspObject.two_finger_bound`);
+  object's bound f* = m g / (2 mu)
+  (:meth:`~drake_grasp.objects.description.GraspObject.two_finger_bound`);
   below it the object slips out during the lift, which costs the held reward;
 * ``-1`` (and nothing else) if the simulation failed (``info["status"]``).
 
@@ -102,7 +103,7 @@ class GraspEnv(gymnasium.Env):
         reward_weights: dict | None = None,
     ):
         from drake_grasp.hands import load_hand
-        from drake_grasp.objects import load_object
+        from drake_grasp.objects.load import load_object
 
         if isinstance(objects, str):
             objects = (objects,)

@@ -82,8 +82,8 @@ def grasp_frame_axes(grasp_object) -> np.ndarray:
 
 def object_features(grasp_object) -> np.ndarray:
     """[extent_x, extent_y, extent_z, mass] of ``grasp_object`` (a
-    :class:`~drake_grasp.objects.GraspObject`): the mean distance from the centre of mass to
-    the surface along -+ each axis of the grasp frame G [m], and the mass [kg]."""
+    :class:`~drake_grasp.objects.description.GraspObject`): the mean distance from the centre of
+    mass to the surface along -+ each axis of the grasp frame G [m], and the mass [kg]."""
     com = np.asarray(grasp_object.center_of_mass, dtype=float)
     extents = [
         0.5

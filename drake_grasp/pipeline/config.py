@@ -17,9 +17,9 @@ from drake_grasp._validation import (
 )
 from drake_grasp.errors import GraspInputError
 from drake_grasp.force.edge_sweep import DEFAULT_EDGES
-from drake_grasp.hands import DEFAULT_HAND, load_hand
+from drake_grasp.hands import DEFAULT_HAND, load_hand, rest_pose_hand
 from drake_grasp.initial.standin import InitialGrasp, InitialPose
-from drake_grasp.objects import load_object
+from drake_grasp.objects.load import load_object
 
 #: The columns every results table starts with, in order (README "Result columns"; more follow).
 RESULT_COLUMNS = (
@@ -166,6 +166,7 @@ class PipelineConfig:
         (:meth:`GraspObject.resting`)."""
         return load_object(
             self.object,
+            hand=rest_pose_hand(),
             mass=self.mass,
             friction=self.friction,
             torsional_friction=self.torsional_friction,

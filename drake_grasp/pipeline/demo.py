@@ -10,7 +10,7 @@ from drake_grasp.force.edge_sweep import force_against_edges
 from drake_grasp.force.optimizer import optimize_grasp_forces
 from drake_grasp.initial.standin import InitialPose, closing_contacts
 from drake_grasp.mechanics.grasp import Grasp
-from drake_grasp.objects import load_object
+from drake_grasp.objects.load import load_object
 from drake_grasp.pipeline.report import markdown_table
 
 

@@ -45,11 +45,11 @@ from pydrake.trajectories import PiecewisePolynomial
 from drake_grasp._validation import as_positive_float
 from drake_grasp.hands.allegro import DEFAULT_FINGERS, AllegroHand
 from drake_grasp.mechanics.wrenches import GRAVITY
+from drake_grasp.model_io.packages import configure_parser
 from drake_grasp.sim.contact_sensor import FingerContactSensor
 from drake_grasp.sim.fingertip_torque_controller import FingertipTorqueController
 from drake_grasp.sim.scene import (
     TABLE_URL,
-    configure_parser,
     object_pose_transform,
     set_contact_friction,
 )

@@ -117,10 +117,17 @@ class AllegroTrial:
         return self
 
     def grasp_object(self):
+        from drake_grasp.hands import rest_pose_hand
         from drake_grasp.hands.allegro import AllegroHand
-        from drake_grasp.objects import load_object
+        from drake_grasp.objects.load import load_object
 
-        obj = load_object(self.object, mass=self.mass, friction=self.friction, scale=self.scale)
+        obj = load_object(
+            self.object,
+            hand=rest_pose_hand(),
+            mass=self.mass,
+            friction=self.friction,
+            scale=self.scale,
+        )
         return obj.resting(AllegroHand.stable_rest)
 
 

@@ -51,15 +51,9 @@ from drake_grasp._validation import (
     as_positive_float,
     choose,
 )
-from drake_grasp.errors import GraspInputError
 from drake_grasp.hands import DEFAULT_HAND
 from drake_grasp.mechanics.wrenches import GRAVITY
-from drake_grasp.model_files import (
-    DRAKE_MODELS,
-    PACKAGE_NAME,
-    drake_models_directory,
-    models_directory,
-)
+from drake_grasp.model_io.packages import configure_parser
 from drake_grasp.sim.gripper_command import GripperCommand
 from drake_grasp.sim.gripper_driver import (
     FINGER_FORCE,
@@ -82,43 +76,14 @@ __all__ = [
     "Scene",
     "SceneConfig",
     "build_scene",
-    "configure_parser",
     "min_jerk",
     "model_directives",
-    "models_directory",
     "object_pose_transform",
 ]
 
 TABLE_URL = "package://drake_grasp/table.sdf"
 #: The scene kinds: with the table, or the object alone in the air.
 SCENE_KINDS = ("table", "free")
-
-
-def configure_parser(parser: Parser) -> Parser:
-    """Register package ``drake_grasp`` (so ``package://drake_grasp/cube.sdf`` resolves) and,
-    when ``DRAKE_MODELS_PATH`` is set, Drake's ``drake_models`` from that folder.
-
-    Works from a source checkout and from an installed wheel (the models are found with
-    ``importlib.resources``). Drake's built-in ``drake_models`` entry is a remote download;
-    with ``DRAKE_MODELS_PATH`` it is replaced by the local folder (``Remove`` first: ``Add``
-    refuses a known name), without it it stays, and Drake fetches the package into the same
-    cache :func:`drake_grasp.model_files.resolve_url` reads it from.
-    """
-    package_map = parser.package_map()
-    directory = models_directory()
-    if not (directory / "package.xml").is_file():
-        raise GraspInputError(f"drake_grasp models not found: no package.xml in {directory}")
-    try:
-        drake_models = drake_models_directory()
-    except GraspInputError:  # a wrong DRAKE_MODELS_PATH: said when a drake_models URL is used
-        drake_models = None
-    for name, path in ((PACKAGE_NAME, directory), (DRAKE_MODELS, drake_models)):
-        if path is None:
-            continue
-        if package_map.Contains(name):
-            package_map.Remove(name)
-        package_map.Add(name, str(path))
-    return parser
 
 
 def object_pose_transform(pose6) -> RigidTransform:
@@ -160,9 +125,16 @@ class SceneConfig:
 
     def grasp_object(self):
         """The object description with this config's overrides."""
-        from drake_grasp.objects import load_object
+        from drake_grasp.hands import rest_pose_hand
+        from drake_grasp.objects.load import load_object
 
-        return load_object(self.object, mass=self.mass, friction=self.friction, scale=self.scale)
+        return load_object(
+            self.object,
+            hand=rest_pose_hand(),
+            mass=self.mass,
+            friction=self.friction,
+            scale=self.scale,
+        )
 
     def rest_pose(self) -> list[float]:
         """``object_pose`` or the object's rest pose."""

@@ -226,9 +226,16 @@ class GraspTrial:
 
     def grasp_object(self):
         """The object description with this trial's overrides."""
-        from drake_grasp.objects import load_object
+        from drake_grasp.hands import rest_pose_hand
+        from drake_grasp.objects.load import load_object
 
-        return load_object(self.object, mass=self.mass, friction=self.friction, scale=self.scale)
+        return load_object(
+            self.object,
+            hand=rest_pose_hand(),
+            mass=self.mass,
+            friction=self.friction,
+            scale=self.scale,
+        )
 
 
 @dataclass

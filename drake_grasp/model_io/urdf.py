@@ -1,4 +1,4 @@
-"""The facts of a URDF model file, as :mod:`drake_grasp.model_files` reads an SDF's.
+"""The facts of a URDF model file, as :mod:`drake_grasp.model_io.sdf` reads an SDF's.
 
 URDF says the same things in attributes: ``<inertial><origin xyz rpy/><mass value/><inertia
 ixx=.../>``, ``<collision>``/``<visual>`` with ``<origin>`` and ``<geometry>`` (``box size``,
@@ -18,7 +18,7 @@ import numpy as np
 
 from drake_grasp._validation import as_friction
 from drake_grasp.errors import GraspInputError
-from drake_grasp.model_facts import (
+from drake_grasp.model_io.facts import (
     GeometryFacts,
     JointFacts,
     LinkFacts,
@@ -28,7 +28,7 @@ from drake_grasp.model_facts import (
     parse_model_xml,
     read_model_text,
 )
-from drake_grasp.model_facts import numbers as _numbers
+from drake_grasp.model_io.facts import numbers as _numbers
 
 
 def _attribute(

@@ -1,7 +1,7 @@
 """GraspObject: the description of one object (fields, derived facts, overrides).
 
-:func:`drake_grasp.load_object` builds them (:mod:`drake_grasp.objects` says where each fact
-comes from); every stage reads its facts from one.
+:func:`~drake_grasp.objects.load.load_object` builds them (:mod:`drake_grasp.objects` says where
+each fact comes from); every stage reads its facts from one.
 """
 
 from __future__ import annotations
@@ -22,6 +22,12 @@ from drake_grasp._validation import (
 from drake_grasp.errors import GraspInputError
 from drake_grasp.geometry.transforms import rotation_from_rpy
 from drake_grasp.mechanics.wrenches import GRAVITY, gravity_wrench
+
+#: Largest plausible object extent [m]: a mesh in millimetres read as metres is 1000x too big.
+MAX_EXTENT = 2.0
+#: Smallest object extent [m]: the fingers' pads are 1 mm spheres; a 5 um object (a mesh in
+#: metres read with scale=0.001 twice) cannot be grasped or simulated.
+MIN_EXTENT = 1e-3
 
 #: Mesh files load_object reads (with trimesh).
 MESH_SUFFIXES = (".obj", ".stl", ".ply", ".gltf", ".glb")
@@ -49,7 +55,9 @@ class GraspObject:
         torsional_friction: gamma [m] of the soft-finger model (2.4).
         model_url: the model the simulation loads (``package://`` URL).
         body_name: the body in that model that is the object.
-        rest_pose: X_WO at rest on the table, [x, y, z, roll, pitch, yaw] [m, rad].
+        rest_pose: X_WO at rest on the table, [x, y, z, roll, pitch, yaw] [m, rad]; a file's
+            object rests as :mod:`drake_grasp.objects.rest_pose` chooses for the hand given
+            to :func:`~drake_grasp.objects.load.load_object`.
         grasp_yaw: the palm yaw [rad], about W's z relative to the rest pose, of the default
             (centred) parallel-jaw grasp.
         friction_source: ``"model"`` (the file declares mu), ``"default"`` or ``"override"``.
@@ -89,7 +97,7 @@ class GraspObject:
             as_bounded_float(self.torsional_friction, "torsional_friction", MAX_TORSIONAL_FRICTION),
         )
         if self.inertia is not None:
-            from drake_grasp.model_facts import check_inertia
+            from drake_grasp.model_io.facts import check_inertia
 
             object.__setattr__(self, "inertia", check_inertia(self.inertia, f"{self.name} inertia"))
         com = as_finite_array(self.center_of_mass, "center_of_mass", (3,))
@@ -140,3 +148,19 @@ class GraspObject:
         if "friction" in changes:
             changes["friction_source"] = "override"
         return replace(self, **changes) if changes else self
+
+
+def check_extent(points: np.ndarray, where: str) -> None:
+    """GraspInputError naming ``where`` unless the object bounded by ``points`` is between
+    :data:`MIN_EXTENT` and :data:`MAX_EXTENT` across (a file in other units than metres)."""
+    extent = float(np.ptp(points, axis=0).max())
+    if not extent <= MAX_EXTENT:
+        raise GraspInputError(
+            f"{where}: the object is {extent:.3g} m across (more than {MAX_EXTENT} m): wrong "
+            "units? (give scale=, e.g. 0.001 for a mesh in millimetres)"
+        )
+    if not extent >= MIN_EXTENT:
+        raise GraspInputError(
+            f"{where}: the object is {extent:.3g} m across (less than {MIN_EXTENT} m): wrong "
+            "units? (scale= multiplies a mesh's coordinates)"
+        )

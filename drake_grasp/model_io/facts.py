@@ -1,5 +1,6 @@
-"""What a model file (SDF or URDF) says, as plain data: links, their geometry, joints; and the
-checks every number read from one passes (:func:`number`, :func:`parse_model_xml`)."""
+"""What a model file (SDF or URDF) says, as plain data: links, their geometry, joints; the
+checks every number read from one passes (:func:`number`, :func:`parse_model_xml`); and what
+follows from the facts (:func:`geometry_points`, :func:`link_friction`, :func:`pose_matrix`)."""
 
 from __future__ import annotations
 
@@ -212,3 +213,55 @@ def read_model_text(path: Path) -> str:
         raise GraspInputError(f"{path}: not a UTF-8 text file ({exc.reason})") from None
     except OSError as exc:
         raise GraspInputError(f"cannot read {path}: {exc.strerror or exc}") from None
+
+
+def pose_matrix(pose6) -> np.ndarray:
+    """The 4x4 transform of [x, y, z, roll, pitch, yaw] (Drake's roll-pitch-yaw)."""
+    from drake_grasp.geometry.transforms import rotation_from_rpy
+
+    pose = np.asarray(pose6, dtype=float)
+    matrix = np.eye(4)
+    matrix[:3, :3] = rotation_from_rpy(*pose[3:])
+    matrix[:3, 3] = pose[:3]
+    return matrix
+
+
+def geometry_points(geometry: GeometryFacts, model_path: Path | None = None) -> np.ndarray:
+    """Points bounding a geometry in its link frame: a box's corners, a cylinder's rims
+    (64 points each), a sphere's six extreme points, a mesh's vertices (read with trimesh)."""
+    if geometry.kind == "box":
+        half = 0.5 * geometry.size
+        local = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+        local = local * half
+    elif geometry.kind == "cylinder":
+        angles = np.linspace(0.0, 2 * np.pi, 64, endpoint=False)
+        ring = np.column_stack([np.cos(angles), np.sin(angles)]) * geometry.radius
+        local = np.vstack(
+            [np.column_stack([ring, np.full(64, s * 0.5 * geometry.length)]) for s in (-1, 1)]
+        )
+    elif geometry.kind == "sphere":
+        local = np.vstack([np.eye(3), -np.eye(3)]) * geometry.radius
+    else:
+        from drake_grasp.geometry.mesh import read_mesh_file
+        from drake_grasp.model_io.packages import resolve_relative
+
+        if model_path is None:
+            raise GraspInputError(f"mesh geometry {geometry.name!r} needs its model's path")
+        vertices, _ = read_mesh_file(resolve_relative(geometry.uri, model_path))
+        local = vertices * geometry.scale
+    X = pose_matrix(geometry.pose)
+    return local @ X[:3, :3].T + X[:3, 3]
+
+
+def link_friction(facts: ModelFacts, link: str) -> float:
+    """The one friction coefficient of a link's collision geometries; GraspInputError if
+    they have none or disagree (drake_grasp models one coefficient per object)."""
+    values = facts.link(link).friction
+    if not values:
+        raise GraspInputError(f"{facts.path}: link {link!r} declares no friction coefficient")
+    distinct = sorted(set(values.values()))
+    if distinct[-1] - distinct[0] > 1e-12:
+        raise GraspInputError(
+            f"{facts.path}: link {link!r} has different friction on its geometries {values}"
+        )
+    return distinct[0]
