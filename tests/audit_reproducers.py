@@ -1,6 +1,6 @@
 """The audit's reproducers of models and inputs that must be refused (issue "Closed to
 strangers, honest at the edges", items 2-8): shared by tests/test_audit_inputs.py and
-benchmarks/bench_audit_inputs.py.
+benchmarks/studies/input_audit.py.
 
 :func:`reproducers` writes the files they need into a folder and returns ``(item, what,
 thunk)`` triples; :func:`outcome` runs one: ``"typed"`` (GraspInputError, what every one must

@@ -1,6 +1,6 @@
 """Cross-function invariants of the grasp math (issue 20, items 9-11), checked against an
 independent cvxpy formulation: shared by tests/test_fuzz_invariants.py and
-benchmarks/bench_fuzz.py.
+benchmarks/studies/fuzz_counts.py.
 
 :func:`random_grasp` draws a seeded grasp: 2-5 contacts (soft fingers, point contacts, a few
 frictionless), a length unit L from 1e-9 m to 1e3 m, positions on a sphere, on the faces of a

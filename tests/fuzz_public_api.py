@@ -1,5 +1,5 @@
 """Fuzzing the public math API (issue 9, item 8): shared by tests/test_fuzz.py and
-benchmarks/bench_fuzz.py.
+benchmarks/studies/fuzz_counts.py.
 
 :func:`calls` is a hypothesis strategy of ``(name, thunk)`` pairs: one public call with drawn
 arguments, most of them well-formed with extreme magnitudes (1e-300 ... 1e300, subnormals, -0),
@@ -27,8 +27,8 @@ import drake_grasp as dg
 from drake_grasp import errors
 from drake_grasp.errors import GraspInputError, InaccurateSolutionError, InfeasibleGraspError
 
-#: The typed errors (UndecidableGraspError looked up by name, so that bench_fuzz.py can count
-#: a revision from before it existed).
+#: The typed errors (UndecidableGraspError looked up by name, so that studies/fuzz_counts.py can
+#: count a revision from before it existed).
 TYPED = (
     GraspInputError,
     InfeasibleGraspError,

@@ -48,7 +48,7 @@ def run_exit(capsys, object_path, *extra) -> tuple[int, list[str]]:
 
 
 def test_every_reproducer_is_a_typed_error(tmp_path):
-    """The list benchmarks/bench_audit_inputs.py reports: all GraspInputError."""
+    """The list benchmarks/studies/input_audit.py reports: all GraspInputError."""
     cases = reproducers(tmp_path)
     outcomes = {what: outcome(thunk) for _, what, thunk in cases}
     assert len(cases) >= 30 and set(outcomes.values()) == {"typed"}, outcomes

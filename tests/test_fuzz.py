@@ -1,6 +1,7 @@
 """Fuzz test of the public math API (issue 9, item 8): only drake_grasp errors escape, and
 every returned array is finite (normals and frames unit). Deterministic (tests/conftest.py)
-and small here; ``benchmarks/bench_fuzz.py`` runs the same calls >= 10,000 times and counts."""
+and small here; ``benchmarks/studies/fuzz_counts.py`` runs the same calls >= 10,000 times and
+counts."""
 
 from __future__ import annotations
 

@@ -209,7 +209,7 @@ def epsilon_metric(grasp: Grasp, edges: int = 8, torque_scale: float | None = No
 
     epsilon > 0 implies force closure (the pyramid is inscribed in the exact cone); with the
     margin tolerance of :func:`is_force_closure`, epsilon > 1e-6 implies that it returns True
-    (fuzzed over 1,200 grasps from 1e-9 m to 1e3 m, ``benchmarks/bench_fuzz.py``); it is
+    (fuzzed over 1,200 grasps from 1e-9 m to 1e3 m, ``benchmarks/studies/fuzz_counts.py``); it is
     non-decreasing in mu and in the number of edges along s = 4, 8, 16, ... It does depend on
     the tangent frames (the pyramid is not rotation invariant about the normal) except for
     frictionless contacts and rotations of a tangent by multiples of 2 pi / s; it is invariant

@@ -22,7 +22,7 @@ Stages (docs/position_optimization.md, "Meshes: the faces' own normals"):
    edge lengths, at least the 12 nearest triangles); the one nearest the stage-1 contacts is
    taken. This is the equilibrium test: n1 + n2 = 0 exactly and n1 parallel to p1 - p2;
 3. remedies when no double normal is near, in this order (each is measured in
-   ``benchmarks/bench_mesh_families.py``):
+   ``benchmarks/studies/mesh_normals.py``):
 
    * ``"pinch"``: for each contact, the point where the ray along its inward normal leaves
      the object (through a thin wall or across a concave region), then polish around the

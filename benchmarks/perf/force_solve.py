@@ -15,7 +15,7 @@ so wall time is also printed), and every result is reported as a ratio against a
 measured in the same run. The section ``## force_optimization`` of RESULTS.md is replaced
 (or appended) with the numbers.
 
-Usage: ``python benchmarks/bench_force_optimization.py [--n 1000] [--cvxpy-n 200]
+Usage: ``python benchmarks/perf/force_solve.py [--n 1000] [--cvxpy-n 200]
 [--no-write]``
 """
 
@@ -25,12 +25,16 @@ import argparse
 import math
 import os
 import platform
+import sys
 import time
+from pathlib import Path
 
 import clarabel
 import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: results_md
 from results_md import write_section
 
 from drake_grasp.errors import InfeasibleGraspError
@@ -276,7 +280,6 @@ def main(argv=None) -> int:
         rows.append(
             f"| {name} | {cpu * us:.0f} | {wall_text} | {cpu / base:.2f} | {cpu / floor:.2f} |"
         )
-    stamp = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     load = ", ".join(f"{value:.1f}" for value in os.getloadavg())
     drake_overhead = (cpu_bare / n - floor) * us
     python_overhead = (cpu_reused - cpu_bare) / n * us
@@ -287,8 +290,7 @@ def main(argv=None) -> int:
     )
     text = f"""{SECTION}
 
-`python benchmarks/bench_force_optimization.py --n {n}` ({stamp}; CPython
-{platform.python_version()}; shared 2-core machine, one process, one thread; best of
+CPython {platform.python_version()}; one process, one thread; best of
 {repeat} passes, CPU time of this process). {n} random two-soft-finger cube grasps under
 gravity (contacts within 4 mm of the +-x face centres, random tangent frames, mu = 0.33,
 gamma = 0.2, exact Lorentz cones, "seed" objective): {n_ok} feasible, {n - n_ok} infeasible,

@@ -8,19 +8,22 @@ ratio, and CPU seconds per grasp, with the parallel jaw's CPU per grasp measured
 as the baseline ratio. A row is a hand and an object; a new hand (e.g. the Allegro hand) adds
 rows by registering in HANDS (the columns need nothing hand-specific).
 
-Usage: ``python benchmarks/bench_hands.py [--grasps 10] [--workers 2]``; writes the section
-``## hands`` of benchmarks/RESULTS.md.
+Usage: ``python benchmarks/end_to_end/every_hand.py [--grasps 10] [--workers 2]``;
+writes the section ``## hands`` of benchmarks/RESULTS.md.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import sys
 import tempfile
-import time
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
+HERE = Path(__file__).resolve().parents[1]  # benchmarks/
+sys.path.insert(0, str(HERE))
+from results_md import write_section  # noqa: E402
+
 SECTION = "## hands"
 #: (object, mass override) per hand: the thesis objects, and for the Allegro (0.7 N m joints)
 #: the light objects of the issue: the cube at 0.3 kg and two of Drake's YCB cans.
@@ -41,13 +44,11 @@ def main() -> None:
     parser.add_argument("--hands", nargs="*", default=None)
     args = parser.parse_args()
     os.environ.setdefault("DRAKE_MODELS_PATH", str(HERE.parents[1] / "shared" / "drake_models"))
-    from results_md import write_section
 
     from drake_grasp import PipelineConfig, run_pipeline
     from drake_grasp.hands import HANDS
 
     hands = args.hands or list(HANDS)
-    started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     rows = []
     for hand in hands:
         for name, mass in HAND_OBJECTS.get(hand, OBJECTS):
@@ -90,8 +91,7 @@ def main() -> None:
     lines = [
         SECTION,
         "",
-        f"`benchmarks/bench_hands.py --grasps {args.grasps} --workers {args.workers}` "
-        f"({started}): the pipeline per hand and object, stand-in grasps (seed 0), the batch's "
+        "The pipeline per hand and object, stand-in grasps (seed 0), the batch's "
         "short trials (3 ms step, 1 s lift, 1 s hold). `held` = the combined trial held "
         "(after position and force optimisation); `before` = mean initial squeeze (per finger "
         "for the radial hands, the stand-in's 75-160 N; the largest fingertip force for the "

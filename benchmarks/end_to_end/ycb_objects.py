@@ -10,19 +10,23 @@ position controllers on the object's shape (the visual mesh) from ``--starts`` r
 two-contact starts (uniform by area, seeded): the share reaching UFE (eps_f <= 1e-12 and
 eps_tau / L^2 <= 1e-12) and the median CPU time per start.
 
-Usage: ``python benchmarks/bench_objects.py [--grasps 3] [--workers 2] [--starts 40]``; writes
-the section ``## objects`` of benchmarks/RESULTS.md.
+Usage: ``python benchmarks/end_to_end/ycb_objects.py [--grasps 3] [--workers 2] [--starts 40]``;
+writes the section ``## objects`` of benchmarks/RESULTS.md.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import sys
 import tempfile
 import time
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
+HERE = Path(__file__).resolve().parents[1]  # benchmarks/
+sys.path.insert(0, str(HERE))
+from results_md import write_section  # noqa: E402
+
 SECTION = "## objects"
 
 
@@ -36,13 +40,11 @@ def main() -> None:
         os.environ.setdefault("DRAKE_MODELS_PATH", str(HERE.parents[1] / "shared" / "drake_models"))
     )
     import numpy as np
-    from results_md import write_section
 
     from drake_grasp import PipelineConfig, load_object, run_pipeline
     from drake_grasp.position.controllers import optimize_contact_positions
 
     rows = []
-    started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     for sdf in sorted((models / "ycb").glob("*.sdf")):
         url = f"package://drake_models/ycb/{sdf.name}"
         obj = load_object(url)
@@ -91,9 +93,7 @@ def main() -> None:
     lines = [
         SECTION,
         "",
-        f"`benchmarks/bench_objects.py --grasps {args.grasps} --workers {args.workers} "
-        f"--starts {args.starts}` "
-        f"({started}): Drake's YCB objects (`package://drake_models/ycb/*.sdf`, the offline copy), "
+        "Drake's YCB objects (`package://drake_models/ycb/*.sdf`, the offline copy), "
         "stand-in grasps (seed 0), parallel jaw, mu = 0.5 (the YCB SDFs declare none), the "
         "SDF's own collision geometry in the simulation, position control on the visual mesh. "
         "`f*/bound`: the combined optimum over m g / (2 mu); `squeeze after/before`: the "

@@ -3,11 +3,12 @@
 The old ``drake_grasp/force/optimizer.py`` is loaded from a git revision (default
 ``18c139b``, the last commit before the scaling) as a separate module, and both
 ``GraspForceOptimizer.solve`` implementations run on the same random two-soft-finger cube grasps
-(those of ``bench_force_optimization.py``), interleaved grasp by grasp so that load changes on
+(those of ``perf/force_solve.py``), interleaved grasp by grasp so that load changes on
 the shared machine hit both alike. Reports CPU us/grasp and the ratio new / old (the issue-8 rule:
 at most 1.10), and the scale range in which both are feasible and balanced to 1e-6 of the load.
 
-Usage: ``python benchmarks/bench_force_scaling.py [--n 1000] [--rounds 7] [--rev REV]``
+Usage: ``python benchmarks/perf/force_scaling.py [--n 1000] [--rounds 7] [--rev REV] [--write]``;
+``--write`` replaces the ``## force program scaling`` section of benchmarks/RESULTS.md.
 """
 
 from __future__ import annotations
@@ -22,12 +23,14 @@ import time
 from pathlib import Path
 
 import numpy as np
-from bench_force_optimization import GRAVITY, random_grasps
+from force_solve import GRAVITY, random_grasps
+from results_md import write_section
 
 from drake_grasp.errors import InaccurateSolutionError, InfeasibleGraspError
 from drake_grasp.force import optimizer as new_module
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
+SECTION = "## force program scaling"
 
 
 def load_old(rev: str):
@@ -89,6 +92,7 @@ def main(argv=None) -> int:
     parser.add_argument("--n", type=int, default=1000)
     parser.add_argument("--rounds", type=int, default=7)
     parser.add_argument("--rev", default="18c139b")
+    parser.add_argument("--write", action="store_true", help="update benchmarks/RESULTS.md")
     args = parser.parse_args(argv)
     old_module = load_old(args.rev)
     grasps = random_grasps(args.n)
@@ -106,19 +110,30 @@ def main(argv=None) -> int:
                 new_times.append(t_new)
             t_new, t_old = statistics.median(new_times), statistics.median(old_times)
             rows.append((cone, objective, 1e6 * t_old, 1e6 * t_new, t_new / t_old))
-    print(f"{args.n} grasps x {args.rounds} alternating rounds, median CPU us/grasp")
-    print("| cone | objective | old (unscaled) | new (scaled) | new / old |")
-    print("|---|---|---|---|---|")
+    lines = [
+        SECTION,
+        "",
+        f"{args.n} random two-soft-finger cube grasps x {args.rounds} alternating rounds, old "
+        f"(`{args.rev}`, unscaled) and new (scaled) `GraspForceOptimizer.solve` interleaved "
+        "grasp by grasp in one process; median CPU us/grasp.",
+        "",
+        "| cone | objective | old (unscaled) | new (scaled) | new / old |",
+        "|---|---|---|---|---|",
+    ]
     for cone, objective, t_old, t_new, ratio in rows:
-        print(f"| {cone} | {objective} | {t_old:.1f} | {t_new:.1f} | {ratio:.3f} |")
+        lines.append(f"| {cone} | {objective} | {t_old:.1f} | {t_new:.1f} | {ratio:.3f} |")
+    lines.append("")
     for objective in ("seed", "l2", "normal_sum"):
         for name, module in (("old", old_module), ("new", new_module)):
             ok = scale_range(module, objective)
             span = f"{min(ok):.0e} .. {max(ok):.0e} ({len(ok)} of 19)" if ok else "none"
-            print(f"scale range {objective} {name}: {span}")
+            lines.append(f"* scale range (feasible, balanced to 1e-6) {objective} {name}: {span}")
+    text = "\n".join(lines)
+    print(text)
+    if args.write:
+        write_section(SECTION, text)
     return 0
 
 
 if __name__ == "__main__":
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
     raise SystemExit(main())

@@ -10,7 +10,7 @@ one run, through the public API both versions export (``from drake_grasp import 
 * trial: CPU real-time rate of the default centred cube trial (close, lift 10 cm in 2 s,
   hold 2 s) at 1.08 m g / (2 mu).
 
-Usage: ``python benchmarks/bench_layout.py [--rounds 3] [--base pre-layout]``; writes the
+Usage: ``python benchmarks/studies/side_by_side.py [--rounds 3] [--base pre-layout]``; writes the
 section ``## layout`` of benchmarks/RESULTS.md.
 """
 
@@ -22,12 +22,12 @@ import os
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: results_md
 from results_md import write_section
 
-HERE = Path(__file__).resolve().parent
+HERE = Path(__file__).resolve().parents[1]  # benchmarks/
 REPO = HERE.parent
 SECTION = "## layout"
 
@@ -127,10 +127,8 @@ def main() -> None:
     lines = [
         SECTION,
         "",
-        f"`benchmarks/bench_layout.py --rounds {args.rounds}` "
-        f"({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}): this checkout ({head_commit}) "
-        f"against `{args.base}` ({base_commit}), alternating rounds in one run, CPU time, best "
-        f"of {args.rounds}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores.",
+        f"This checkout ({head_commit}) against `{args.base}` ({base_commit}), alternating "
+        f"rounds in one run, CPU time, best of {args.rounds}.",
         "",
         "| figure | before | after | after / before |",
         "|---|---:|---:|---:|",

@@ -12,13 +12,12 @@ Three measurements, each a ratio against a baseline measured in the same run:
   scene, 1.08 f*), the carriage's measured position against its commanded position at the end
   of the hold, translation [m] and rotation [rad], against the static estimate m g / k.
 
-Usage: ``python benchmarks/bench_free_palm.py [--baseline DIR] [--small 4 --large 12]``.
+Usage: ``python benchmarks/end_to_end/free_palm_cost.py [--baseline DIR] [--small 4 --large 12]``.
 """
 
 from __future__ import annotations
 
 import argparse
-import datetime
 import os
 import resource
 import subprocess
@@ -28,9 +27,11 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: results_md
 from results_md import write_section
 
-HERE = Path(__file__).resolve().parent
+HERE = Path(__file__).resolve().parents[1]  # benchmarks/
 REPO = HERE.parent
 SECTION = "## free palm"
 
@@ -101,7 +102,6 @@ def main(argv=None) -> int:
     parser.add_argument("--repeats", type=int, default=2)
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args(argv)
-    load = os.getloadavg()[0]
     trial_cpu = default_trial_cpu()
     deflection = palm_deflection()
     python = sys.executable
@@ -128,10 +128,9 @@ def main(argv=None) -> int:
     lines = [
         SECTION,
         "",
-        f"`python benchmarks/bench_free_palm.py` ({datetime.date.today()}, 2 cores, load "
-        f"average {load:.2f} at the start; marginal CPU per grasp between {args.small} and "
-        f"{args.large} grasps of `drake-grasp run --policy standin --workers 2`, the whole "
-        f"command's getrusage; medians of {args.repeats} interleaved repeats).",
+        f"Marginal CPU per grasp between {args.small} and {args.large} grasps of `drake-grasp "
+        "run --policy standin --workers 2`, the whole command's getrusage; medians of "
+        f"{args.repeats} interleaved repeats.",
         "",
         "| what | CPU per grasp [s] | ratio |",
         "|---|---|---|",

@@ -10,13 +10,12 @@ run (``run_grasp_trial(GraspTrial(squeeze_force=40))``, this process, warm):
   the child, its workers included) per grasp;
 * ``disturb6``: the same on the first M of those grasps.
 
-Usage: ``python benchmarks/bench_label.py [--grasps 2000] [--disturb 40]``.
+Usage: ``python benchmarks/end_to_end/label_cost.py [--grasps 2000] [--disturb 40]``.
 """
 
 from __future__ import annotations
 
 import argparse
-import datetime
 import os
 import resource
 import subprocess
@@ -26,9 +25,11 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: results_md
 from results_md import write_section
 
-HERE = Path(__file__).resolve().parent
+HERE = Path(__file__).resolve().parents[1]  # benchmarks/
 SECTION = "## label"
 
 
@@ -93,7 +94,6 @@ def main(argv=None) -> int:
     parser.add_argument("--disturb", type=int, default=40)
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args(argv)
-    load = os.getloadavg()[0]
     source = cube_grasps(Path(tempfile.mkdtemp()) / "cube.h5", args.grasps, seed=0)
     baseline = default_trial_cpu()
     lift = label_run(source, "lift", None)
@@ -103,9 +103,7 @@ def main(argv=None) -> int:
     lines = [
         SECTION,
         "",
-        f"`python benchmarks/bench_label.py --grasps {args.grasps} --disturb {args.disturb}` "
-        f"({datetime.date.today()}, 2 cores, load average {load:.2f} at the start). Panda "
-        "grasps of the 0.5 kg cube from directions drawn over the sphere (ACRONYM layout), "
+        "Panda grasps of the 0.5 kg cube from directions drawn over the sphere (ACRONYM layout), "
         "`drake-grasp label --workers 2`, CPU of the whole command (workers and start-up "
         f"included). Baseline: one default cube trial, {trial:.3f} s CPU (mean of before and "
         "after).",

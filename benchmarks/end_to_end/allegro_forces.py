@@ -16,16 +16,17 @@ normal forces, CPU seconds per grasp (IK + simulation, building the scene includ
 to the parallel-jaw default trial measured in the same run, the simulation's real-time rate,
 and whether a joint torque limit (0.7 N m) bound.
 
-Usage: ``python benchmarks/bench_allegro.py [--no-write]``.
+Usage: ``python benchmarks/end_to_end/allegro_forces.py [--no-write]``.
 """
 
 from __future__ import annotations
 
 import argparse
-import datetime
-import os
+import sys
 import time
+from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: results_md
 from results_md import write_section
 
 SECTION = "## allegro"
@@ -52,8 +53,6 @@ def main() -> int:
     parser.add_argument("--strong", type=float, default=20.0)
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args()
-    load = os.getloadavg()[0]
-    now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     cpu = time.process_time()
     run_grasp_trial(GraspTrial())
     base = time.process_time() - cpu
@@ -95,8 +94,7 @@ def main() -> int:
         [
             SECTION,
             "",
-            f"Measured {now}, `python benchmarks/bench_allegro.py` (load average {load:.1f} on "
-            "2 shared cores). Thumb + index + middle pinch at the stand-in contacts, palm "
+            "Thumb + index + middle pinch at the stand-in contacts, palm "
             "down; close 0.4 s, squeeze 0.4 s, lift 0.1 m in 1.5 s, hold 1.0 s, SAP at 1 ms. "
             "Forces are the commanded normal components [N] (thumb / index / middle); "
             "'ratio' is the sum over the initial squeeze's sum; measured is the sensor's "

@@ -8,8 +8,8 @@ shared machine. Drake's simulation is single-threaded, so this runs on one core.
 """
 
 import argparse
+import sys
 import time
-from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +17,8 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: results_md
 from results_md import write_section
 
 from drake_grasp.hands import load_hand
@@ -24,7 +26,7 @@ from drake_grasp.objects import load_object
 from drake_grasp.sim.scene import TABLE_URL, configure_parser, object_pose_transform
 from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
 
-HERE = Path(__file__).resolve().parent
+HERE = Path(__file__).resolve().parents[1]  # benchmarks/
 SECTION = "## simulation"
 
 
@@ -95,12 +97,10 @@ def main() -> None:
         rows.append((name, best))
         print(name, best, flush=True)
     print("bare plant", best_bare)
-    stamp = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
     lines = [
         SECTION,
         "",
-        f"`benchmarks/bench_simulation.py` ({stamp}, best of {args.rounds} rounds, SAP, time step "
-        "1 ms, one core; the machine is shared, so compare the ratios). Baseline: the bare plant "
+        f"Best of {args.rounds} rounds, SAP, time step 1 ms, one core. Baseline: the bare plant "
         "(same models, fixed inputs, no Python systems) holding the cube, in the same process: "
         f"real-time rate {best_bare[0]:.2f}x wall, {best_bare[1]:.2f}x cpu.",
         "",

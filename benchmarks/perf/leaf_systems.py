@@ -10,22 +10,23 @@ same process (appends a ``## systems`` section to RESULTS.md).
    controller -> fingers, SAP, 1 ms) against the same plant driven by a constant force
    (no sensor, no controller): the sensor's and controller's share of the simulation.
 
-Usage: python benchmarks/bench_systems.py [--quick]
+Usage: python benchmarks/perf/leaf_systems.py [--quick]
 """
 
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: results_md
 from results_md import write_section
 
 SECTION = "## systems"
-HERE = Path(__file__).resolve().parent
+HERE = Path(__file__).resolve().parents[1]  # benchmarks/
 sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE.parent / "tests"))
 
@@ -154,11 +155,9 @@ def main() -> int:
     lines = [
         "## systems",
         "",
-        f"`benchmarks/bench_systems.py` ({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())},"
-        " CPU time of this process, best of 5 rounds (closed loop: best of 3); ratios against a"
-        f" baseline in the same process; load average"
-        f" {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores: absolute times vary with the"
-        " load, the ratios much less). RTR = simulated time / CPU time.",
+        "CPU time of this process, best of 5 rounds (closed loop: best of 3); ratios against a"
+        " baseline in the same process: absolute times vary with the load, the ratios much"
+        " less. RTR = simulated time / CPU time.",
         "",
         "| measurement | time | baseline | ratio |",
         "|---|---|---|---|",

@@ -8,34 +8,36 @@ prism (0.06 x 0.06 x 0.04 m, arms 0.03 m wide).
 
 For each mesh, ``--n`` random two-contact starts (uniform by area, seeded) through
 ``optimize_contact_positions`` with ``normals="smooth"`` (the controllers on the interpolated
-field; the faces' own normals, the default, are measured by ``bench_mesh_families.py``) and
+field; the faces' own normals, the default, are measured by ``studies/mesh_normals.py``) and
 its other defaults (pole-free switching, at most 500 steps, 5 escapes). Reported:
 the share reaching UFE (eps_f <= 1e-12 and eps_tau / L^2 <= 1e-12), iterations (median, p99),
 CPU time per grasp (median), escapes per grasp, how far the final contacts are from the
 surface and how far their normals are from their triangles' normals; and, for information, the
 share within a looser tolerance 1e-8.
 
-Usage: ``python benchmarks/bench_mesh_position_optimization.py [--n 100] [--write]``;
+Usage: ``python benchmarks/studies/mesh_controllers.py [--n 100] [--write]``;
 ``--write`` replaces the ``## mesh_position_optimization`` section of benchmarks/RESULTS.md.
 """
 
 from __future__ import annotations
 
 import argparse
-import datetime
 import os
 import platform
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import trimesh
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: results_md
 from results_md import write_section
 
 from drake_grasp.geometry.mesh import MeshShape
 from drake_grasp.position.controllers import optimize_contact_positions
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SECTION = "## mesh_position_optimization"
 TOL = 1e-12
 LOOSE = 1e-8
@@ -123,14 +125,12 @@ def main() -> int:
             f"{load_ms.get(name, float('nan')):.0f} |"
         )
         print(rows[-1], flush=True)
-    stamp = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     text = "\n".join(
         [
             SECTION,
             "",
-            f"`python benchmarks/bench_mesh_position_optimization.py --n {args.n}` ({stamp}; "
-            f"CPython {platform.python_version()}; shared 2-core machine, CPU time of this "
-            f"process). {args.n} random two-contact starts per mesh (uniform by area, seeded), "
+            f"CPython {platform.python_version()}, CPU time of this process. {args.n} random "
+            "two-contact starts per mesh (uniform by area, seeded), "
             "`optimize_contact_positions(..., normals='smooth')` (pole-free switching, escapes, "
             f"kernel normals) and at most {MAX_ITERATIONS} steps. UFE = eps_f <= 1e-12 and "
             "eps_tau / L^2 <= 1e-12; 'UFE 1e-8' the same at 1e-8 (information only). "

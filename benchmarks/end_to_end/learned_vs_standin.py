@@ -21,15 +21,17 @@ from __future__ import annotations
 import argparse
 import multiprocessing
 import resource
+import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
-from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: results_md
 from results_md import write_section
 
-HERE = Path(__file__).resolve().parent
+HERE = Path(__file__).resolve().parents[1]  # benchmarks/
 SECTION = "## learning"
 
 
@@ -154,13 +156,10 @@ def main() -> None:
     wall = time.perf_counter() - start
     info = shipped_policy_info() if args.policy == "learned" else {}
 
-    stamp = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
     lines = [
         SECTION,
         "",
-        f"`python benchmarks/bench_learning.py --grasps {args.grasps} --kinematic "
-        f"{args.kinematic} --simulated {args.simulated} --seed {args.seed}` ({stamp}; "
-        f"{wall:.0f} s wall, {cpu:.0f} s CPU incl. workers; shared 2-core machine). Policy: "
+        f"{wall:.0f} s wall, {cpu:.0f} s CPU incl. workers. Policy: "
         f"`{args.policy}`"
         + (
             f" (`{info['command']}`, {info['episodes_trained']} training episodes, "

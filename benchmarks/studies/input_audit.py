@@ -8,7 +8,7 @@ the edges", items 1-8): writes the ``## audit: inputs and security`` section of 
   its processes outlive a SIGKILLed driver. The baseline in the same run is a bare
   ``ray.init(address="local")`` (what the executor did before), measured the same way.
 
-Usage: ``python benchmarks/bench_audit_inputs.py [--no-ray]``.
+Usage: ``python benchmarks/studies/input_audit.py [--no-ray]``.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ import tempfile
 import time
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
+HERE = Path(__file__).resolve().parents[1]  # benchmarks/
 sys.path.insert(0, str(HERE.parent / "tests"))
 sys.path.insert(0, str(HERE))
 
@@ -116,7 +116,6 @@ def main() -> int:
     lines = [
         HEADING,
         "",
-        f"`python benchmarks/bench_audit_inputs.py`, {time.strftime('%Y-%m-%d')}. "
         f"{len(results)} reproducers of models and inputs that must be refused: "
         f"**{counts['typed']} typed errors (GraspInputError)**, "
         f"{sum(v for k, v in counts.items() if k.startswith('untyped'))} untyped errors, "

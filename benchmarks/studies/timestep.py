@@ -9,21 +9,21 @@ the last 0.2 s), their differences from the 0.5 ms reference with the same durat
 CPU time of the 1.08 f* trial as a ratio to today's default trial (1 ms, 2 s lift, 2 s hold)
 measured in the same run.
 
-Usage: ``python benchmarks/bench_timestep.py [--steps 0.0005 0.001 0.002 0.003 0.004 0.005]
+Usage: ``python benchmarks/studies/timestep.py [--steps 0.0005 0.001 0.002 0.003 0.004 0.005]
 [--no-write]``.
 """
 
 from __future__ import annotations
 
 import argparse
-import datetime
-import os
+import sys
 import time
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: results_md
 from results_md import write_section
 
-HERE = Path(__file__).resolve().parent
+HERE = Path(__file__).resolve().parents[1]  # benchmarks/
 SECTION = "## batch: time step and phase durations"
 G = 9.81
 
@@ -55,8 +55,6 @@ def main() -> int:
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args()
     pairs = list(zip(args.durations[::2], args.durations[1::2]))
-    load = os.getloadavg()[0]
-    now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     _, base_cpu = trial("cube", 40.0, 1e-3, 2.0, 2.0)
     lines = [
         "| object | step [ms] | lift / hold [s] | 0.90 f* | 1.08 f* | slip [mm] (ref) | "
@@ -86,9 +84,8 @@ def main() -> int:
         [
             SECTION,
             "",
-            f"`benchmarks/bench_timestep.py` ({now}; load average {load:.1f} on "
-            f"{os.cpu_count()} cores; CPU ratios against a default trial measured in the same "
-            f"run: {base_cpu:.2f} s CPU). Centred grasp, f* = m g / (2 mu) per finger; the "
+            "CPU ratios against a default trial measured in the same run: "
+            f"{base_cpu:.2f} s CPU. Centred grasp, f* = m g / (2 mu) per finger; the "
             "differences in brackets are from the 0.5 ms trial with the same durations.",
             "",
             *lines,

@@ -19,26 +19,28 @@ in the same run, not wall times):
 * Ray against worker processes: the same seed through both backends, rows compared with the
   timing columns excluded (and the Ray run's wall time, which includes starting Ray).
 
-Usage: ``python benchmarks/bench_batch.py [--grasps 20] [--workers 2] [--ray-grasps 4]
+Usage: ``python benchmarks/end_to_end/batch_cost.py [--grasps 20] [--workers 2] [--ray-grasps 4]
 [--memory-grasps 0] [--no-write]``.
 """
 
 from __future__ import annotations
 
 import argparse
-import datetime
 import os
 import resource
 import statistics
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: results_md
 from results_md import write_section
 
-HERE = Path(__file__).resolve().parent
+HERE = Path(__file__).resolve().parents[1]  # benchmarks/
 SECTION = "## batch"
 PAGE = os.sysconf("SC_PAGE_SIZE")
 
@@ -184,8 +186,6 @@ def main() -> int:
     parser.add_argument("--memory-grasps", type=int, default=0, help="a long batch (0: none)")
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args()
-    load = os.getloadavg()[0]
-    now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
 
     base = baseline_trial_cpu()
     rows = [("baseline: one default trial (1 ms, 2 s lift, 2 s hold), CPU", f"{base:.2f} s", "1x")]
@@ -235,11 +235,8 @@ def main() -> int:
         [
             SECTION,
             "",
-            f"`benchmarks/bench_batch.py --grasps {args.grasps} --workers {args.workers} "
-            f"--ray-grasps {args.ray_grasps} --memory-grasps {args.memory_grasps}` ({now}; load "
-            f"average {load:.1f} on {os.cpu_count()} cores at the start, shared with other jobs: "
             "CPU times and ratios against the baseline measured in the same run are the figures "
-            "to read, not wall times).",
+            "to read, not wall times.",
             "",
             *table,
             "",

@@ -13,22 +13,23 @@ The machine is shared: the load average at the start is recorded, and the CPU-ti
 estimate ``sum(cpu_time_s) / K + startup`` of the wall time on an idle K-core machine is given
 next to the measured wall time.
 
-Usage: ``python benchmarks/bench_pipeline.py [--grasps 20] [--workers 2] [--no-write]``.
+Usage: ``python benchmarks/end_to_end/default_run.py [--grasps 20] [--workers 2] [--no-write]``.
 """
 
 from __future__ import annotations
 
 import argparse
-import datetime
-import os
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: results_md
 from results_md import write_section
 
-HERE = Path(__file__).resolve().parent
+HERE = Path(__file__).resolve().parents[1]  # benchmarks/
 SECTION = "## pipeline"
 
 
@@ -85,9 +86,7 @@ def main() -> int:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args()
-    load = os.getloadavg()[0]
     base_wall, base_cpu, base_sim = baseline_trial()
-    now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     rows = [
         (
             f"baseline: one default trial ({base_sim:.1f} s simulated)",
@@ -125,10 +124,8 @@ def main() -> int:
         [
             SECTION,
             "",
-            f"`benchmarks/bench_pipeline.py --grasps {' '.join(map(str, args.grasps))} "
-            f"--workers {args.workers}` ({now}; load average {load:.1f} on {os.cpu_count()} "
-            "cores at the start: the machine is shared with other jobs, so measured wall times "
-            "are upper bounds; the CPU times depend much less on the other users).",
+            "The machine is shared with other jobs, so measured wall times are upper bounds; the "
+            "CPU times depend much less on the other users.",
             "",
             *table,
             "",

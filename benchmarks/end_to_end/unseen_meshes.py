@@ -10,19 +10,21 @@ object: grasps ok, held after the regrasp and with the combined (optimised) forc
 targets came from, the stage that found the equilibrium, the largest angle of an optimised
 contact's normal to its nearest face normal, and the failures.
 
-Usage: ``python benchmarks/bench_mesh_pipeline.py [--grasps 3] [--write]``; ``--write``
+Usage: ``python benchmarks/end_to_end/unseen_meshes.py [--grasps 3] [--write]``; ``--write``
 replaces the ``## meshes never seen: pipeline`` section of benchmarks/RESULTS.md.
 """
 
 from __future__ import annotations
 
 import argparse
-import datetime
+import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
 import trimesh
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: results_md
 from mesh_families import family_meshes
 from results_md import write_section
 
@@ -78,13 +80,11 @@ def main() -> int:
             f"{failures or '-'}{' / ' + notes if notes else ''} |"
         )
         print(rows[-1], flush=True)
-    stamp = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     text = "\n".join(
         [
             SECTION,
             "",
-            f"`python benchmarks/bench_mesh_pipeline.py --seed {args.seed} --grasps "
-            f"{args.grasps}` ({stamp}; shared 2-core machine): one mesh per family of "
+            "One mesh per family of "
             "`benchmarks/mesh_families.py`, mass "
             f"{args.mass} kg, parallel jaw, the default initial grasps, simulation on. "
             "`held regrasp` / `held combined`: of the ok grasps, held after the regrasp to the "

@@ -15,13 +15,15 @@ Replaces the ``## quality`` section of RESULTS.md (unless ``--no-write``).
 from __future__ import annotations
 
 import argparse
-import datetime
 import math
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import scipy.optimize
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: results_md
 from results_md import write_section
 
 from drake_grasp.mechanics.cones import pyramid_edges
@@ -36,7 +38,7 @@ from drake_grasp.mechanics.quality import (
     minimum_singular_value,
 )
 
-HERE = Path(__file__).resolve().parent
+HERE = Path(__file__).resolve().parents[1]  # benchmarks/
 A, MU, GAMMA = 0.025, 0.33, 0.2
 SECTION = "## quality"
 
@@ -234,15 +236,13 @@ def main() -> None:
             f"| {label}: epsilon_metric (8 edges, Qhull) vs grasp_matrix() | {1e3 * t_eps:.3f} ms"
             f" | {1e3 * t_g:.3f} ms | {t_eps / t_g:.1f}x |"
         )
-    stamp = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     text = "\n".join(
         [
             SECTION,
             "",
-            f"`benchmarks/bench_quality.py` ({stamp}, {args.grasps} random cube grasps per row,"
-            f" best of {args.rounds} interleaved rounds; ratios against a baseline in the"
-            " same process; the machine is shared, so absolute times vary by 2-3x between"
-            " runs).",
+            f"{args.grasps} random cube grasps per row, best of {args.rounds} interleaved rounds;"
+            " ratios against a baseline in the same process; the machine is shared, so absolute"
+            " times vary by 2-3x between runs.",
             "",
             "| measurement | time per grasp | baseline | ratio |",
             "|---|---|---|---|",

@@ -26,7 +26,7 @@ loaded under another module name against the current shapes) is timed in the sam
 the same grasps, interleaved grasp by grasp with the current one: success, iterations and
 the median time of both, and their ratio.
 
-Usage: ``python benchmarks/bench_position_optimization.py [--n 10000] [--old-ref main]
+Usage: ``python benchmarks/perf/position_controllers.py [--n 10000] [--old-ref main]
 [--write]``; ``--write`` replaces the ``## position_optimization`` section of
 benchmarks/RESULTS.md.
 """
@@ -34,7 +34,6 @@ benchmarks/RESULTS.md.
 from __future__ import annotations
 
 import argparse
-import datetime
 import importlib.util
 import platform
 import subprocess
@@ -44,6 +43,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: results_md
 from results_md import write_section
 from scipy.optimize import minimize
 
@@ -197,7 +198,7 @@ def _summary(oks, iterations, times) -> dict:
 
 def load_old_controllers(ref: str):
     """The controllers module at git revision ``ref``, imported as ``old_controllers``."""
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     source = subprocess.run(
         ["git", "show", f"{ref}:drake_grasp/position/controllers.py"],
         cwd=root,
@@ -326,12 +327,10 @@ def main() -> int:
                 f"{r['us_per_grasp'] / base:.2f} |"
             )
             print(rows[-1], flush=True)
-    stamp = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     lines = [
         SECTION,
         "",
-        f"`python benchmarks/bench_position_optimization.py --n {args.n}` ({stamp}; CPython "
-        f"{platform.python_version()}; shared 2-core machine, CPU time of this process). "
+        f"CPython {platform.python_version()}, CPU time of this process. "
         "Success = eps_f <= 1e-12 and eps_tau / L^2 <= 1e-12 (L = bounding-sphere radius) "
         f"within {MAX_ITERATIONS} steps. "
         "'ratio' = mean time per grasp / that of the pole-free switching batch run on the same "

@@ -16,7 +16,7 @@ Two parts, each counted per call:
   cone residual of every returned solution <= 1e-6 of the load), plus ``note:`` tags (force
   problems refused as inaccurate, undecidable force closure).
 
-Usage: ``python benchmarks/bench_fuzz.py [--examples 10000] [--grasps 1200] [--seed 0]
+Usage: ``python benchmarks/studies/fuzz_counts.py [--examples 10000] [--grasps 1200] [--seed 0]
 [--chunk 1000] [--baseline REV] [--write]``. ``--baseline REV`` counts the same calls on the
 package of git revision REV (a ``git archive`` first on PYTHONPATH, the fuzzers of this
 checkout) in a second process at the same time; ``--write`` puts both in RESULTS.md.
@@ -39,13 +39,15 @@ import time
 import warnings
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
+HERE = Path(__file__).resolve().parents[1]  # benchmarks/
 sys.path.insert(0, str(HERE.parent / "tests"))
+sys.path.insert(0, str(HERE))
 
 import numpy as np  # noqa: E402
 from fuzz_invariants import check_grasp, random_grasp  # noqa: E402
 from fuzz_public_api import calls, outcome  # noqa: E402
 from hypothesis import HealthCheck, given, seed, settings  # noqa: E402
+from results_md import write_section  # noqa: E402
 
 HEADING = "## fuzz: the audit's invariants (issue 20)"
 VERDICTS_HEADING = "## fuzz: force-program verdicts before and after (issue 20)"
@@ -140,8 +142,7 @@ def verdicts_report(args, new: dict, old: dict) -> str:
     lines = [
         VERDICTS_HEADING,
         "",
-        f"`benchmarks/bench_fuzz.py --verdicts --grasps {args.grasps} --seed {args.seed} "
-        f"--baseline {args.baseline}`: `optimize_grasp_forces` on the {len(new):,} grasp-wrench "
+        f"Baseline {args.baseline}: `optimize_grasp_forces` on the {len(new):,} grasp-wrench "
         "pairs of the invariants part (both cones, the objective drawn per pair), old code "
         "and new, in two processes. `inaccurate answer`: returned, but G f misses -w or the "
         "cones by more than 1e-6 of the load (recomputed from G and f).",
@@ -237,8 +238,7 @@ def report(args, new: dict, old: dict | None) -> str:
     lines = [
         HEADING,
         "",
-        f"`benchmarks/bench_fuzz.py --examples {args.examples} --grasps {args.grasps} --seed "
-        f"{args.seed}` on the shared 2-core machine (other sessions running). Calls of "
+        "Calls of "
         "`tests/fuzz_public_api.py` (hypothesis, chunks of "
         f"{args.chunk}) and, per seeded grasp of `tests/fuzz_invariants.py`, `is_force_closure` "
         "at scales 1, 1e6 and 1e-6, `epsilon_metric` at 1 and 1e6, `optimize_grasp_forces` "
@@ -319,8 +319,6 @@ def main(argv=None) -> int:
         heading = HEADING
     print(text)
     if args.write:
-        from results_md import write_section
-
         write_section(heading, text)
     return 0
 

@@ -20,19 +20,21 @@ the remedy ablation: the share reached by polish alone, then with pinch, start a
 (each stage runs only when the earlier ones found nothing, so the cumulative shares are exactly
 what the shorter remedy lists give).
 
-Usage: ``python benchmarks/bench_mesh_families.py [--seed 1] [--starts 5] [--ycb 40] [--write]``.
+Usage: ``python benchmarks/studies/mesh_normals.py [--seed 1] [--starts 5] [--ycb 40] [--write]``.
 """
 
 from __future__ import annotations
 
 import argparse
-import datetime
 import os
 import platform
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: results_md
 from mesh_families import FAMILIES, family_meshes
 from results_md import write_section
 
@@ -40,7 +42,7 @@ from drake_grasp.geometry.mesh import MeshShape
 from drake_grasp.geometry.normal_cones import strict_equilibrium_check
 from drake_grasp.position.controllers import optimize_contact_positions
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SECTION = "## meshes never seen"
 YCB = (
     "003_cracker_box",
@@ -119,14 +121,11 @@ def main() -> int:
             mesh = MeshShape.from_file(models / "ycb" / "meshes" / f"{name}_textured.gltf")
             rows.append(row(name, 1, run_mesh(mesh, args.ycb, seed=k)))
             print(rows[-1], flush=True)
-    stamp = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     text = "\n".join(
         [
             SECTION,
             "",
-            f"`python benchmarks/bench_mesh_families.py --seed {args.seed} --objects "
-            f"{args.objects} --starts {args.starts} --ycb {args.ycb}` ({stamp}; CPython "
-            f"{platform.python_version()}; shared 2-core machine, CPU time of this process). "
+            f"CPython {platform.python_version()}, CPU time of this process. "
             f"Generated families of `benchmarks/mesh_families.py` with seed {args.seed} "
             "(the code was tuned on seed 0); YCB scans with the start seeds of section "
             "mesh_position_optimization. Per start, the default (`faces`: the mesh's own face "

@@ -6,12 +6,13 @@ the mesh's (the hull's excess is the volume a finger cannot enter), the time to 
 object's model (uncached), and one default trial of the L (1.5 x m g / (2 mu)) with each
 collision: held and real-time rate, the hull's in the same run as the baseline.
 
-Usage: ``python benchmarks/bench_decomposition.py``; writes ``## convex decomposition`` of
+Usage: ``python benchmarks/studies/convex_decomposition.py``; writes ``## convex decomposition`` of
 benchmarks/RESULTS.md.
 """
 
 from __future__ import annotations
 
+import argparse
 import os
 import sys
 import tempfile
@@ -20,7 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
+HERE = Path(__file__).resolve().parents[1]  # benchmarks/
+sys.path.insert(0, str(HERE))
+from results_md import write_section  # noqa: E402
+
 SECTION = "## convex decomposition"
 
 
@@ -53,6 +57,7 @@ def _collision_volume(model_url: str) -> tuple[int, float]:
 
 
 def main() -> None:
+    argparse.ArgumentParser(description=__doc__).parse_args()
     sys.path.insert(0, str(HERE.parent))
     os.environ["DRAKE_GRASP_CACHE"] = tempfile.mkdtemp(prefix="bench_decomposition_")
     from drake_grasp import load_object
@@ -77,8 +82,8 @@ def main() -> None:
     lines = [
         SECTION,
         "",
-        "`python benchmarks/bench_decomposition.py` (2 shared cores). Collision volume / mesh "
-        "volume: 1 is exact; the hull's excess is space a finger cannot enter.",
+        "Collision volume / mesh volume: 1 is exact; the hull's excess is space a finger "
+        "cannot enter.",
         "",
         "| mesh | collision | pieces | collision volume / mesh volume | model build [s] |",
         "|---|---|---:|---:|---:|",
@@ -92,7 +97,6 @@ def main() -> None:
         f"{decomposition[1]:.2f}x against the hull's {hull[1]:.2f}x "
         f"(ratio {decomposition[1] / hull[1]:.2f}).",
     ]
-    from results_md import write_section
 
     write_section(SECTION, "\n".join(lines))
     print("\n".join(lines))
