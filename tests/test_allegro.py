@@ -179,14 +179,13 @@ def test_allegro_holds_the_cube_with_optimised_forces_and_drops_below_the_bound(
 def test_allegro_holds_the_soup_can_standing_and_drops_it_below_the_bound(hand):
     """The Allegro's can stands (its stable rest pose: lying, it rolled away under the pinch);
     the thumb's friction carries half the weight, f_thumb >= m g / (2 mu) = 3.42 N."""
+    from drake_grasp.hands import load_hand
     from drake_grasp.objects.load import load_object
     from drake_grasp.sim.allegro_trial import (
         AllegroTrial,
         pinch_contact_positions,
         run_allegro_trial,
     )
-
-    from drake_grasp.hands import load_hand
 
     lying = load_object(SOUP_CAN, hand=load_hand("parallel_jaw"))
     can = lying.resting(hand.stable_rest)
