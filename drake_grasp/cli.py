@@ -446,30 +446,42 @@ def _resume_command(argv: Sequence[str]) -> str:
 
 
 def _run_config(args, PipelineConfig):
+    """The flags of ``drake-grasp run`` in the config's sections."""
+    from drake_grasp.pipeline.config import (
+        PositionSection,
+        RunSection,
+        SourceSection,
+        TrialOptions,
+        TrialSection,
+    )
+
     if args.models_path:
         import os
 
         os.environ["DRAKE_MODELS_PATH"] = str(args.models_path)
-    return PipelineConfig(
-        scale=args.scale,
-        grasps=args.grasps,
-        seed=args.seed,
+    run = RunSection(
         object=args.object,
         hand=args.hand,
-        scene=args.scene,
-        friction=args.friction,
+        scale=args.scale,
         mass=args.mass,
+        friction=args.friction,
         torsional_friction=args.torsional_friction,
+        grasps=args.grasps,
+        seed=args.seed,
         out=args.out,
         workers=args.workers,
         resume=args.resume,
         meshcat=args.meshcat,
-        contacts_file=args.contacts,
-        poses_file=args.poses,
-        policy=args.policy,
         simulate=not args.no_simulation,
-        centre_on_com=not args.no_centre,
-        trial_options={"meshcat": True} if args.meshcat else {},
+        scene=args.scene,
+    )
+    return PipelineConfig(
+        run=run,
+        source=SourceSection(
+            contacts_file=args.contacts, poses_file=args.poses, policy=args.policy
+        ),
+        position=PositionSection(centre_on_com=not args.no_centre),
+        trial=TrialSection(options=TrialOptions(meshcat=True if args.meshcat else None)),
     )
 
 

@@ -5,11 +5,14 @@ it came from YAML or from Python.
 wrong kind ends in an untyped error that does not name the field (``disturbance: 5`` raised
 ``AssertionError: 5``; ``initial_gripper_pose: 3`` "'int' object is not iterable").
 :func:`check_fields` walks the annotations first and raises GraspInputError naming the field,
-what it must be and what it got; :func:`load_yaml` reads a file with it.
+what it must be and what it got; :func:`load_yaml` reads a file with it (through
+``yaml_load_typed``), :func:`from_mapping` builds a dataclass from a checked mapping with its
+constructor (so that the dataclass' own checks run: the nested pipeline config).
 
 Annotations understood: ``float`` (an int or float, not a bool, or a string of a number as
 Drake's reader takes ``1e9``), ``int``, ``bool``, ``str``,
-``list[T]`` (a list, tuple or array of T), ``T | None`` and nested dataclasses (a mapping of
+``list[T]`` and ``tuple[T, ...]`` (a list, tuple or array of T), ``T | None`` and nested
+dataclasses (a mapping of
 their fields, or an instance).
 """
 
@@ -32,7 +35,7 @@ def _describe(kind) -> str:
     origin, args = typing.get_origin(kind), typing.get_args(kind)
     if origin in (typing.Union, types.UnionType):
         return " or ".join("None" if a is type(None) else _describe(a) for a in args)
-    if origin is list:
+    if origin in (list, tuple):
         return f"a list of {_plural(args[0])}" if args else "a list"
     if dataclasses.is_dataclass(kind):
         return f"a mapping of {kind.__name__} fields"
@@ -75,7 +78,7 @@ def _problem(value, kind, where: str, raw: bool) -> str | None:
         if len(reasons) == 1:
             return reasons[0]
         return f"{where} must be {_describe(kind)}, got {value!r}"
-    if origin is list:
+    if origin in (list, tuple):
         if not isinstance(value, list | tuple | np.ndarray) or isinstance(value, str):
             return f"{where} must be {_describe(kind)}, got {value!r}"
         for index, item in enumerate(value):
@@ -128,11 +131,66 @@ def check_fields(value, schema, source: str = "") -> None:
         raise GraspInputError(f"{source}: {reason}" if source else reason)
 
 
+def _build(value, kind):
+    """``value`` (checked by :func:`check_fields`) as the annotation ``kind`` asks: nested
+    dataclasses built from their mappings, tuples from lists, numbers in strings as floats."""
+    origin, args = typing.get_origin(kind), typing.get_args(kind)
+    if value is None:
+        return None
+    if origin in (typing.Union, types.UnionType):
+        options = [a for a in args if a is not type(None)]
+        fits = [a for a in options if _problem(value, a, "", True) is None]
+        return _build(value, fits[0]) if fits else value
+    if dataclasses.is_dataclass(kind) and isinstance(value, dict):
+        return from_mapping(kind, value)
+    if origin is tuple and isinstance(value, list | tuple):
+        return tuple(_build(v, args[0]) if args else v for v in value)
+    if origin is list and isinstance(value, list | tuple):
+        return [_build(v, args[0]) if args else v for v in value]
+    if kind is float and isinstance(value, str):
+        return float(value)
+    return value
+
+
+def from_mapping(schema, data: dict, source: str = ""):
+    """The ``schema`` dataclass built from a mapping of its fields (nested dataclass fields may
+    be mappings; fields not given keep their defaults), every field type-checked first:
+    GraspInputError (prefixed with ``source``) naming an unknown or ill-typed field. The
+    dataclass is constructed with its fields as keyword arguments, so its own checks
+    (``__post_init__``) run on the values given."""
+    if not isinstance(data, dict):
+        where = f"{source}: " if source else ""
+        raise GraspInputError(f"{where}must be a mapping of {schema.__name__} fields, got {data!r}")
+    check_fields(data, schema, source)
+    hints = typing.get_type_hints(schema)
+    return schema(**{name: _build(value, hints[name]) for name, value in data.items()})
+
+
+def read_yaml_mapping(path, schema) -> dict:
+    """The mapping in the YAML file ``path`` (at most :data:`MAX_CONFIG_BYTES`, UTF-8, safe
+    loading), every field checked against the dataclass ``schema``; GraspInputError naming
+    the file and the field."""
+    data, _, where = _read_yaml(path, schema)
+    check_fields(data, schema, where)
+    return data
+
+
 def load_yaml(path, schema):
     """The ``schema`` dataclass read from the YAML file ``path`` (fields not given keep their
     defaults), every field type-checked first; GraspInputError naming the file and field."""
-    import yaml
     from pydrake.common.yaml import yaml_load_typed
+
+    data, text, where = _read_yaml(path, schema)
+    check_fields(data, schema, where)
+    try:
+        return yaml_load_typed(schema=schema, data=text)
+    except (RuntimeError, TypeError, ValueError, AssertionError) as exc:
+        raise GraspInputError(f"{where}: {' '.join(str(exc).split())}") from None
+
+
+def _read_yaml(path, schema) -> tuple[dict, str, str]:
+    """The mapping, the text and the error prefix of the YAML file ``path``."""
+    import yaml
 
     file = Path(path)
     where = f"cannot read {str(path)!r}"
@@ -151,11 +209,7 @@ def load_yaml(path, schema):
         data = {}
     if not isinstance(data, dict):
         raise GraspInputError(f"{where}: must be a mapping of {schema.__name__} fields")
-    check_fields(data, schema, where)
-    try:
-        return yaml_load_typed(schema=schema, data=text)
-    except (RuntimeError, TypeError, ValueError, AssertionError) as exc:
-        raise GraspInputError(f"{where}: {' '.join(str(exc).split())}") from None
+    return data, text, where
 
 
-__all__ = ["check_fields", "load_yaml"]
+__all__ = ["check_fields", "from_mapping", "load_yaml", "read_yaml_mapping"]

@@ -227,7 +227,9 @@ def test_bad_trial_input_is_a_typed_error_naming_the_value(hand):
     from drake_grasp.pipeline.config import PipelineConfig
 
     with pytest.raises(GraspInputError, match="parallel-jaw grasps; the allegro hand"):
-        PipelineConfig(hand="allegro", contacts_file="contacts.csv")
+        PipelineConfig.from_mapping(
+            {"run": {"hand": "allegro"}, "source": {"contacts_file": "contacts.csv"}}
+        )
 
 
 def test_a_pinch_is_optimised_through_its_virtual_finger():
@@ -267,7 +269,8 @@ def test_the_pipeline_runs_the_allegro_hand_and_holds_with_less_than_the_squeeze
     from drake_grasp.pipeline.run import build_jobs
     from drake_grasp.pipeline.stages import process_grasp
 
-    config = PipelineConfig(hand="allegro", object=source, mass=mass, grasps=1, seed=0)
+    run = {"hand": "allegro", "object": source, "mass": mass, "grasps": 1, "seed": 0}
+    config = PipelineConfig.from_mapping({"run": run})
     obj = config.grasp_object()
     (job,) = build_jobs(config)
     assert 6.0 <= job.pose.squeeze_force <= 10.0

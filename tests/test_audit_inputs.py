@@ -237,7 +237,8 @@ def test_clipped_policy_actions_are_counted_per_row(tmp_path):
     assert [p.policy_clipped for p in poses] == [2, 2, 2]
     inside = constant_policy(tmp_path / "inside.onnx", [0.5, 0.0, -1.0, 0.5])
     assert [p.policy_clipped for p in policy_initial_poses(str(inside), 2)] == [0, 0]
-    config = PipelineConfig(grasps=2, policy=str(path), simulate=False, out=str(tmp_path / "o"))
+    run = {"grasps": 2, "simulate": False, "out": str(tmp_path / "o")}
+    config = PipelineConfig.from_mapping({"run": run, "source": {"policy": str(path)}})
     results = run_pipeline(config)
     assert list(results["policy_clipped"]) == [2, 2]
 
@@ -287,7 +288,9 @@ def test_the_number_of_simulated_steps_is_capped(tmp_path, capsys):
     from drake_grasp.pipeline.config import PipelineConfig
 
     with pytest.raises(GraspInputError, match=r"hold_duration 1e\+09"):
-        PipelineConfig(trial_hold_duration=1e9, simulate=False, out=None)
+        PipelineConfig.from_mapping(
+            {"run": {"simulate": False, "out": None}, "trial": {"hold_duration": 1e9}}
+        )
 
 
 # ----------------------------------------------------------------------------- 7: meshes

@@ -175,7 +175,12 @@ def test_killed_worker_is_retried_then_recorded_and_resume_reruns_only_it(tmp_pa
     bad = ([[0.0, H, 0.0]], [[0, 1, 0]], 80.0)
     source = _contacts_file(tmp_path / "contacts.csv", {"a": good, "bad": bad, "b": good})
     out = tmp_path / "out"
-    config = PipelineConfig(out=str(out), contacts_file=str(source), simulate=False, workers=2)
+    config = PipelineConfig.from_mapping(
+        {
+            "run": {"out": str(out), "simulate": False, "workers": 2},
+            "source": {"contacts_file": str(source)},
+        }
+    )
     start = time.monotonic()
     first = run_pipeline(config, work=dies_for_a, max_retries=1).set_index("grasp_id")
     assert time.monotonic() - start < 60
@@ -187,7 +192,7 @@ def test_killed_worker_is_retried_then_recorded_and_resume_reruns_only_it(tmp_pa
     on_disk = pd.read_parquet(out / "results.parquet").set_index("grasp_id")
     assert on_disk.loc["a", "status"] == first.loc["a", "status"]
 
-    config.resume, config.workers = True, 1
+    config.run.resume, config.run.workers = True, 1
     second = run_pipeline(config).set_index("grasp_id")
     assert second.loc["a", "status"] == "ok"  # the infrastructure failure ran again
     for kept in ("bad", "b"):  # the grasp failure and the finished grasp did not
@@ -343,8 +348,8 @@ def test_ray_rows_equal_process_rows(tmp_path):
     pytest.importorskip("ray")
     frames = {}
     for backend, workers in (("process", 1), ("ray", 2)):
-        config = PipelineConfig(grasps=4, seed=3, out=str(tmp_path / backend), simulate=False)
-        config.workers = workers
+        run = {"grasps": 4, "seed": 3, "out": str(tmp_path / backend), "simulate": False}
+        config = PipelineConfig.from_mapping({"run": {**run, "workers": workers}})
         start = time.monotonic()
         frames[backend] = run_pipeline(config, backend=backend)
         assert time.monotonic() - start < 90

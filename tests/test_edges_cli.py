@@ -94,23 +94,25 @@ def test_an_extra_field_is_named_as_such(tmp_path, capsys):
 
 
 @pytest.mark.parametrize(
-    ("field", "value", "message"),
+    ("section", "field", "value", "message"),
     [
-        ("mass", -2.0, "mass"),
-        ("safety_margin", -1.0, "safety_margin"),  # passed before
-        ("friction", -1.0, "friction"),  # failed every row before
-        ("objective", "bogus", "objective"),  # failed every row before
-        ("edges", 2, "edges"),
-        ("position_controller", "x", "position_controller"),
-        ("trial_options", {"bogus": 1}, "bogus"),
-        ("grasps", 10**12, "1,000,000"),  # 1.4 GB of jobs before any work
-        ("workers", 0, "workers"),
-        ("out", "", "out"),
+        ("run", "mass", -2.0, "mass"),
+        ("force", "safety_margin", -1.0, "safety_margin"),  # passed before
+        ("run", "friction", -1.0, "friction"),  # failed every row before
+        ("force", "objective", "bogus", "objective"),  # failed every row before
+        ("force", "edges", 2, "edges"),
+        ("position", "controller", "x", "position_controller"),
+        ("trial", "options", {"bogus": 1}, r"trial\.options has unknown fields \['bogus'\]"),
+        ("trial", "regrasp", {"lift": 1}, r"trial\.regrasp has unknown fields \['lift'\]"),
+        ("position", "options", {"gain": 1}, r"position\.options has unknown fields \['gain'\]"),
+        ("run", "grasps", 10**12, "1,000,000"),  # 1.4 GB of jobs before any work
+        ("run", "workers", 0, "workers"),
+        ("run", "out", "", "out"),
     ],
 )
-def test_every_pipeline_field_is_checked_up_front(field, value, message):
+def test_every_pipeline_field_is_checked_up_front(section, field, value, message):
     with pytest.raises(GraspInputError, match=message):
-        PipelineConfig(**{field: value})
+        PipelineConfig.from_mapping({section: {field: value}})
     assert MAX_GRASPS == 1_000_000
 
 

@@ -261,7 +261,9 @@ def test_the_pipelines_squeeze_covers_the_protocol_loads():
         cube.torsional_friction,
     )
     for protocol, expected in (("lift", None), ("disturb6", 10.0 / 9.81 * cube.two_finger_bound())):
-        config = PipelineConfig(simulate=False, trial_options={"protocol": protocol})
+        config = PipelineConfig.from_mapping(
+            {"run": {"simulate": False}, "trial": {"options": {"protocol": protocol}}}
+        )
         state = GraspState(SimpleNamespace(grasp_id=0), config, None, {})
         state.grasp_object, state.hand = cube, load_hand("parallel_jaw")
         need = protocol_squeeze(state, grasp)

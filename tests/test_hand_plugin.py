@@ -122,14 +122,12 @@ def test_a_hand_defined_in_the_tests_runs_a_pipeline_grasp(mini_jaw):
     from drake_grasp.pipeline.run import build_jobs
     from drake_grasp.pipeline.stages import process_grasp
 
-    config = PipelineConfig(
-        hand="mini_jaw",
-        policy="standin",
-        grasps=1,
-        seed=3,
-        trial_time_step=3e-3,
-        trial_lift_duration=1.0,
-        trial_hold_duration=1.0,
+    config = PipelineConfig.from_mapping(
+        {
+            "run": {"hand": "mini_jaw", "grasps": 1, "seed": 3},
+            "source": {"policy": "standin"},
+            "trial": {"time_step": 3e-3, "lift_duration": 1.0, "hold_duration": 1.0},
+        }
     )
     (job,) = build_jobs(config)
     row = process_grasp(job, config)

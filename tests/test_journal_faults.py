@@ -178,7 +178,9 @@ def _efbig_stage(state):
 def test_efbig_in_a_stage_is_out_of_space_not_a_grasp_failure(monkeypatch):
     first = stages.PIPELINES["radial"][0]
     monkeypatch.setitem(stages.PIPELINES, "radial", (first, ("replay", _efbig_stage)))
-    config = PipelineConfig(grasps=1, simulate=False, policy="standin")
+    config = PipelineConfig.from_mapping(
+        {"run": {"grasps": 1, "simulate": False}, "source": {"policy": "standin"}}
+    )
     row = process_grasp(build_jobs(config)[0], config)
     assert row["status"].startswith("out of space writing "), row["status"]
     assert "[Errno 27]" in row["status"] and "replay/initial.html" in row["status"]
@@ -194,8 +196,11 @@ def efbig_on_grasp_1(job, config, replay_dir):
 
 
 def test_efbig_in_a_worker_stops_the_run_and_resume_reruns_that_grasp(tmp_path):
-    config = PipelineConfig(
-        grasps=3, simulate=False, policy="standin", out=str(tmp_path), workers=2
+    config = PipelineConfig.from_mapping(
+        {
+            "run": {"grasps": 3, "simulate": False, "out": str(tmp_path), "workers": 2},
+            "source": {"policy": "standin"},
+        }
     )
     with pytest.raises(OutOfSpaceError, match=r"grasp 1: out of space writing big.bin"):
         run_pipeline(config, work=efbig_on_grasp_1)
@@ -205,7 +210,7 @@ def test_efbig_in_a_worker_stops_the_run_and_resume_reruns_that_grasp(tmp_path):
     assert is_infrastructure_failure(failed[-1]["status"])
     os.environ["DRAKE_GRASP_TEST_ROOM"] = "1"  # room again (inherited by spawned workers)
     try:
-        config.resume = True
+        config.run.resume = True
         table = run_pipeline(config, work=efbig_on_grasp_1)
     finally:
         del os.environ["DRAKE_GRASP_TEST_ROOM"]

@@ -308,8 +308,11 @@ def test_pipeline_runs_from_the_learned_policy(tmp_path):
     from drake_grasp.pipeline.config import PipelineConfig
     from drake_grasp.pipeline.run import build_jobs, run_pipeline
 
-    config = PipelineConfig(
-        grasps=3, seed=0, simulate=False, policy="learned", out=str(tmp_path), workers=1
+    config = PipelineConfig.from_mapping(
+        {
+            "run": {"grasps": 3, "seed": 0, "simulate": False, "out": str(tmp_path), "workers": 1},
+            "source": {"policy": "learned"},
+        }
     )
     jobs = build_jobs(config)
     poses = policy_initial_poses("learned", 3, seed=0)
@@ -319,9 +322,9 @@ def test_pipeline_runs_from_the_learned_policy(tmp_path):
     frame = run_pipeline(config)
     assert list(frame["status"]) == ["ok"] * 3
     assert (frame["moment_residual_optimized"] < 1e-10).all()
-    assert "policy = 'learned'" in (tmp_path / "config.txt").read_text()
+    assert "source.policy = 'learned'" in (tmp_path / "config.txt").read_text()
     with pytest.raises(GraspInputError, match="not both"):
-        PipelineConfig(policy="learned", poses_file="x.csv")
+        PipelineConfig.from_mapping({"source": {"policy": "learned", "poses_file": "x.csv"}})
 
 
 def test_cli_run_policy_flag(tmp_path):
@@ -341,19 +344,24 @@ def test_the_default_initial_grasps_come_from_the_learned_policy():
     from drake_grasp.pipeline.config import PipelineConfig
     from drake_grasp.pipeline.run import build_jobs
 
-    default = PipelineConfig(grasps=3, seed=4, out=None)
-    assert (default.policy, default.initial_policy) == ("learned", "learned")
-    assert _run_config(build_parser().parse_args(["run"]), PipelineConfig).policy == "learned"
+    default = PipelineConfig.from_mapping({"run": {"grasps": 3, "seed": 4, "out": None}})
+    assert (default.source.policy, default.initial_policy) == ("learned", "learned")
+    assert (
+        _run_config(build_parser().parse_args(["run"]), PipelineConfig).source.policy == "learned"
+    )
     for job, pose in zip(build_jobs(default), policy_initial_poses("learned", 3, seed=4)):
         np.testing.assert_allclose(job.pose.pose, pose.pose)  # the cube's G is O
         assert job.pose.squeeze_force == pose.squeeze_force
-    standin = PipelineConfig(grasps=3, seed=4, out=None, policy="standin")
+    standin = PipelineConfig.from_mapping(
+        {"run": {"grasps": 3, "seed": 4, "out": None}, "source": {"policy": "standin"}}
+    )
     assert standin.initial_policy is None
     for job, pose in zip(build_jobs(standin), sample_initial_poses(3, seed=4)):
         np.testing.assert_allclose(job.pose.pose, pose.pose)
         assert job.pose.squeeze_force == pose.squeeze_force
     # A file gives the grasps: no policy.
-    assert PipelineConfig(poses_file="x.csv", out=None).initial_policy is None
+    files = {"run": {"out": None}, "source": {"poses_file": "x.csv"}}
+    assert PipelineConfig.from_mapping(files).initial_policy is None
 
 
 @pytest.mark.slow
@@ -381,15 +389,18 @@ def test_resume_refuses_another_initial_grasp_source(tmp_path):
     from drake_grasp.pipeline.journal import ResumeMismatchError
     from drake_grasp.pipeline.run import run_pipeline
 
-    def config(**fields):
-        return PipelineConfig(grasps=1, simulate=False, out=str(tmp_path), workers=1, **fields)
+    def config(policy, resume=False):
+        run = {"grasps": 1, "simulate": False, "out": str(tmp_path), "workers": 1}
+        return PipelineConfig.from_mapping(
+            {"run": {**run, "resume": resume}, "source": {"policy": policy}}
+        )
 
-    run_pipeline(config(policy="learned"))
+    run_pipeline(config("learned"))
     with pytest.raises(ResumeMismatchError, match=r"policy .*policy\.onnx"):
-        run_pipeline(config(resume=True, policy="standin"))
+        run_pipeline(config("standin", resume=True))
     other = MLPPolicy().to_onnx(tmp_path / "zero.onnx")
     with pytest.raises(ResumeMismatchError, match=r"zero\.onnx"):
-        run_pipeline(config(resume=True, policy=str(other)))
+        run_pipeline(config(str(other), resume=True))
     assert len(run_pipeline(config(resume=True, policy="learned"))) == 1
 
 
@@ -403,6 +414,6 @@ def test_the_learned_default_is_for_the_hand_it_was_trained_with():
 
     assert shipped_policy_hand() == "parallel_jaw"
     assert PipelineConfig().initial_policy == "learned"
-    assert PipelineConfig(hand="three_finger").initial_policy is None
+    assert PipelineConfig.from_mapping({"run": {"hand": "three_finger"}}).initial_policy is None
     with pytest.raises(GraspInputError, match="trained for the parallel_jaw, not the three_finger"):
         policy_initial_poses("learned", 1, 0, "cube", "three_finger")

@@ -28,8 +28,10 @@ MU = 0.33
 BOUND = 2.0 * 9.81 / (2 * MU)  # m g / (2 mu) = 29.727 N per finger (thesis 4.2)
 
 
-def _no_sim(**kwargs) -> PipelineConfig:
-    return PipelineConfig(out=None, simulate=False, workers=1, **kwargs)
+def _no_sim(run=None, **sections) -> PipelineConfig:
+    """A config without simulation (``run`` and the other sections as mappings)."""
+    base = {"out": None, "simulate": False, "workers": 1, **(run or {})}
+    return PipelineConfig.from_mapping({"run": base, **sections})
 
 
 # ----------------------------------------------------------------------------- residuals
@@ -166,7 +168,7 @@ def test_centre_on_com_by_hand():
 
 def test_off_centre_grasp_without_centring_keeps_the_thesis_ufe_contacts():
     pose = InitialPose(2, np.array([0.008, 0.0, 0.006, 0.0]), 100.0)
-    thesis = process_grasp(GraspJob(2, pose=pose), _no_sim(centre_on_com=False))
+    thesis = process_grasp(GraspJob(2, pose=pose), _no_sim(position={"centre_on_com": False}))
     centred = process_grasp(GraspJob(2, pose=pose), _no_sim())
     assert not thesis["centred"] and centred["centred"]
     assert thesis["optimized_p0_x"] == pytest.approx(0.008)
@@ -188,7 +190,7 @@ def test_failing_grasp_becomes_a_row_and_the_batch_goes_on():
     )
     good = InitialPose("good", np.zeros(4), 90.0)
     # Without escapes (max_escapes=0) the position controller cannot leave the face.
-    config = _no_sim(position_options={"max_escapes": 0})
+    config = _no_sim(position={"options": {"max_escapes": 0}})
     rows = run_jobs([GraspJob("bad", contacts=bad), GraspJob("good", pose=good)], config, 1)
     assert rows[0]["grasp_id"] == "bad"
     # Force only infeasible is a result; the position controller cannot reach UFE from one
@@ -212,7 +214,7 @@ def test_results_frame_columns_first():
 
 
 def test_run_pipeline_writes_outputs_and_resumes(tmp_path):
-    config = PipelineConfig(grasps=2, seed=5, out=str(tmp_path), simulate=False, workers=1)
+    config = _no_sim({"grasps": 2, "seed": 5, "out": str(tmp_path)})
     first = run_pipeline(config)
     assert list(first["grasp_id"]) == [0, 1]
     assert (first["status"] == "ok").all()
@@ -228,7 +230,7 @@ def test_run_pipeline_writes_outputs_and_resumes(tmp_path):
     summary = (tmp_path / "summary.md").read_text()
     assert "Table 4.1 analogue" in summary and "Table 5.1 analogue" in summary
     # Resume with 3 grasps: only grasp 2 runs; the first two rows are kept as they were.
-    config.grasps, config.resume = 3, True
+    config.run.grasps, config.run.resume = 3, True
     second = run_pipeline(config)
     assert list(second["grasp_id"]) == [0, 1, 2]
     pd.testing.assert_series_equal(
@@ -291,7 +293,7 @@ def test_per_point_force_only_one_column_by_hand(d):
     needs F = sqrt((m g / 2)^2 + (d m g / (2 a))^2) / mu = BOUND sqrt(1 + (d / a)^2) in
     total; the soft-finger model (torsion up to 0.2 m x f_n) needs BOUND whatever d."""
     row = process_grasp(
-        _with_points(d, _pad_points(d, columns=(0,))), _no_sim(force_only_model="points")
+        _with_points(d, _pad_points(d, columns=(0,))), _no_sim(force={"force_only_model": "points"})
     )
     assert row["status"] == "ok", row.get("traceback")
     assert row["force_only_points_status"] == "ok"
@@ -345,7 +347,7 @@ def test_per_point_infeasible_is_a_status_and_no_force_only_trial():
         )
         for s in (1.0, -1.0)
     )
-    row = process_grasp(_with_points(d, points), _no_sim(force_only_model="points"))
+    row = process_grasp(_with_points(d, points), _no_sim(force={"force_only_model": "points"}))
     assert row["status"] == "ok", row.get("traceback")
     assert row["force_only_points_status"].startswith("infeasible: ")
     assert row["force_only_pad_status"].startswith("infeasible: ")
@@ -359,7 +361,7 @@ def test_per_point_infeasible_is_a_status_and_no_force_only_trial():
 def test_force_only_model_soft_finger_and_missing_points():
     job = _with_points(0.008, _pad_points(0.008, columns=(0,)))
     assert process_grasp(job, _no_sim())["force_only_model"] == "pad"  # the default
-    thesis = process_grasp(job, _no_sim(force_only_model="soft_finger"))
+    thesis = process_grasp(job, _no_sim(force={"force_only_model": "soft_finger"}))
     assert thesis["force_only_model"] == "soft_finger"
     assert thesis["squeeze_force_only"] == pytest.approx(1.08 * BOUND, rel=1e-6)
     assert thesis["normal_force_force_only_points"] > BOUND  # still computed and recorded
@@ -368,7 +370,7 @@ def test_force_only_model_soft_finger_and_missing_points():
     assert row["force_only_points_status"] == "no per-point contacts"
     assert row["force_only_model"] == "soft_finger"
     with pytest.raises(GraspInputError, match="force_only_model"):
-        _no_sim(force_only_model="mean")
+        _no_sim(force={"force_only_model": "mean"})
 
 
 def test_pad_model_by_hand():
@@ -390,7 +392,9 @@ def test_pad_model_by_hand():
     free, _, _ = optimize_point_forces(_pad_points(PAD), wrench, MU)
     np.testing.assert_allclose(free, BOUND, rtol=1e-6)
     assert np.all(pad > 1.2 * BOUND) and np.all(pad <= BOUND * math.sqrt(2.0) * (1 + 1e-7))
-    row = process_grasp(_with_points(PAD, _pad_points(PAD)), _no_sim(force_only_model="pad"))
+    row = process_grasp(
+        _with_points(PAD, _pad_points(PAD)), _no_sim(force={"force_only_model": "pad"})
+    )
     assert row["force_only_model"] == "pad" and row["force_only_pad_status"] == "ok"
     assert row["squeeze_force_only"] == pytest.approx(1.08 * pad.max(), rel=1e-9)
 
@@ -510,8 +514,9 @@ def test_summary_counts_both_force_only_models():
 def test_simulated_centred_grasp_holds_at_the_optimal_force():
     pytest.importorskip("pydrake.systems.analysis")
     pose = InitialPose(0, np.zeros(4), 80.0)
-    config = PipelineConfig(
-        out=None, workers=1, trial_options={"lift_duration": 1.0, "hold_duration": 1.0}
+    options = {"lift_duration": 1.0, "hold_duration": 1.0}
+    config = PipelineConfig.from_mapping(
+        {"run": {"out": None, "workers": 1}, "trial": {"options": options}}
     )
     row = process_grasp(GraspJob(0, pose=pose), config)
     assert row["status"] == "ok", row.get("traceback")
@@ -528,7 +533,7 @@ def test_hexagonal_prism_centred_grasp_without_simulation_by_hand():
     # so the optimum is m g / (2 mu) with m = 1.0 kg.
     s = 0.05 * math.sin(math.pi / 4) / (0.5 + math.cos(math.pi / 4))
     row = process_grasp(
-        GraspJob(0, pose=InitialPose(0, np.zeros(4), 60.0)), _no_sim(object="hexagonal_prism")
+        GraspJob(0, pose=InitialPose(0, np.zeros(4), 60.0)), _no_sim({"object": "hexagonal_prism"})
     )
     assert row["status"] == "ok", row.get("traceback")
     assert [row["initial_p0_x"], row["initial_p1_x"]] == pytest.approx([-s, s], abs=1e-9)
@@ -599,7 +604,7 @@ def test_regrasp_targets_are_the_candidate_with_the_lowest_optimal_force(drake_m
     pose = InitialPose(0, np.array([0.0, 0.0, -0.03, 0.2]), 100.0)
     # the UFE pair of the smooth field (the scenario above; on the faces' own normals the
     # centred pair needs 4.83 N, the initial one 4.71 N, and the initial one is chosen)
-    config = _no_sim(object=url, position_options={"normals": "smooth"})
+    config = _no_sim({"object": url}, position={"options": {"normals": "smooth"}})
     row = process_grasp(GraspJob(0, pose=pose), config)
     assert row["status"] == "ok" and row["position_converged"]
     forces = {k: row[f"normal_force_target_{k}"] for k in ("ufe", "centred", "initial")}

@@ -206,9 +206,8 @@ def test_pipeline_with_three_fingers_holds_with_less_than_the_initial_squeeze(tm
     from drake_grasp.pipeline.run import run_pipeline
 
     for name in ("cube", "hexagonal_prism"):
-        config = PipelineConfig(
-            grasps=2, object=name, hand="three_finger", out=str(tmp_path / name), workers=1
-        )
+        run = {"grasps": 2, "object": name, "hand": "three_finger", "workers": 1}
+        config = PipelineConfig.from_mapping({"run": {**run, "out": str(tmp_path / name)}})
         frame = run_pipeline(config)
         assert list(frame["status"]) == ["ok", "ok"], frame["status"].tolist()
         assert frame["held_combined"].all()

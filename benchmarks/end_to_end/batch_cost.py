@@ -75,13 +75,8 @@ def _children_cpu() -> float:
 
 
 #: Today's trial settings before issue 10 (GraspTrial's defaults): 1 ms, 2 s lift, 2 s hold,
-#: logs every 20 ms; the batch's defaults are PipelineConfig's trial_* fields.
-TODAY = {
-    "trial_time_step": 1e-3,
-    "trial_lift_duration": 2.0,
-    "trial_hold_duration": 2.0,
-    "trial_log_period": 0.02,
-}
+#: logs every 20 ms; the batch's defaults are PipelineConfig's trial section.
+TODAY = {"time_step": 1e-3, "lift_duration": 2.0, "hold_duration": 2.0, "log_period": 0.02}
 
 
 def simulated_batch(grasps: int, workers: int, settings: dict | None = None):
@@ -89,8 +84,12 @@ def simulated_batch(grasps: int, workers: int, settings: dict | None = None):
     from drake_grasp.pipeline.run import run_pipeline
 
     out = Path(tempfile.mkdtemp(prefix="bench_batch_"))
-    config = PipelineConfig(
-        grasps=grasps, workers=workers, out=str(out), policy="standin", **(settings or {})
+    config = PipelineConfig.from_mapping(
+        {
+            "run": {"grasps": grasps, "workers": workers, "out": str(out)},
+            "source": {"policy": "standin"},
+            "trial": settings or {},
+        }
     )
     children, own, wall = _children_cpu(), time.process_time(), time.perf_counter()
     results = run_pipeline(config, work=measured_grasp)
@@ -118,9 +117,8 @@ def ray_against_process(grasps: int, workers: int, simulate: bool):
     frames, walls = {}, {}
     for backend in ("process", "ray"):
         out = tempfile.mkdtemp(prefix=f"bench_batch_{backend}_")
-        config = PipelineConfig(
-            grasps=grasps, seed=7, workers=workers, out=out, simulate=simulate, policy="standin"
-        )
+        run = {"grasps": grasps, "seed": 7, "workers": workers, "out": out, "simulate": simulate}
+        config = PipelineConfig.from_mapping({"run": run, "source": {"policy": "standin"}})
         start = time.perf_counter()
         frames[backend] = run_pipeline(config, backend=backend)
         walls[backend] = time.perf_counter() - start

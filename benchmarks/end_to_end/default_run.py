@@ -4,9 +4,9 @@ Measures, in one process:
 
 * baseline: one default simulated grasp trial (``run_grasp_trial(GraspTrial())``: approach,
   close, 2 s lift, 2 s hold), wall and CPU time;
-* the batch ``run_pipeline(PipelineConfig(grasps=N, workers=K))`` exactly as ``drake-grasp run``
-  does it (spawned workers, figures, replay), wall time, and the CPU time the grasps took
-  (summed ``cpu_time_s``), as ratios against the baseline;
+* the batch ``run_pipeline(PipelineConfig(run=RunSection(grasps=N, workers=K)))`` exactly as
+  ``drake-grasp run`` does it (spawned workers, figures, replay), wall time, and the CPU time
+  the grasps took (summed ``cpu_time_s``), as ratios against the baseline;
 * the outcome columns that the targets talk about (held, slip, residuals, combined force).
 
 The machine is shared: the load average at the start is recorded, and the CPU-time based
@@ -44,10 +44,12 @@ def baseline_trial() -> tuple[float, float, float]:
 
 def run_batch(grasps: int, workers: int):
     from drake_grasp import PipelineConfig, run_pipeline
+    from drake_grasp.pipeline.config import RunSection
 
     out = Path(tempfile.mkdtemp(prefix="bench_pipeline_"))
     start = time.perf_counter()
-    results = run_pipeline(PipelineConfig(grasps=grasps, workers=workers, out=str(out)))
+    run = RunSection(grasps=grasps, workers=workers, out=str(out))
+    results = run_pipeline(PipelineConfig(run=run))
     return time.perf_counter() - start, results, out
 
 

@@ -53,14 +53,12 @@ def main() -> None:
     for hand in hands:
         for name, mass in HAND_OBJECTS.get(hand, OBJECTS):
             with tempfile.TemporaryDirectory() as out:
-                config = PipelineConfig(
-                    grasps=args.grasps,
-                    object=name,
-                    mass=mass,
-                    hand=hand,
-                    out=out,
-                    workers=args.workers,
-                    policy="standin",  # the same source for every hand
+                run = {"grasps": args.grasps, "object": name, "mass": mass, "hand": hand}
+                config = PipelineConfig.from_mapping(
+                    {
+                        "run": {**run, "out": out, "workers": args.workers},
+                        "source": {"policy": "standin"},  # the same source for every hand
+                    }
                 )
                 frame = run_pipeline(config)
             ok = frame[frame["status"] == "ok"]

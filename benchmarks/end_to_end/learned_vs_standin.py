@@ -8,8 +8,8 @@ the same perception error) are each closed, lifted 10 cm and held 2 s in the DEF
 pipeline's initial trial, not the environment's short one). Reported: held rate, the mean moment
 residual eps_tau (3.3) of the measured contacts after the closing, the squeeze.
 
-Part 2, after optimisation: the pipeline (``PipelineConfig(policy=...)`` against the stand-in)
-on ``--kinematic`` grasps without simulation and ``--simulated`` grasps with it: both must
+Part 2, after optimisation: the pipeline (``PipelineConfig``'s ``source.policy`` against the
+stand-in) on ``--kinematic`` grasps without simulation and ``--simulated`` grasps with it: both must
 reach the optimum (eps_tau ~ 0, the combined normal force m g / (2 mu) = 29.73 N, held).
 
 Replaces the ``## learning`` section of RESULTS.md and writes
@@ -94,10 +94,9 @@ def pipeline_rows(n_kinematic: int, n_simulated: int, seed: int, policy: str, wo
         ):
             if n == 0:
                 continue
+            run = {"grasps": n, "seed": seed, "simulate": simulate, "out": None, "workers": workers}
             frame = run_pipeline(
-                PipelineConfig(
-                    grasps=n, seed=seed, policy=chosen, simulate=simulate, out=None, workers=workers
-                )
+                PipelineConfig.from_mapping({"run": run, "source": {"policy": chosen}})
             )
             out[(label, mode)] = frame
     return out

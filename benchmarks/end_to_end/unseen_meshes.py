@@ -54,13 +54,9 @@ def main() -> int:
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / (name.replace("/", "_") + ".obj")
             trimesh.Trimesh(v, f).export(path)
-            config = PipelineConfig(
-                grasps=args.grasps,
-                object=str(path),
-                mass=args.mass,
-                out=str(Path(tmp) / "out"),
-                workers=args.workers,
-                seed=0,
+            run = {"grasps": args.grasps, "object": str(path), "mass": args.mass, "seed": 0}
+            config = PipelineConfig.from_mapping(
+                {"run": {**run, "out": str(Path(tmp) / "out"), "workers": args.workers}}
             )
             frame = run_pipeline(config)
         ok = frame[frame["status"] == "ok"]

@@ -49,13 +49,9 @@ def main() -> None:
         url = f"package://drake_models/ycb/{sdf.name}"
         obj = load_object(url)
         with tempfile.TemporaryDirectory() as out:
-            config = PipelineConfig(
-                grasps=args.grasps,
-                object=url,
-                out=out,
-                workers=args.workers,
-                seed=0,
-                policy="standin",
+            run = {"grasps": args.grasps, "object": url, "out": out, "workers": args.workers}
+            config = PipelineConfig.from_mapping(
+                {"run": {**run, "seed": 0}, "source": {"policy": "standin"}}
             )
             frame = run_pipeline(config)
         ok = frame[frame["status"] == "ok"]

@@ -218,20 +218,28 @@ def refine(task: LabelTask, spec: ProtocolSpec) -> dict:
     optimisation against the protocol's loads, the regrasp from the proposal's direction, and
     the validation under the same protocol at the label trial's settings. Returns the
     pipeline's row."""
-    from drake_grasp.pipeline.config import GraspJob, HandPose, PipelineConfig
+    from drake_grasp.pipeline.config import (
+        GraspJob,
+        HandPose,
+        PipelineConfig,
+        RunSection,
+        SourceSection,
+        TrialOptions,
+        TrialSection,
+    )
     from drake_grasp.pipeline.stages import process_grasp
 
     timing = {k: LABEL_TRIAL[k] for k in ("approach_height", "approach_duration", "close_duration")}
+    trial = TrialSection(
+        **{
+            k: LABEL_TRIAL[k] for k in ("time_step", "lift_duration", "hold_duration", "log_period")
+        },
+        options=TrialOptions(protocol=spec.name, max_back_off=REFINE_BACK_OFF, **timing),
+    )
     config = PipelineConfig(
-        **_object_and_hand(task),
-        policy="standin",
-        out=None,
-        workers=1,
-        trial_time_step=LABEL_TRIAL["time_step"],
-        trial_lift_duration=LABEL_TRIAL["lift_duration"],
-        trial_hold_duration=LABEL_TRIAL["hold_duration"],
-        trial_log_period=LABEL_TRIAL["log_period"],
-        trial_options={"protocol": spec.name, "max_back_off": REFINE_BACK_OFF, **timing},
+        run=RunSection(**_object_and_hand(task), out=None, workers=1),
+        source=SourceSection(policy="standin"),
+        trial=trial,
     )
     pose = HandPose(np.asarray(task.X_OH, dtype=float), float(task.squeeze), "acronym")
     return process_grasp(GraspJob(task.grasp_id, hand_pose=pose), config)

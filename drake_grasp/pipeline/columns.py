@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pandas as pd
 
 from drake_grasp.errors import UndecidableGraspError
 from drake_grasp.mechanics import quality
@@ -47,6 +48,36 @@ def per_finger(prefix: str, forces) -> dict:
     row = {prefix: float(np.mean(forces)) if forces.size else math.nan}
     row.update({f"{prefix}_finger{i}": float(f) for i, f in enumerate(forces)})
     return row
+
+
+def edge_sweep_columns(sweep) -> dict:
+    """The Table 4.1 sweep (:func:`~drake_grasp.force.edge_sweep.force_against_edges`) as
+    ``normal_force_pyramid_s<k>`` and ``normal_force_exact`` with their ``_finger<i>`` columns."""
+    row = {}
+    fingers = [c for c in sweep.columns if c.startswith("finger_")]
+    for _, entry in sweep.iterrows():
+        name = "exact" if entry["cone"] == "exact" else f"pyramid_s{int(entry['edges'])}"
+        row.update(per_finger(f"normal_force_{name}", [entry[c] for c in fingers]))
+    return row
+
+
+def edge_sweep_table(row, edges) -> pd.DataFrame:
+    """The Table 4.1 sweep of a results row (the columns :func:`edge_sweep_columns` wrote):
+    ``cone``, ``edges`` (0 for exact), ``finger_<i>`` and ``mean`` [N]; empty when the row has
+    none."""
+    records = []
+    for cone, s in [(str(int(s)), int(s)) for s in edges] + [("exact", 0)]:
+        name = f"normal_force_{'exact' if cone == 'exact' else f'pyramid_s{s}'}"
+        if f"{name}_finger0" not in row:
+            return pd.DataFrame()
+        record = {"cone": cone, "edges": s}
+        i = 0
+        while f"{name}_finger{i}" in row:
+            record[f"finger_{i}"] = float(row[f"{name}_finger{i}"])
+            i += 1
+        record["mean"] = float(row[name])
+        records.append(record)
+    return pd.DataFrame(records)
 
 
 def face_angle_columns(prefix: str, angles) -> dict:

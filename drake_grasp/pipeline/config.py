@@ -1,7 +1,24 @@
-"""The configuration of a pipeline run and its unit of work."""
+"""The configuration of a pipeline run (nested, typed sections) and its unit of work.
 
-from __future__ import annotations
+:class:`PipelineConfig` holds five sections, each a dataclass: ``run`` (the object and hand,
+:class:`~drake_grasp.sim.object_spec.ObjectSpec`, and how many grasps, the seed, the output
+folder, the workers, the scene), ``source`` (where the initial grasps come from),
+``position`` (the contact-position controller), ``force`` (the force optimiser and the
+squeeze models) and ``trial`` (the simulated trials). A YAML file of the same nesting is read
+by :meth:`PipelineConfig.from_yaml` (docs/pipeline.md, "Configuration file")::
 
+    run: {object: cube, hand: parallel_jaw, grasps: 20, seed: 0}
+    source: {policy: standin}
+    position: {controller: switching, options: {max_escapes: 0}}
+    force: {cone: lorentz, safety_margin: 0.08}
+    trial: {time_step: 0.003, options: {protocol: lift}}
+
+An unknown key anywhere is a GraspInputError naming it; every value is checked against its
+annotation (:mod:`drake_grasp.typed_config`) and then by the section's own checks.
+"""
+
+# No ``from __future__ import annotations``: the sections' field types stay types, as
+# pydrake's yaml_load_typed reads them from ``dataclasses.fields``.
 import dataclasses
 import os
 from dataclasses import dataclass, field
@@ -17,9 +34,9 @@ from drake_grasp._validation import (
 )
 from drake_grasp.errors import GraspInputError
 from drake_grasp.force.edge_sweep import DEFAULT_EDGES
-from drake_grasp.hands import DEFAULT_HAND, load_hand, rest_pose_hand
+from drake_grasp.hands import load_hand
 from drake_grasp.initial.standin import InitialGrasp, InitialPose
-from drake_grasp.objects.load import load_object
+from drake_grasp.sim.object_spec import ObjectSpec
 
 #: The columns every results table starts with, in order (README "Result columns"; more follow).
 RESULT_COLUMNS = (
@@ -54,155 +71,292 @@ RESULT_COLUMNS = (
 )
 
 
-#: ``PipelineConfig.policy`` values: the default (the shipped learned policy) and the stand-in.
+#: ``SourceSection.policy`` values: the default (the shipped learned policy) and the stand-in.
 DEFAULT_POLICY = "learned"
 STANDIN = "standin"
-
-
-@dataclass
-class PipelineConfig:
-    """Settings of a pipeline run (the ``drake-grasp run`` flags plus the thesis constants).
-
-    ``object`` and ``hand`` name the object and hand descriptions (:func:`drake_grasp.load_object`,
-    :func:`drake_grasp.hands.load_hand`); ``mass``, ``friction`` and ``torsional_friction``
-    override the object's (None: its own; the shipped cube's are the thesis' 2.0 kg, mu = 0.33,
-    gamma = 0.2) for the optimiser and the simulation alike (:meth:`grasp_object`);
-    ``cone``/``edges`` select the force optimiser's friction model for the force columns (exact
-    cones by default; ``edge_sweep`` adds the Table 4.1 columns ``normal_force_pyramid_s<k>``
-    and ``normal_force_exact`` for the initial contacts). ``force_only_model`` picks the
-    optimum that sets the force-only trial's squeeze: ``"pad"`` (the default,
-    :func:`optimize_pad_forces`), ``"points"`` (:func:`optimize_point_forces`, a lower
-    bound) or ``"soft_finger"`` (the thesis' one contact per finger; also used whenever no
-    per-point contacts are known, e.g. contacts files). ``trial_options`` are extra
-    :class:`~drake_grasp.sim.trial.GraspTrial` fields for every trial; ``regrasp_options``
-    those of the regrasp, which only needs the contacts after the closing (no lift, no hold by
-    default).
-    """
-
-    grasps: int = 20
-    seed: int = 0
-    object: str = "cube"
-    out: str | None = "drake_grasp_results"
-    workers: int | None = None
-    resume: bool = False
-    meshcat: bool = False
-    contacts_file: str | None = None
-    poses_file: str | None = None
-    #: The source of the initial grasps when no contacts/poses file gives them (docs/learning.md):
-    #: "learned" (the shipped policy, what None resolves to), "standin" (the uniform stand-in
-    #: sampler) or a path to an ONNX policy.
-    policy: str | None = None
-    simulate: bool = True
-    hand: str = DEFAULT_HAND
-    #: The simulated scene of every trial: "table" or "free" (drake_grasp.sim.scene).
-    scene: str = "table"
-    #: Mesh units to metres for a mesh-file object.
-    scale: float = 1.0
-    friction: float | None = None
-    torsional_friction: float | None = None
-    mass: float | None = None
-    safety_margin: float = 0.08
-    cone: str = "lorentz"
-    edges: int = 32
-    objective: str = "seed"
-    edge_sweep: tuple[int, ...] = DEFAULT_EDGES
-    position_controller: str = "switching"
-    force_only_model: str = "pad"
-    #: The optimum that sets the combined trial's squeeze: "pad" (the per-pad model on the
-    #: regrasp's measured pad points, when they are known; docs/pipeline.md, "The combined
-    #: squeeze") or "soft_finger" (the thesis' one contact per finger, always).
-    combined_model: str = "pad"
-    centre_on_com: bool = True
-    position_options: dict = field(default_factory=dict)
-    #: The batch's simulated trials (the time-step convergence study, benchmarks/RESULTS.md
-    #: "batch: time step and phase durations"): a 3 ms step, a 1 s lift and a 1 s hold give
-    #: the 0.5 ms reference's verdicts and squeeze at about a quarter of a default trial's CPU
-    #: per trial; logs (the drop check, the last 0.2 s force mean) every 0.1 s.
-    #: ``trial_options`` override them.
-    trial_time_step: float = 3e-3
-    trial_lift_duration: float = 1.0
-    trial_hold_duration: float = 1.0
-    trial_log_period: float = 0.1
-    trial_options: dict = field(default_factory=dict)
-    regrasp_options: dict = field(
-        default_factory=lambda: {"lift_height": 0.0, "lift_duration": 0.01, "hold_duration": 0.0}
-    )
-
-    def __post_init__(self):
-        _validate_fields(self)
-        self.grasp_object()
-        load_hand(self.hand)
-        choose(self.cone, "cone", ("lorentz", "pyramid"))
-        choose(self.scene, "scene", ("table", "free"))
-        choose(self.force_only_model, "force_only_model", ("points", "pad", "soft_finger"))
-        choose(self.combined_model, "combined_model", ("pad", "soft_finger"))
-        for name in ("trial_time_step", "trial_lift_duration", "trial_log_period"):
-            as_positive_float(getattr(self, name), name)
-        as_nonnegative_float(self.trial_hold_duration, "trial_hold_duration")
-        if self.contacts_file and self.poses_file:
-            raise GraspInputError("give either contacts_file or poses_file, not both")
-        if self.policy and (self.contacts_file or self.poses_file):
-            raise GraspInputError("give a policy or a contacts/poses file, not both")
-        if load_hand(self.hand).drive != "radial" and (self.contacts_file or self.poses_file):
-            raise GraspInputError(
-                f"contacts and poses files describe parallel-jaw grasps; the {self.hand} hand "
-                "starts from the stand-in's pinches"
-            )
-        if self.policy is None and not (self.contacts_file or self.poses_file):
-            # The shipped policy for the hand it was trained with, the stand-in otherwise.
-            from drake_grasp.learning.policy import shipped_policy_hand
-
-            trained = load_hand(self.hand).name == shipped_policy_hand()
-            self.policy = DEFAULT_POLICY if trained else STANDIN
-
-    @property
-    def initial_policy(self) -> str | None:
-        """The policy the initial grasps come from; None for a file or the stand-in sampler."""
-        return None if self.policy in (None, STANDIN) else self.policy
-
-    def grasp_object(self):
-        """The object description with this run's overrides: the one source of the mass,
-        friction and shape every stage uses; at the rest pose the run's hand asks for
-        (:meth:`GraspObject.resting`)."""
-        return load_object(
-            self.object,
-            hand=rest_pose_hand(),
-            mass=self.mass,
-            friction=self.friction,
-            torsional_friction=self.torsional_friction,
-            scale=self.scale,
-        ).resting(load_hand(self.hand).stable_rest)
-
-    def trial_fields(self) -> dict:
-        """The GraspTrial fields every trial of this run shares (object, hand, overrides)."""
-        return {
-            "object": self.object,
-            "hand": self.hand,
-            "scene": self.scene,
-            "scale": self.scale,
-            "mass": self.mass,
-            "friction": self.friction,
-            "time_step": self.trial_time_step,
-            "lift_duration": self.trial_lift_duration,
-            "hold_duration": self.trial_hold_duration,
-            "log_period": self.trial_log_period,
-            "reuse_scene": True,
-            "max_back_off": 0.02,
-            **self.trial_options,
-        }
-
 
 #: Most grasps in one run: the job list is built up front (1e12 grasps took 1.4 GB before any
 #: work); at about 0.8 s CPU per simulated grasp 1e6 grasps are already ~9 CPU-days.
 MAX_GRASPS = 1_000_000
 
 
+def _given(options) -> dict:
+    """The fields of an options dataclass that are set (not None), by name."""
+    return {
+        f.name: getattr(options, f.name)
+        for f in dataclasses.fields(options)
+        if getattr(options, f.name) is not None
+    }
+
+
+@dataclass
+class RunSection(ObjectSpec):
+    """What a run grasps and how much of it: the object and hand (the
+    :class:`~drake_grasp.sim.object_spec.ObjectSpec` fields), ``grasps`` from ``seed``, the
+    output folder ``out`` (None: no files), ``workers`` (None: the machine's cores),
+    ``resume`` the results in ``out``, ``meshcat`` (every trial live), ``simulate`` (False:
+    kinematic closing, no trials) and the ``scene`` of every trial ("table" or "free",
+    :mod:`drake_grasp.sim.scene`)."""
+
+    grasps: int = 20
+    seed: int = 0
+    out: str | None = "drake_grasp_results"
+    workers: int | None = None
+    resume: bool = False
+    meshcat: bool = False
+    simulate: bool = True
+    scene: str = "table"
+
+
+@dataclass
+class SourceSection:
+    """Where the initial grasps come from: a ``contacts_file``, a ``poses_file``
+    (docs/pipeline.md) or a ``policy`` (docs/learning.md): "learned" (the shipped policy; what
+    None resolves to for the hand it was trained with), "standin" (the uniform stand-in
+    sampler; None for the other hands) or a path to an ONNX policy."""
+
+    contacts_file: str | None = None
+    poses_file: str | None = None
+    policy: str | None = None
+
+    @property
+    def initial_policy(self) -> str | None:
+        """The policy the initial grasps come from; None for a file or the stand-in sampler."""
+        return None if self.policy in (None, STANDIN) else self.policy
+
+
+@dataclass
+class PositionOptions:
+    """Keyword arguments of :func:`~drake_grasp.position.controllers.optimize_contact_positions`
+    (and its controller) for every grasp of a run; None: the function's default."""
+
+    parametrization: str | None = None
+    tol: float | None = None
+    max_iterations: int | None = None
+    lift: str | None = None
+    stall_iterations: int | None = None
+    max_escapes: int | None = None
+    normals: str | None = None
+    beta: float | None = None
+    max_backtracks: int | None = None
+    max_step_size: float | None = None
+    moment_jacobian: str | None = None
+    sphere_radius: float | None = None
+    spherical_step: float | None = None
+    force_step: str | None = None
+    escape: bool | None = None
+    joint_step: bool | None = None
+
+    def given(self) -> dict:
+        """The options set, by name (the keyword arguments to pass)."""
+        return _given(self)
+
+
+@dataclass
+class PositionSection:
+    """The contact-position optimisation: the ``controller`` (thesis 3.4), ``centre_on_com``
+    (an extension, on by default: the regrasp targets chosen among the UFE grasp slid onto the
+    centre of mass, the UFE grasp and the initial contacts) and the controller's ``options``."""
+
+    controller: str = "switching"
+    centre_on_com: bool = True
+    options: PositionOptions = field(default_factory=PositionOptions)
+
+
+@dataclass
+class ForceSection:
+    """The force optimisation and the squeezes it sets.
+
+    ``cone``/``edges``/``objective``: the optimiser's friction model and objective for the force
+    columns (exact cones and the thesis objective 4.14/4.15 by default); ``edge_sweep``: the
+    Table 4.1 columns ``normal_force_pyramid_s<k>`` and ``normal_force_exact`` for the initial
+    contacts. ``force_only_model`` sets the force-only trial's squeeze: ``"pad"`` (the default,
+    :func:`~drake_grasp.force.point_models.optimize_pad_forces`), ``"points"``
+    (:func:`~drake_grasp.force.point_models.optimize_point_forces`, a lower bound) or
+    ``"soft_finger"`` (the thesis' one contact per finger; also used whenever no per-point
+    contacts are known, e.g. contacts files). ``combined_model`` sets the combined trial's:
+    ``"pad"`` (the per-pad model on the regrasp's measured pad points, when they are known;
+    docs/pipeline.md, "The combined squeeze") or ``"soft_finger"``. Each trial squeezes with
+    its optimum times (1 + ``safety_margin``)."""
+
+    safety_margin: float = 0.08
+    cone: str = "lorentz"
+    edges: int = 32
+    objective: str = "seed"
+    edge_sweep: tuple[int, ...] = DEFAULT_EDGES
+    force_only_model: str = "pad"
+    combined_model: str = "pad"
+
+
+@dataclass
+class TrialOptions:
+    """:class:`~drake_grasp.sim.trial.GraspTrial` fields for a run's trials; None: the trial
+    section's value (``time_step``, the durations, ``log_period``) or GraspTrial's default.
+    The object, the hand, the scene, the grasp and the squeeze are the run's, not options."""
+
+    time_step: float | None = None
+    lift_height: float | None = None
+    lift_duration: float | None = None
+    hold_duration: float | None = None
+    log_period: float | None = None
+    protocol: str | None = None
+    object_pose: list[float] | None = None
+    max_initial_penetration: float | None = None
+    max_back_off: float | None = None
+    use_residual_controller: bool | None = None
+    use_force_controller: bool | None = None
+    meshcat: bool | None = None
+    approach_height: float | None = None
+    approach_duration: float | None = None
+    close_duration: float | None = None
+    opening_clearance: float | None = None
+    regrasp_timeout: float | None = None
+    force_settle_duration: float | None = None
+    max_object_speed: float | None = None
+    held_tolerance: float | None = None
+    stop_on_drop: bool | None = None
+    reuse_scene: bool | None = None
+    max_steps: int | None = None
+
+    def given(self) -> dict:
+        """The options set, by name (the GraspTrial fields to pass)."""
+        return _given(self)
+
+
+def _regrasp_options() -> TrialOptions:
+    return TrialOptions(lift_height=0.0, lift_duration=0.01, hold_duration=0.0)
+
+
+@dataclass
+class TrialSection:
+    """The simulated trials of a run. The batch's trials (the time-step convergence study,
+    benchmarks/RESULTS.md "batch: time step and phase durations"): a 3 ms step, a 1 s lift and
+    a 1 s hold give the 0.5 ms reference's verdicts and squeeze at about a quarter of a default
+    trial's CPU per trial; logs (the drop check, the last 0.2 s force mean) every 0.1 s.
+    ``options`` are GraspTrial fields for every trial (they override the four above);
+    ``regrasp`` those of the regrasp, which only needs the contacts after the closing (no
+    lift, no hold by default)."""
+
+    time_step: float = 3e-3
+    lift_duration: float = 1.0
+    hold_duration: float = 1.0
+    log_period: float = 0.1
+    options: TrialOptions = field(default_factory=TrialOptions)
+    regrasp: TrialOptions = field(default_factory=_regrasp_options)
+
+    @property
+    def protocol(self) -> str:
+        """The protocol every trial runs (GraspTrial's ``"lift"`` unless an option sets it)."""
+        return self.options.protocol or "lift"
+
+
+@dataclass
+class PipelineConfig:
+    """Settings of a pipeline run: the ``drake-grasp run`` flags (cli.py maps them into the
+    sections) plus the thesis constants, in five typed sections (module docstring)."""
+
+    run: RunSection = field(default_factory=RunSection)
+    source: SourceSection = field(default_factory=SourceSection)
+    position: PositionSection = field(default_factory=PositionSection)
+    force: ForceSection = field(default_factory=ForceSection)
+    trial: TrialSection = field(default_factory=TrialSection)
+
+    def __post_init__(self):
+        from drake_grasp.typed_config import check_fields
+
+        check_fields(self, PipelineConfig, "PipelineConfig")
+        _validate_fields(self)
+        run, source = self.run, self.source
+        self.grasp_object()
+        hand = load_hand(run.hand)
+        choose(run.scene, "scene", ("table", "free"))
+        if source.contacts_file and source.poses_file:
+            raise GraspInputError("give either contacts_file or poses_file, not both")
+        if source.policy and (source.contacts_file or source.poses_file):
+            raise GraspInputError("give a policy or a contacts/poses file, not both")
+        if hand.drive != "radial" and (source.contacts_file or source.poses_file):
+            raise GraspInputError(
+                f"contacts and poses files describe parallel-jaw grasps; the {run.hand} hand "
+                "starts from the stand-in's pinches"
+            )
+        if source.policy is None and not (source.contacts_file or source.poses_file):
+            # The shipped policy for the hand it was trained with, the stand-in otherwise.
+            from drake_grasp.learning.policy import shipped_policy_hand
+
+            trained = hand.name == shipped_policy_hand()
+            source.policy = DEFAULT_POLICY if trained else STANDIN
+
+    @classmethod
+    def from_mapping(cls, data: dict, source: str = "") -> "PipelineConfig":
+        """The config of a nested mapping of its sections (module docstring); GraspInputError
+        naming an unknown key or an ill-typed value."""
+        from drake_grasp.typed_config import from_mapping
+
+        return from_mapping(cls, data, source)
+
+    @classmethod
+    def from_yaml(cls, path) -> "PipelineConfig":
+        """The config of a YAML file of its sections (module docstring)."""
+        from drake_grasp.typed_config import read_yaml_mapping
+
+        data = read_yaml_mapping(path, cls)
+        return cls.from_mapping(data, f"cannot read {str(path)!r}")
+
+    @property
+    def initial_policy(self) -> str | None:
+        """The policy the initial grasps come from; None for a file or the stand-in sampler."""
+        return self.source.initial_policy
+
+    def grasp_object(self):
+        """The run's object description (:meth:`ObjectSpec.grasp_object`): the one source of the
+        mass, friction and shape every stage uses, at the rest pose the run's hand asks for."""
+        return self.run.grasp_object()
+
+    def trial_fields(self) -> dict:
+        """The GraspTrial fields every trial of this run shares (object, hand, overrides)."""
+        trial = self.trial
+        return {
+            **self.run.object_fields(),
+            "scene": self.run.scene,
+            "time_step": trial.time_step,
+            "lift_duration": trial.lift_duration,
+            "hold_duration": trial.hold_duration,
+            "log_period": trial.log_period,
+            "reuse_scene": True,
+            "max_back_off": 0.02,
+            **trial.options.given(),
+        }
+
+    def regrasp_fields(self) -> dict:
+        """The GraspTrial fields of the regrasp (:meth:`trial_fields` with ``trial.regrasp``)."""
+        return {**self.trial_fields(), **self.trial.regrasp.given()}
+
+    def flat_settings(self) -> dict:
+        """Every setting under one name each (``run.seed`` -> ``seed``, ``position.controller``
+        -> ``position_controller``, ``trial.time_step`` -> ``trial_time_step``, the options as
+        mappings of the options set): the names a results folder's manifest keeps."""
+        run, force, trial = self.run, self.force, self.trial
+        flat = {f.name: getattr(run, f.name) for f in dataclasses.fields(run)}
+        flat.update(dataclasses.asdict(self.source))
+        flat.update({f.name: getattr(force, f.name) for f in dataclasses.fields(force)})
+        flat["position_controller"] = self.position.controller
+        flat["centre_on_com"] = self.position.centre_on_com
+        flat["position_options"] = self.position.options.given()
+        for name in ("time_step", "lift_duration", "hold_duration", "log_period"):
+            flat[f"trial_{name}"] = getattr(trial, name)
+        flat["trial_options"] = trial.options.given()
+        flat["regrasp_options"] = trial.regrasp.given()
+        return flat
+
+
 def _validate_fields(config: PipelineConfig) -> None:
-    """Check every field before a run starts (before: mass -2 and safety_margin -1 passed,
-    friction -1 or objective "bogus" failed every row instead of stopping at once)."""
+    """Check every field before a run starts, so that a bad value stops the run at once
+    instead of failing every row."""
     from drake_grasp.force.optimizer import CONES, OBJECTIVES
     from drake_grasp.mechanics.cones import check_edges
     from drake_grasp.position.controllers import CONTROLLERS
+
+    run, force, trial = config.run, config.force, config.trial
 
     def integer(name, value, low, high=None):
         if isinstance(value, bool) or not isinstance(value, int | np.integer):
@@ -211,53 +365,48 @@ def _validate_fields(config: PipelineConfig) -> None:
             bound = f">= {low}" if high is None else f"between {low} and {high:,}"
             raise GraspInputError(f"{name} must be {bound}, got {value!r}")
 
-    integer("grasps", config.grasps, 0, MAX_GRASPS)
-    integer("seed", config.seed, 0)
-    if config.workers is not None:
-        integer("workers", config.workers, 1)
-    for name in ("resume", "meshcat", "simulate", "centre_on_com"):
-        if not isinstance(getattr(config, name), bool):
-            raise GraspInputError(f"{name} must be True or False, got {getattr(config, name)!r}")
-    for name in ("out", "contacts_file", "poses_file", "policy"):
-        value = getattr(config, name)
+    integer("grasps", run.grasps, 0, MAX_GRASPS)
+    integer("seed", run.seed, 0)
+    if run.workers is not None:
+        integer("workers", run.workers, 1)
+    for name in ("out",):
+        value = getattr(run, name)
         if value is not None and (not isinstance(value, str | os.PathLike) or not str(value)):
             raise GraspInputError(f"{name} must be a path or None, got {value!r}")
-    if config.friction is not None:
-        as_friction(config.friction)
-    if config.mass is not None:
-        as_mass(config.mass)
-    if config.torsional_friction is not None:
-        as_nonnegative_float(config.torsional_friction, "torsional_friction")
-    as_positive_float(config.scale, "scale")
-    as_nonnegative_float(config.safety_margin, "safety_margin")
-    choose(config.objective, "objective", OBJECTIVES)
-    choose(config.cone, "cone", CONES)
-    choose(config.position_controller, "position_controller", CONTROLLERS)
-    check_edges(config.edges)
-    if not isinstance(config.edge_sweep, tuple | list):
-        raise GraspInputError(
-            f"edge_sweep must be a tuple of edge counts, got {config.edge_sweep!r}"
-        )
-    for edges in config.edge_sweep:
+    for name in ("contacts_file", "poses_file", "policy"):
+        value = getattr(config.source, name)
+        if value is not None and (not isinstance(value, str | os.PathLike) or not str(value)):
+            raise GraspInputError(f"{name} must be a path or None, got {value!r}")
+    if run.friction is not None:
+        as_friction(run.friction)
+    if run.mass is not None:
+        as_mass(run.mass)
+    if run.torsional_friction is not None:
+        as_nonnegative_float(run.torsional_friction, "torsional_friction")
+    as_positive_float(run.scale, "scale")
+    as_nonnegative_float(force.safety_margin, "safety_margin")
+    choose(force.objective, "objective", OBJECTIVES)
+    choose(force.cone, "cone", CONES)
+    choose(force.force_only_model, "force_only_model", ("points", "pad", "soft_finger"))
+    choose(force.combined_model, "combined_model", ("pad", "soft_finger"))
+    choose(config.position.controller, "position_controller", CONTROLLERS)
+    check_edges(force.edges)
+    for edges in force.edge_sweep:
         check_edges(edges)
-    for name in ("position_options", "trial_options", "regrasp_options"):
-        value = getattr(config, name)
-        if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
-            raise GraspInputError(f"{name} must be a dict with str keys, got {value!r}")
-    from drake_grasp.sim.trial import GraspTrial
-
-    known = {f.name for f in dataclasses.fields(GraspTrial)}
-    for name in ("trial_options", "regrasp_options"):
-        unknown = sorted(set(getattr(config, name)) - known)
-        if unknown:
-            raise GraspInputError(f"{name} has unknown GraspTrial fields {unknown}")
+    for name in ("time_step", "lift_duration", "log_period"):
+        as_positive_float(getattr(trial, name), f"trial_{name}")
+    as_nonnegative_float(trial.hold_duration, "trial_hold_duration")
     # Every trial of the run within its step budget (GraspTrial.max_steps), before any runs.
+    from drake_grasp.sim.trial import GraspTrial
     from drake_grasp.typed_config import check_fields
 
-    for name, extra in (("trial_options", {}), ("regrasp_options", config.regrasp_options)):
-        trial = GraspTrial(**{**config.trial_fields(), **extra})
-        check_fields(trial, GraspTrial, name)
-        trial.check_step_budget()
+    for name, fields in (
+        ("trial.options", config.trial_fields()),
+        ("trial.regrasp", config.regrasp_fields()),
+    ):
+        trial_config = GraspTrial(**fields)
+        check_fields(trial_config, GraspTrial, name)
+        trial_config.check_step_budget()
 
 
 @dataclass

@@ -41,16 +41,13 @@ def _trial(state, name: str, targets, **fields):
 
     config = state.config
     trial = AllegroTrial(
-        object=config.object,
-        scale=config.scale,
-        mass=config.mass,
-        friction=config.friction,
+        **config.run.object_fields(),
         fingers=state.hand.grasp_fingers,
         contact_positions=np.asarray(targets, dtype=float).tolist(),
         time_step=state.hand.trial_time_step,
-        lift_duration=config.trial_lift_duration,
-        hold_duration=config.trial_hold_duration,
-        log_period=config.trial_log_period,
+        lift_duration=config.trial.lift_duration,
+        hold_duration=config.trial.hold_duration,
+        log_period=config.trial.log_period,
         **fields,
     )
     start = time.perf_counter()
@@ -96,7 +93,7 @@ def fingertip_initial_grasp(state) -> None:
         forces = squeeze_forces(obj, contacts, squeeze)[:, 0]
         normals = np.array([c.normal for c in contacts])
         state.initial = InitialGrasp(job.grasp_id, targets, normals, forces, pose.pose, "kinematic")
-    state.extra["initial_targets"] = targets
+    state.initial_targets = targets
     row["initial_source"] = state.initial.source
     row.update(per_finger("normal_force_initial", state.initial.normal_forces))
     row.update(contacts_columns("initial", state.initial.positions, state.initial.normals))
@@ -114,8 +111,8 @@ def fingertip_position_optimisation(state) -> None:
         spread=state.hand.pinch_spread,
         center_of_mass=obj.center_of_mass,
         angle_tol_deg=float(np.degrees(np.arctan(obj.friction))),
-        controller=config.position_controller,
-        **config.position_options,
+        controller=config.position.controller,
+        **config.position.options.given(),
     )
     row["position_iterations"] = int(found.pair.iterations)
     row["position_converged"] = bool(found.pair.converged)
@@ -124,7 +121,7 @@ def fingertip_position_optimisation(state) -> None:
     # initial contacts, whichever needs the least force.
     initial = np.asarray(obj.shape.project(state.initial.positions), dtype=float)
     candidates = [(name, *pinch) for name, pinch in found.pinches.items()]
-    if not config.centre_on_com:
+    if not config.position.centre_on_com:
         candidates = [c for c in candidates if c[0] != "centred"]
     candidates.append(("initial", initial, np.asarray(obj.shape.normal(initial), dtype=float)))
     row["targets_source"], positions, normals = state.cheapest(candidates)
@@ -142,12 +139,12 @@ def fingertip_regrasp(state) -> None:
         )
         regrasped = initial_grasp_from_trial(result, state.job.grasp_id)
     else:
-        normals = state.extra["optimized_normals"]
+        normals = state.optimized_normals
         regrasped = InitialGrasp(
             state.job.grasp_id, state.targets, normals, np.full(len(normals), squeeze)
         )
     state.row.update(contacts_columns("regrasp", regrasped.positions, regrasped.normals))
-    state.extra["regrasped"] = regrasped
+    state.regrasped = regrasped
 
 
 def _validate(state, name: str, targets, optimum) -> None:
@@ -163,7 +160,7 @@ def _validate(state, name: str, targets, optimum) -> None:
             targets,
             force_mode="optimized",
             margin=state.hand.friction_margin,
-            objective=state.config.objective,
+            objective=state.config.force.objective,
         )
     except InfeasibleGraspError as exc:
         if name != "force_only":
@@ -182,7 +179,7 @@ def fingertip_validation_force_only(state) -> None:
     if state.force_only is None:
         return  # infeasible on the initial contacts: a result (force_only_status)
     state.row["force_only_model"] = "point_with_friction"
-    _validate(state, "force_only", state.extra["initial_targets"], state.force_only.normal_forces)
+    _validate(state, "force_only", state.initial_targets, state.force_only.normal_forces)
 
 
 def fingertip_validation_combined(state) -> None:

@@ -178,18 +178,19 @@ def run_identity(config) -> dict:
     ``source`` names where the grasps come from: the stand-in sampler, a contacts / poses
     file or a policy's ONNX file (``"learned"``: the shipped one) by its resolved path and the
     SHA-256 of its content."""
-    settings = asdict(config)
-    if config.contacts_file:
+    settings = config.flat_settings()
+    files = config.source
+    if files.contacts_file:
         source = {
             "kind": "contacts",
-            "path": str(Path(config.contacts_file).resolve()),
-            "sha256": _file_digest(config.contacts_file),
+            "path": str(Path(files.contacts_file).resolve()),
+            "sha256": _file_digest(files.contacts_file),
         }
-    elif config.poses_file:
+    elif files.poses_file:
         source = {
             "kind": "poses",
-            "path": str(Path(config.poses_file).resolve()),
-            "sha256": _file_digest(config.poses_file),
+            "path": str(Path(files.poses_file).resolve()),
+            "sha256": _file_digest(files.poses_file),
         }
     elif config.initial_policy:
         from drake_grasp.learning.policy import shipped_policy_path

@@ -14,6 +14,7 @@ Matplotlib runs with the Agg backend (no display needed).
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -397,9 +398,8 @@ def write_figures(
     plt.close(fig)
     paths.append(figure_dir / "fig5_4_contact_force.png")
 
-    sweep = sorted(
-        (int(c.rsplit("s", 1)[1]), c) for c in ok.columns if c.startswith("normal_force_pyramid_s")
-    )
+    pyramid = re.compile(r"normal_force_pyramid_s(\d+)")
+    sweep = sorted((int(m[1]), c) for c in ok.columns if (m := pyramid.fullmatch(c)))
     fig, ax = plt.subplots(figsize=(5, 3.5))
     if sweep and len(ok) and "normal_force_exact" in ok.columns:
         # Per grasp, the pyramid optimum relative to the exact cone's (1 = exact). The ratio

@@ -22,7 +22,6 @@ import pandas as pd
 
 from drake_grasp._validation import choose
 from drake_grasp.errors import GraspInputError
-from drake_grasp.force.edge_sweep import force_against_edges
 from drake_grasp.geometry.rays import exit_distance
 from drake_grasp.hands import load_hand
 from drake_grasp.initial.standin import (
@@ -31,7 +30,7 @@ from drake_grasp.initial.standin import (
     load_gripper_poses,
     sample_initial_poses,
 )
-from drake_grasp.mechanics.grasp import Grasp
+from drake_grasp.pipeline.columns import edge_sweep_table
 from drake_grasp.pipeline.config import RESULT_COLUMNS, GraspJob, PipelineConfig
 from drake_grasp.pipeline.executors import (
     DEFAULT_MAX_RETRIES,
@@ -64,24 +63,23 @@ def build_jobs(config: PipelineConfig) -> list[GraspJob]:
     """The grasps of a run: from ``contacts_file``, ``poses_file``, a ``policy`` (the default
     ``"learned"``: :func:`drake_grasp.initial.policy.policy_initial_poses`) or, with
     ``policy="standin"``, the stand-in sampler."""
-    if config.contacts_file:
-        return [GraspJob(g.grasp_id, contacts=g) for g in load_contacts(config.contacts_file)]
-    if config.poses_file:
-        limit = load_hand(config.hand).max_force
-        poses = load_gripper_poses(config.poses_file, max_squeeze_force=limit)
+    run, source = config.run, config.source
+    if source.contacts_file:
+        return [GraspJob(g.grasp_id, contacts=g) for g in load_contacts(source.contacts_file)]
+    if source.poses_file:
+        limit = load_hand(run.hand).max_force
+        poses = load_gripper_poses(source.poses_file, max_squeeze_force=limit)
         return [GraspJob(p.grasp_id, pose=p) for p in poses]
     obj = config.grasp_object()
     if config.initial_policy:
         from drake_grasp.initial.policy import policy_initial_poses
 
-        poses = policy_initial_poses(
-            config.initial_policy, config.grasps, config.seed, obj, config.hand
-        )
+        poses = policy_initial_poses(config.initial_policy, run.grasps, run.seed, obj, run.hand)
     else:
-        hand = load_hand(config.hand)
+        hand = load_hand(run.hand)
         poses = sample_initial_poses(
-            config.grasps,
-            config.seed,
+            run.grasps,
+            run.seed,
             half_extent=_half_extent(obj),
             max_yaw_deg=hand.standin_max_yaw_deg,
             squeeze_range=hand.standin_squeeze_range,
@@ -174,7 +172,7 @@ def run_jobs(
     ``"interrupted: ..."`` row for every other job, are passed to ``on_row`` and
     :class:`BatchInterrupted` is raised with all of them.
     """
-    _check_backend(backend, address, config.workers)
+    _check_backend(backend, address, workers)
     if backend == "ray":
         executor = RayExecutor(workers, address, work=work, max_retries=max_retries)
     else:
@@ -247,12 +245,12 @@ def run_pipeline(
     max_retries: int = DEFAULT_MAX_RETRIES,
     stop_grace: float = DEFAULT_STOP_GRACE,
 ) -> pd.DataFrame:
-    """Run a batch; with ``config.out`` keep every row in ``out/journal.jsonl`` the moment it
+    """Run a batch; with ``config.run.out`` keep every row in ``out/journal.jsonl`` the moment it
     exists and (re)write ``results.parquet``, ``results.csv``, ``summary.md``, ``figures/``
     and ``replay.html`` from the journal at the end, also after Ctrl-C.
 
     A folder that already holds results is refused (:class:`ResultsExistError`) unless
-    ``config.resume`` (continue them) or ``overwrite`` (remove them first). ``resume`` runs
+    ``config.run.resume`` (continue them) or ``overwrite`` (remove them first). ``resume`` runs
     the grasps without a row and those whose row is an infrastructure failure (worker died,
     interrupted), keeps every other row (a grasp failure is a result), and refuses
     (:class:`ResumeMismatchError`) when the stored run had another seed, source, object, hand
@@ -261,8 +259,8 @@ def run_pipeline(
     :func:`run_jobs`. Ctrl-C raises :class:`BatchInterrupted` (with ``.results``, the table
     written) after the outputs are written.
     """
-    _check_backend(backend, address, config.workers)
-    if config.resume and overwrite:
+    _check_backend(backend, address, config.run.workers)
+    if config.run.resume and overwrite:
         raise GraspInputError("resume and overwrite exclude each other: choose one")
     jobs = build_jobs(config)
     options = {
@@ -272,9 +270,9 @@ def run_pipeline(
         "max_retries": max_retries,
         "stop_grace": stop_grace,
     }
-    if config.out is None:
-        return results_frame(run_jobs(jobs, config, config.workers, progress, **options))
-    out = Path(config.out)
+    if config.run.out is None:
+        return results_frame(run_jobs(jobs, config, config.run.workers, progress, **options))
+    out = Path(config.run.out)
     try:
         return _run_into(out, config, jobs, progress, overwrite, force, options)
     except OSError as exc:
@@ -311,7 +309,7 @@ def _run_into(out: Path, config, jobs, progress, overwrite, force, options) -> p
         journal.write_manifest(config, options["backend"], history)
         replay_dir = None
         # On a Ray cluster the first grasp may run on another machine: no replay there.
-        if config.simulate and not previous and options["address"] is None:
+        if config.run.simulate and not previous and options["address"] is None:
             replay_dir = out / "replay"
             replay_dir.mkdir(exist_ok=True)
         interrupted = None
@@ -319,7 +317,7 @@ def _run_into(out: Path, config, jobs, progress, overwrite, force, options) -> p
             run_jobs(
                 todo,
                 config,
-                config.workers,
+                config.run.workers,
                 progress,
                 None if replay_dir is None else str(replay_dir),
                 on_row=_stop_when_out_of_space(journal),
@@ -358,12 +356,12 @@ def _prepare_folder(journal: ResultsJournal, config: PipelineConfig, overwrite, 
     if journal.holds_results():
         if overwrite:
             journal.clear()
-        elif not config.resume:
+        elif not config.run.resume:
             raise ResultsExistError(
                 f"{out} already holds results: --resume to continue them, --overwrite to "
                 "replace them, or another --out"
             )
-    if not config.resume:
+    if not config.run.resume:
         return []
     differences = journal.check_resume(config)
     if differences and not force:
@@ -420,10 +418,10 @@ def write_outputs(
     table41 = None
     ok = frame[frame["status"] == "ok"]
     if len(ok):
-        table41 = table41_from_row(ok.iloc[0], config)
-    title = f"drake-grasp run ({config.object}, {config.hand})"
+        table41 = edge_sweep_table(ok.iloc[0], config.force.edge_sweep)
+    title = f"drake-grasp run ({config.run.object}, {config.run.hand})"
     (out / "config.txt").write_text(
-        "\n".join(f"{k} = {v!r}" for k, v in asdict(config).items()) + "\n"
+        "\n".join(f"{k} = {v!r}" for k, v in _dotted(asdict(config))) + "\n"
     )
     grasp_object = config.grasp_object()
     if report == "summary":
@@ -436,15 +434,10 @@ def write_outputs(
         _write_replay_index(out, replay_dir)
 
 
-def table41_from_row(row, config: PipelineConfig) -> pd.DataFrame:
-    """Table 4.1 for one results row: normal force against s on its initial contacts."""
-    n = sum(1 for key in row.index if key.startswith("initial_p") and key.endswith("_x"))
-    positions = [[row[f"initial_p{i}_{a}"] for a in "xyz"] for i in range(n)]
-    normals = [[row[f"initial_n{i}_{a}"] for a in "xyz"] for i in range(n)]
-    obj = config.grasp_object()
-    grasp = Grasp.from_arrays(
-        positions, normals, obj.friction, obj.torsional_friction, center_of_mass=obj.center_of_mass
-    )
-    return force_against_edges(
-        grasp, obj.weight_wrench(), config.edge_sweep, objective=config.objective
-    )
+def _dotted(settings: dict, prefix: str = ""):
+    """(``section.key``, value) for every leaf of the nested ``settings``, in order."""
+    for key, value in settings.items():
+        if isinstance(value, dict) and value:
+            yield from _dotted(value, f"{prefix}{key}.")
+        else:
+            yield f"{prefix}{key}", value

@@ -66,6 +66,7 @@ from drake_grasp.initial.standin import (
 from drake_grasp.mechanics.grasp import Grasp
 from drake_grasp.pipeline.columns import (
     contacts_columns,
+    edge_sweep_columns,
     face_angle_columns,
     per_finger,
     quality_columns,
@@ -107,7 +108,27 @@ class GraspState:
     points: tuple | None = None
     targets: np.ndarray | None = None
     combined: object = None
-    extra: dict = field(default_factory=dict)
+    #: The optimised grasp's normals (and, for a radial hand, its contacts: the palm pose's).
+    optimized_normals: np.ndarray | None = None
+    optimized_positions: np.ndarray | None = None
+    #: The optimised palm yaw [rad] of a radial hand.
+    palm_yaw: float | None = None
+    #: The hand's reach limits given to the position controller (:func:`reach_limits`).
+    reach: dict = field(default_factory=dict)
+    #: X_OH of a 6-DoF job in the hand frame: the reference of the regrasp's approach.
+    reference_X_OH: np.ndarray | None = None
+    #: How far [rad] the object turned about the vertical while the fingers closed.
+    initial_object_turn: float = 0.0
+    regrasp_object_turn: float = 0.0
+    #: The contacts after the regrasp.
+    regrasped: InitialGrasp | None = None
+    #: The squeeze the protocol's loads need, the closing-line squeeze of a radial hand and
+    #: the per-pad optimum on the regrasp's pad points [N per finger].
+    protocol_squeeze: float | None = None
+    squeeze_combined: float | None = None
+    combined_pad: np.ndarray | None = None
+    #: A fingertip hand's initial targets (:mod:`drake_grasp.pipeline.fingertip_stages`).
+    initial_targets: np.ndarray | None = None
 
     def grasp(self, positions, normals) -> Grasp:
         """Contacts of the hand's model (the parallel jaw's soft finger, the three-finger
@@ -150,7 +171,7 @@ class GraspState:
         self.row["moment_residual_optimized"] = eps_tau
         self.row.update(contacts_columns("optimized", positions, normals))
         self.row.update(quality_columns(self.grasp(positions, normals), "optimized"))
-        self.extra["optimized_normals"] = normals
+        self.optimized_normals = normals
 
     def closing_directions_O(self, yaw_W: float) -> np.ndarray:
         """The fingers' closing directions in O (at rest) for a palm yaw ``yaw_W`` in W."""
@@ -176,9 +197,9 @@ class GraspState:
         return shared_optimizer(
             num_contacts,
             model=self.hand.contact_model,
-            cone=config.cone,
-            edges=config.edges,
-            objective=config.objective,
+            cone=config.force.cone,
+            edges=config.force.edges,
+            objective=config.force.objective,
         )
 
     def trial(self, name: str, overrides: dict | None = None, **fields):
@@ -275,7 +296,7 @@ def initial_grasp(state: GraspState) -> None:
             state.initial = _kinematic_radial_closing(state, pose, "kinematic (object lost)")
         else:
             state.initial = initial_grasp_from_trial(result, job.grasp_id, pose.pose)
-            state.extra["initial_object_turn"] = _object_turn(result)
+            state.initial_object_turn = _object_turn(result)
     elif state.hand.squeeze_along_closing_lines:
         state.initial = _kinematic_radial_closing(state, pose, "kinematic")
     else:
@@ -311,7 +332,7 @@ def _initial_grasp_6dof(state: GraspState) -> None:
             f"6-DoF hand poses are refined for two-finger hands, not the {hand.name}"
         )
     X_OH = hand.hand_frame_of(job.hand_pose.X_OH, job.hand_pose.convention)
-    state.extra["reference_X_OH"] = X_OH
+    state.reference_X_OH = X_OH
     result = state.trial(
         "initial",
         hand_pose=np.asarray(X_OH, dtype=float).tolist(),
@@ -357,9 +378,9 @@ def force_only(state: GraspState) -> None:
             row[f"num_points_initial_finger{i}"] = int(
                 np.sum(np.asarray(finger.normal_forces) > POINT_FORCE_THRESHOLD)
             )
-        mu = state.grasp_object.friction
+        mu, cone = state.grasp_object.friction, config.force.cone
         for name, solve in (
-            ("points", lambda: optimize_point_forces(points, state.wrench, mu, config.cone)[0]),
+            ("points", lambda: optimize_point_forces(points, state.wrench, mu, cone)[0]),
             ("pad", lambda: optimize_pad_forces(points, state.wrench, mu)),
         ):
             start = time.perf_counter()
@@ -372,10 +393,10 @@ def force_only(state: GraspState) -> None:
                 row[f"force_only_{name}_status"] = f"infeasible: {str(exc).splitlines()[0]}"[:200]
             row[f"time_force_opt_{name}_s"] = time.perf_counter() - start
 
-    sweep = force_against_edges(grasp, state.wrench, config.edge_sweep, objective=config.objective)
-    for _, entry in sweep.iterrows():
-        name = "exact" if entry["cone"] == "exact" else f"pyramid_s{int(entry['edges'])}"
-        row[f"normal_force_{name}"] = float(entry["mean"])
+    sweep = force_against_edges(
+        grasp, state.wrench, config.force.edge_sweep, objective=config.force.objective
+    )
+    row.update(edge_sweep_columns(sweep))
 
 
 def palm_pose_optimisation(state: GraspState) -> None:
@@ -407,8 +428,8 @@ def palm_pose_optimisation(state: GraspState) -> None:
     positions, normals = solution.positions, solution.normals
     state.record_optimized(positions, normals)
     state.targets = solution.line_targets
-    state.extra["optimized_positions"] = positions
-    state.extra["palm_yaw"] = solution.yaw
+    state.optimized_positions = positions
+    state.palm_yaw = solution.yaw
 
 
 def position_optimisation(state: GraspState) -> None:
@@ -424,12 +445,12 @@ def position_optimisation(state: GraspState) -> None:
         state.grasp_object.rest_rotation,
         top_down=state.job.hand_pose is None,
     )
-    state.extra["reach"] = reach
+    state.reach = reach
     solution = optimize_contact_positions(
         shape,
         state.initial.positions,
-        controller=config.position_controller,
-        **{**reach, **config.position_options},
+        controller=config.position.controller,
+        **{**reach, **config.position.options.given()},
     )
     row["position_iterations"] = int(solution.iterations)
     row["position_converged"] = bool(solution.converged)
@@ -445,7 +466,7 @@ def position_optimisation(state: GraspState) -> None:
     row.update(contacts_columns("ufe", positions, normals))
     row["centred"] = False
     row["targets_source"] = "ufe"
-    if config.centre_on_com:
+    if config.position.centre_on_com:
         positions, normals, row["targets_source"] = choose_targets(state, positions, normals)
         row["centred"] = row["targets_source"] == "centred"
     if solution.face_angles_deg:  # a mesh: the chosen targets' normals against its faces
@@ -461,26 +482,29 @@ def regrasp(state: GraspState) -> None:
     pose = state.job.pose or state.job.hand_pose
     squeeze = float(pose.squeeze_force) if pose is not None else 100.0
     if state.simulation is not None:
+        regrasp_options = state.config.trial.regrasp.given()
         result = state.trial(
-            "regrasp", state.config.regrasp_options, squeeze_force=squeeze, **target_grasp(state)
+            "regrasp", regrasp_options, squeeze_force=squeeze, **target_grasp(state)
         )
         state.row["held_regrasp"] = bool(result.held)
         state.row["target_residual_regrasp"] = float(result.target_residual)
         _check(result, "regrasp")
         regrasped = initial_grasp_from_trial(result, state.job.grasp_id)
-        state.extra["regrasp_object_turn"] = _object_turn(result)
+        state.regrasp_object_turn = _object_turn(result)
     else:
-        normals = state.extra["optimized_normals"]
-        positions = state.extra.get("optimized_positions", state.targets)
+        normals = state.optimized_normals
+        positions = (
+            state.targets if state.optimized_positions is None else state.optimized_positions
+        )
         regrasped = InitialGrasp(
             state.job.grasp_id, positions, normals, np.full(len(positions), squeeze)
         )
     state.row.update(contacts_columns("regrasp", regrasped.positions, regrasped.normals))
-    state.extra["regrasped"] = regrasped
+    state.regrasped = regrasped
 
 
 def force_combined(state: GraspState) -> None:
-    regrasped = state.extra["regrasped"]
+    regrasped = state.regrasped
     grasp = state.grasp(regrasped.positions, regrasped.normals)
     points = getattr(regrasped, "points", None)
     try:
@@ -494,24 +518,24 @@ def force_combined(state: GraspState) -> None:
         state.row["combined_soft_finger_status"] = f"infeasible: {str(exc).splitlines()[0]}"[:200]
     if state.combined is not None:
         state.row.update(per_finger("normal_force_combined", state.combined.normal_forces))
-        state.extra["protocol_squeeze"] = protocol_squeeze(state, grasp)
+        state.protocol_squeeze = protocol_squeeze(state, grasp)
     if state.hand.squeeze_along_closing_lines:
         # The squeeze the measured contacts need along the closing lines; when the measured
         # normals admit none (a contact read on an edge), the palm-pose optimum's prediction.
         try:
-            yaw = state.extra["palm_yaw"] - state.extra.get("regrasp_object_turn", 0.0)
+            yaw = state.palm_yaw - state.regrasp_object_turn
             squeeze = state.closing_line_squeeze(regrasped.positions, regrasped.normals, yaw)
             state.row["squeeze_combined_source"] = "measured"
         except InfeasibleGraspError:
             squeeze = state.row["squeeze_required_optimized"]
             state.row["squeeze_combined_source"] = "predicted"
-        state.extra["squeeze_combined"] = squeeze
+        state.squeeze_combined = squeeze
         return
     if points is not None:
         try:
             pad = optimize_pad_forces(points, state.wrench, state.grasp_object.friction)
             state.row.update(per_finger("normal_force_combined_pad", pad))
-            state.extra["combined_pad"] = pad
+            state.combined_pad = pad
         except InfeasibleGraspError as exc:
             state.row["combined_pad_status"] = f"infeasible: {str(exc).splitlines()[0]}"[:200]
             if state.combined is None:
@@ -519,7 +543,7 @@ def force_combined(state: GraspState) -> None:
                     "the regrasp's measured contacts admit no forces, as soft fingers or as "
                     f"pads: {str(exc).splitlines()[0]}"
                 ) from exc
-        if state.combined is None and state.config.trial_options.get("protocol", "lift") != "lift":
+        if state.combined is None and state.config.trial.protocol != "lift":
             raise InfeasibleGraspError(
                 "the regrasp's measured contacts admit no soft-finger forces to size the "
                 "protocol's loads with"
@@ -527,7 +551,7 @@ def force_combined(state: GraspState) -> None:
 
 
 def _force_only_squeeze(state: GraspState) -> float | None:
-    """The optimum that drives the force-only trial (``config.force_only_model``; the soft
+    """The optimum that drives the force-only trial (``config.force.force_only_model``; the soft
     finger when no per-point contacts are known); None when that model is infeasible."""
     if state.hand.squeeze_along_closing_lines:
         state.row["force_only_model"] = "closing_lines"
@@ -536,11 +560,11 @@ def _force_only_squeeze(state: GraspState) -> float | None:
             return None
         try:
             yaw = state.grasp_object.grasp_yaw + float(pose.pose[3])
-            yaw -= state.extra.get("initial_object_turn", 0.0)
+            yaw -= state.initial_object_turn
             return state.closing_line_squeeze(initial.positions, initial.normals, yaw)
         except InfeasibleGraspError:
             return None
-    model = state.config.force_only_model if state.points is not None else "soft_finger"
+    model = state.config.force.force_only_model if state.points is not None else "soft_finger"
     state.row["force_only_model"] = model
     forces = {
         "points": state.force_only_points,
@@ -551,7 +575,7 @@ def _force_only_squeeze(state: GraspState) -> float | None:
 
 
 def validation_force_only(state: GraspState) -> None:
-    margin = 1.0 + float(state.config.safety_margin)
+    margin = 1.0 + float(state.config.force.safety_margin)
     squeeze = _force_only_squeeze(state)
     if squeeze is not None:
         state.row["squeeze_force_only"] = squeeze * margin
@@ -563,7 +587,7 @@ def validation_force_only(state: GraspState) -> None:
         state.row["force_only_trial"] = f"not run: exceeds the {state.hand.max_force:g} N limit"
         return
     if job.hand_pose is not None:
-        grasp = {"hand_pose": np.asarray(state.extra["reference_X_OH"], dtype=float).tolist()}
+        grasp = {"hand_pose": np.asarray(state.reference_X_OH, dtype=float).tolist()}
     else:
         grasp = {"initial_gripper_pose": [float(v) for v in job.pose.pose]}
     result = state.trial("force_only", squeeze_force=state.row["squeeze_force_only"], **grasp)
@@ -574,30 +598,30 @@ def validation_force_only(state: GraspState) -> None:
 
 def validation_combined(state: GraspState) -> None:
     row = state.row
-    required = state.extra.get("squeeze_combined")
+    required = state.squeeze_combined
     if required is not None:  # a radial hand's closing-line squeeze
         row["combined_model"] = "closing_lines"
     else:
         if state.combined is None:  # the soft-finger model was infeasible (force_combined)
-            forces = np.asarray(state.extra["combined_pad"], dtype=float)
+            forces = np.asarray(state.combined_pad, dtype=float)
             row["combined_model"] = "pad"
         else:
             forces = state.combined.normal_forces
             row["combined_model"] = "soft_finger"
         if (
             state.combined is not None
-            and state.config.combined_model == "pad"
-            and "combined_pad" in state.extra
+            and state.config.force.combined_model == "pad"
+            and state.combined_pad is not None
         ):
             # what the pads can transmit: the per-pad optimum on the regrasp's measured points
             # (the larger of it and the soft-finger optimum)
-            forces = np.maximum(np.max(state.extra["combined_pad"]), np.max(forces))
+            forces = np.maximum(np.max(state.combined_pad), np.max(forces))
             row["combined_model"] = "pad"
         required = float(np.max(forces))
-    if state.extra.get("protocol_squeeze") is not None:
-        required = max(required, state.extra["protocol_squeeze"])
+    if state.protocol_squeeze is not None:
+        required = max(required, state.protocol_squeeze)
         row["combined_model"] += "+protocol"
-    row["squeeze_combined"] = float(required) * (1.0 + float(state.config.safety_margin))
+    row["squeeze_combined"] = float(required) * (1.0 + float(state.config.force.safety_margin))
     if state.simulation is None:
         row["applied_force_combined"] = row["squeeze_combined"]
         return
@@ -648,7 +672,7 @@ def process_grasp(job: GraspJob, config: PipelineConfig, replay_dir: str | None 
     Never raises for a physics or optimisation failure: the row's ``status`` names it."""
     start, cpu_start = time.perf_counter(), time.process_time()
     state = GraspState(job, config, replay_dir, {"grasp_id": job.grasp_id, "status": "ok"})
-    if config.simulate:
+    if config.run.simulate:
         state.simulation, why_not = _simulation_module()
     else:
         why_not = "simulation disabled"
@@ -656,7 +680,7 @@ def process_grasp(job: GraspJob, config: PipelineConfig, replay_dir: str | None 
     stage = "setup"
     try:
         state.grasp_object = config.grasp_object()
-        state.hand = load_hand(config.hand)
+        state.hand = load_hand(config.run.hand)
         state.wrench = state.grasp_object.weight_wrench()
         state.row["object"] = state.grasp_object.name
         for name, run in PIPELINES[state.hand.drive]:

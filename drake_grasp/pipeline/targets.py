@@ -18,7 +18,7 @@ from drake_grasp.position.centring import centre_on_com
 def target_grasp(state) -> dict:
     """The trial fields that put the fingers on ``state.targets``: contact targets for a
     top-down grasp, or the hand pose closing on them from the 6-DoF grasp's direction."""
-    reference = state.extra.get("reference_X_OH")
+    reference = state.reference_X_OH
     if reference is None:
         return {"contact_targets": state.targets.tolist()}
     X_OH = state.hand.hand_pose_for_targets(state.targets, reference)
@@ -69,7 +69,7 @@ def choose_targets(state, positions, normals):
             candidates.insert(0, ("centred", moved, moved_normals))
     initial = np.asarray(shape.project(state.initial.positions), dtype=float)
     candidates.append(("initial", initial, np.asarray(shape.normal(initial), dtype=float)))
-    reach = state.extra.get("reach", {})
+    reach = state.reach
     reachable = [c for c in candidates if within_reach(reach, c[1])]
     if not reachable:
         raise InfeasibleGraspError(
@@ -104,7 +104,7 @@ def protocol_squeeze(state, grasp) -> float | None:
     (:func:`drake_grasp.sim.protocols.protocol_loads`, turned into O at rest), None for lift."""
     from drake_grasp.sim.protocols import protocol_loads
 
-    protocol = state.config.trial_options.get("protocol", "lift")
+    protocol = state.config.trial.protocol
     if protocol == "lift":
         return None
     obj = state.grasp_object

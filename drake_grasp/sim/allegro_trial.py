@@ -41,7 +41,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from drake_grasp._validation import as_finite_array, as_nonnegative_float, as_positive_float, choose
 from drake_grasp.errors import GraspInputError
-from drake_grasp.hands.allegro import DEFAULT_FINGERS
+from drake_grasp.hands.allegro import DEFAULT_FINGERS, AllegroHand
 from drake_grasp.mechanics.contact import Contact, ContactModel
 from drake_grasp.mechanics.grasp import Grasp
 from drake_grasp.sim.allegro_scene import build_allegro_scene
@@ -52,24 +52,23 @@ from drake_grasp.sim.fingertip_ik import (
     solve_fingertip_ik,
     top_grasp_palm_guess,
 )
+from drake_grasp.sim.object_spec import ObjectSpec
 
 #: Collision margin of the pre-grasp IK [m]: every unfiltered pair at least this far apart.
 PREGRASP_MIN_DISTANCE = 0.001
 
 
 @dataclass
-class AllegroTrial:
-    """One Allegro trial. ``contact_positions`` p_OC_i (n x 3, in O, one per finger of
-    ``fingers``, thumb first by default); ``contact_normals`` the object's outward normals
+class AllegroTrial(ObjectSpec):
+    """One Allegro trial (the object, its overrides and the hand: the
+    :class:`~drake_grasp.sim.object_spec.ObjectSpec` fields; ``hand`` a fingertip hand).
+    ``contact_positions`` p_OC_i (n x 3, in O, one per finger of ``fingers``, thumb first by
+    default); ``contact_normals`` the object's outward normals
     there (default: the object shape's normals). ``contact_forces`` optional per-finger
     components [f_n, f_t1, f_t2] in each contact's frame (drake_grasp.Contact) to apply as
     they are; None computes them (``force_mode``)."""
 
-    object: str = "cube"
-    #: Mesh units to metres, for a mesh-file ``object``.
-    scale: float = 1.0
-    mass: float | None = None
-    friction: float | None = None
+    hand: str = AllegroHand.name
     fingers: tuple = DEFAULT_FINGERS
     contact_positions: list | None = None
     contact_normals: list | None = None
@@ -100,6 +99,10 @@ class AllegroTrial:
 
     def validated(self) -> AllegroTrial:
         """Return self after checking every field (GraspInputError names the bad value)."""
+        from drake_grasp.hands import load_hand
+
+        if load_hand(self.hand).drive != "fingertips":
+            raise GraspInputError(f"an AllegroTrial needs a fingertip hand, not {self.hand!r}")
         choose(self.force_mode, "force_mode", {"optimized", "squeeze"})
         if self.contact_positions is None:
             raise GraspInputError("contact_positions is required (n x 3 in the object frame)")
@@ -115,20 +118,6 @@ class AllegroTrial:
                      "lift_height", "lift_duration", "time_step", "log_period"):  # fmt: skip
             as_positive_float(getattr(self, name), name)
         return self
-
-    def grasp_object(self):
-        from drake_grasp.hands import rest_pose_hand
-        from drake_grasp.hands.allegro import AllegroHand
-        from drake_grasp.objects.load import load_object
-
-        obj = load_object(
-            self.object,
-            hand=rest_pose_hand(),
-            mass=self.mass,
-            friction=self.friction,
-            scale=self.scale,
-        )
-        return obj.resting(AllegroHand.stable_rest)
 
 
 @dataclass

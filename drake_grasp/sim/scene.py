@@ -51,7 +51,6 @@ from drake_grasp._validation import (
     as_positive_float,
     choose,
 )
-from drake_grasp.hands import DEFAULT_HAND
 from drake_grasp.mechanics.wrenches import GRAVITY
 from drake_grasp.model_io.packages import configure_parser
 from drake_grasp.sim.gripper_command import GripperCommand
@@ -62,6 +61,7 @@ from drake_grasp.sim.gripper_driver import (
     GripperDriver,
     min_jerk,
 )
+from drake_grasp.sim.object_spec import ObjectSpec
 from drake_grasp.sim.object_wrench import ObjectWrench
 from drake_grasp.sim.palm_carriage import PALM_JOINTS, add_palm_carriage
 
@@ -93,21 +93,14 @@ def object_pose_transform(pose6) -> RigidTransform:
 
 
 @dataclass
-class SceneConfig:
+class SceneConfig(ObjectSpec):
     """Typed scene configuration (readable with ``pydrake.common.yaml.yaml_load_typed``).
 
-    ``object`` and ``hand`` name the object and hand descriptions; ``mass`` and ``friction``
-    override the object's (None: the object's own, from its model file). ``object_pose`` is
-    X_WO as [x, y, z, roll, pitch, yaw] (m, rad), None for the object's rest pose on the table
-    top (z = 0).
+    The object, its overrides and the hand are the :class:`ObjectSpec` fields. ``object_pose``
+    is X_WO as [x, y, z, roll, pitch, yaw] (m, rad), None for the object's rest pose on the
+    table top (z = 0).
     """
 
-    object: str = "cube"
-    hand: str = DEFAULT_HAND
-    #: Mesh units to metres, for a mesh-file ``object``.
-    scale: float = 1.0
-    mass: float | None = None
-    friction: float | None = None
     object_pose: list[float] | None = None
     #: ``"table"``: the object rests on the table; ``"free"``: no table, the object is held in
     #: place (its floating joint locked) until the fingers have closed (docs/simulation.md).
@@ -122,19 +115,6 @@ class SceneConfig:
     meshcat: bool = False
     #: Add an ObjectWrench source on the plant's applied_spatial_force input (disturbances).
     object_wrench: bool = False
-
-    def grasp_object(self):
-        """The object description with this config's overrides."""
-        from drake_grasp.hands import rest_pose_hand
-        from drake_grasp.objects.load import load_object
-
-        return load_object(
-            self.object,
-            hand=rest_pose_hand(),
-            mass=self.mass,
-            friction=self.friction,
-            scale=self.scale,
-        )
 
     def rest_pose(self) -> list[float]:
         """``object_pose`` or the object's rest pose."""

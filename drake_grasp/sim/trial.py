@@ -354,10 +354,7 @@ def _fingertip_trial(trial: GraspTrial):
         raise GraspInputError(f"the {trial.hand} hand's trial needs contact_targets (thumb first)")
     return run_allegro_trial(
         AllegroTrial(
-            object=trial.object,
-            scale=trial.scale,
-            mass=trial.mass,
-            friction=trial.friction,
+            **trial.object_fields(),
             contact_positions=[list(map(float, p)) for p in trial.contact_targets],
             force_mode="squeeze",
             squeeze_force=trial.squeeze_force,

@@ -16,7 +16,7 @@ from drake_grasp._validation import (
     choose,
 )
 from drake_grasp.errors import GraspInputError
-from drake_grasp.hands import DEFAULT_HAND
+from drake_grasp.sim.object_spec import ObjectSpec
 from drake_grasp.sim.protocols import Disturb6, ProtocolOutcome, Shake, check_protocol
 from drake_grasp.sim.scene import SCENE_KINDS
 
@@ -37,7 +37,7 @@ class Disturbance:
 
 
 @dataclass
-class GraspTrial:
+class GraspTrial(ObjectSpec):
     """One grasp trial (readable from YAML with ``pydrake.common.yaml.yaml_load_typed``).
 
     ``initial_gripper_pose`` is [x, y, z, yaw] of the grasp centre F (the pad midpoint) in the
@@ -49,18 +49,11 @@ class GraspTrial:
     pass nearest the targets, its RMS distance in ``TrialResult.target_residual``).
     ``squeeze_force`` [N per finger] is the command while closing and, unless the force
     controller is on, for the rest of the trial; above the hand's force limit it is refused
-    (GraspInputError), never clipped. ``object`` and ``hand`` name the descriptions
-    (:func:`drake_grasp.load_object`, :func:`drake_grasp.hands.load_hand`); ``friction`` and
-    ``mass`` override the object's (None: its own) in the simulated physics and in the force
-    controller alike.
+    (GraspInputError), never clipped. The object, its overrides and the hand are the
+    :class:`~drake_grasp.sim.object_spec.ObjectSpec` fields: ``friction`` and ``mass`` override
+    the object's (None: its own) in the simulated physics and in the force controller alike.
     """
 
-    object: str = "cube"
-    hand: str = DEFAULT_HAND
-    #: Mesh units to metres, for a mesh-file ``object``.
-    scale: float = 1.0
-    friction: float | None = None
-    mass: float | None = None
     initial_gripper_pose: list[float] | None = None
     contact_targets: list[list[float]] | None = None
     #: X_OH (4 x 4): the hand frame in the object frame at rest (``pose_convention`` says
@@ -223,19 +216,6 @@ class GraspTrial:
                 f"{steps:.3g} steps, more than max_steps {self.max_steps:,} (raise max_steps "
                 "to allow it)"
             )
-
-    def grasp_object(self):
-        """The object description with this trial's overrides."""
-        from drake_grasp.hands import rest_pose_hand
-        from drake_grasp.objects.load import load_object
-
-        return load_object(
-            self.object,
-            hand=rest_pose_hand(),
-            mass=self.mass,
-            friction=self.friction,
-            scale=self.scale,
-        )
 
 
 @dataclass

@@ -1,0 +1,59 @@
+"""ObjectSpec: the object and hand fields of every config that grasps something, defined once.
+
+:class:`~drake_grasp.sim.scene.SceneConfig`, :class:`~drake_grasp.sim.trial_types.GraspTrial`,
+:class:`~drake_grasp.sim.allegro_trial.AllegroTrial` and the pipeline's ``run`` section
+(:class:`~drake_grasp.pipeline.config.RunSection`) extend it, so that their YAML keys and
+keyword arguments (``object``, ``hand``, ``scale``, ``mass``, ``friction``,
+``torsional_friction``) and the way they turn into a :class:`GraspObject` are one definition.
+"""
+
+# No ``from __future__ import annotations``: pydrake's yaml_load_typed reads the fields'
+# types from ``dataclasses.fields``, which must be types, not strings.
+import dataclasses
+from dataclasses import dataclass
+
+from drake_grasp.hands import DEFAULT_HAND, load_hand, rest_pose_hand
+from drake_grasp.objects.description import GraspObject
+from drake_grasp.objects.load import load_object
+
+
+@dataclass
+class ObjectSpec:
+    """The object to grasp, its overrides and the hand (typed; readable from YAML).
+
+    ``object`` names the description (:func:`~drake_grasp.objects.load.load_object`: a
+    registered name, an SDF, URDF or mesh file, a ``package://`` URL); ``scale`` turns a mesh
+    file's units into metres; ``mass`` [kg], ``friction`` (mu) and ``torsional_friction``
+    (gamma [m]) override the object's own (None: from its model file or registry entry) for the
+    optimiser and the simulation alike; ``hand`` names the hand
+    (:func:`~drake_grasp.hands.load_hand`)."""
+
+    object: str = "cube"
+    hand: str = DEFAULT_HAND
+    #: Mesh units to metres, for a mesh-file ``object``.
+    scale: float = 1.0
+    mass: float | None = None
+    friction: float | None = None
+    torsional_friction: float | None = None
+
+    def grasp_object(self) -> GraspObject:
+        """The object description with these overrides: the one source of the mass, friction
+        and shape every stage uses; a file's object at the rest pose of
+        :func:`~drake_grasp.hands.rest_pose_hand`, or its stable one when the hand asks for it
+        (:meth:`GraspObject.resting`)."""
+        obj = load_object(
+            self.object,
+            hand=rest_pose_hand(),
+            mass=self.mass,
+            friction=self.friction,
+            torsional_friction=self.torsional_friction,
+            scale=self.scale,
+        )
+        return obj.resting(load_hand(self.hand).stable_rest)
+
+    def object_fields(self) -> dict:
+        """This spec's fields by name (to build another config of the same object and hand)."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(ObjectSpec)}
+
+
+__all__ = ["ObjectSpec"]
