@@ -35,7 +35,10 @@ _EXPORTS = {
         "primitive_wrenches",
     ],
     "force.optimizer": ["optimize_grasp_forces", "GraspForceOptimizer", "ForceSolution"],
-    "geometry.shapes": ["Shape", "Box", "ConvexPolyhedron", "Sphere", "Ellipsoid"],
+    "geometry.shapes": ["Shape"],
+    "geometry.box": ["Box"],
+    "geometry.polyhedron": ["ConvexPolyhedron"],
+    "geometry.ellipsoid": ["Sphere", "Ellipsoid"],
     "geometry.mesh": ["MeshShape"],
     "mechanics.residuals": [
         "force_residual",

@@ -160,7 +160,7 @@ def load_model_object(url: str, *, mass: float | None = None) -> GraspObject:
             transform = transform @ GLTF_TO_DRAKE  # as Drake reads glTF
         shape = MeshShape.from_file(file, scale=float(visual.scale[0]), transform=transform)
     elif len(collisions) == 1 and collisions[0].kind == "box":
-        from drake_grasp.geometry.shapes import ConvexPolyhedron
+        from drake_grasp.geometry.polyhedron import ConvexPolyhedron
 
         shape = ConvexPolyhedron(geometry_points(collisions[0]))
     else:

@@ -65,13 +65,13 @@ class _Registered:
 
 
 def _cube_shape():
-    from drake_grasp.geometry.shapes import Box
+    from drake_grasp.geometry.box import Box
 
     return Box(0.05)
 
 
 def _prism_shape():
-    from drake_grasp.geometry.shapes import ConvexPolyhedron
+    from drake_grasp.geometry.polyhedron import ConvexPolyhedron
 
     return ConvexPolyhedron.hexagonal_prism()
 

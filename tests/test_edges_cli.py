@@ -9,7 +9,7 @@ import pytest
 
 from drake_grasp import Box, GraspInputError, GraspTrial, run_grasp_trial
 from drake_grasp.cli import main
-from drake_grasp.geometry.shapes import check_contacts_on_surface
+from drake_grasp.geometry.surface_check import check_contacts_on_surface
 from drake_grasp.pipeline.config import MAX_GRASPS, PipelineConfig
 
 HEADER = "grasp_id,finger,px,py,pz,nx,ny,nz,normal_force\n"

@@ -237,7 +237,7 @@ def test_load_gripper_poses(tmp_path):
     st.floats(-0.01, 0.01), st.floats(-0.01, 0.01), st.floats(-math.radians(40), math.radians(40))
 )
 def test_closing_on_a_box_shape_agrees_with_the_slab_method(dx, dz, psi):
-    from drake_grasp.geometry.shapes import Box
+    from drake_grasp.geometry.box import Box
 
     pose = InitialPose(0, np.array([dx, 0.0, dz, psi]), 1.0)
     generic = closing_contacts(Box(2 * H), pose)

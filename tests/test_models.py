@@ -17,7 +17,7 @@ from pydrake.multibody.tree import CalcSpatialInertia
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_grasp.geometry.shapes import ConvexPolyhedron
+from drake_grasp.geometry.polyhedron import ConvexPolyhedron
 from drake_grasp.hands import load_hand
 from drake_grasp.objects import REGISTERED, load_object
 from drake_grasp.sim.scene import (

@@ -53,7 +53,7 @@ def test_unit_residuals_by_hand():
 def test_unit_residuals_agree_with_the_position_optimiser_start(x0, x1, z):
     # Independent implementation: the position optimiser's history row 0 for on-surface
     # contacts (its normals are the shape's, equal to the face normals here).
-    from drake_grasp.geometry.shapes import Box
+    from drake_grasp.geometry.box import Box
     from drake_grasp.position.controllers import optimize_contact_positions
 
     positions = np.array([[x0, H, z], [x1, -H, -z]])
@@ -148,7 +148,7 @@ def test_process_grasp_yawed_grasp_is_improved():
 
 
 def test_centre_on_com_by_hand():
-    from drake_grasp.geometry.shapes import Box
+    from drake_grasp.geometry.box import Box
     from drake_grasp.position.centring import centre_on_com
 
     box = Box(2 * H)
@@ -556,7 +556,7 @@ def test_centring_on_a_curved_surface_accepts_a_few_degrees():
     the normals are exactly opposite; a grasp whose axis misses the centre by 3 mm (normals
     turned by 4.1 degrees, atan(1.2 / 16.7) by hand) is moved
     onto it when the normals turn by less than the tolerance, and left alone with 0."""
-    from drake_grasp.geometry.shapes import Ellipsoid
+    from drake_grasp.geometry.ellipsoid import Ellipsoid
     from drake_grasp.position.centring import axis_offset, centre_on_com
 
     shape = Ellipsoid([0.05, 0.06, 0.05])

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from drake_grasp.errors import GraspInputError
-from drake_grasp.geometry.shapes import Box
+from drake_grasp.geometry.box import Box
 from drake_grasp.mechanics.contact import Contact, ContactModel
 from drake_grasp.mechanics.grasp import Grasp
 from drake_grasp.mechanics.quality import (

@@ -9,7 +9,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from drake_grasp.errors import GraspInputError
-from drake_grasp.geometry.shapes import Box, ConvexPolyhedron, Ellipsoid, Sphere
+from drake_grasp.geometry.box import Box
+from drake_grasp.geometry.ellipsoid import Ellipsoid, Sphere
+from drake_grasp.geometry.polyhedron import ConvexPolyhedron
 from drake_grasp.mechanics.residuals import (
     force_residual,
     force_residual_jacobian,

@@ -1,4 +1,5 @@
-"""Tests for drake_grasp.geometry.shapes: hand values, independent formulations, properties."""
+"""Tests for the shapes of drake_grasp.geometry (shapes, polyhedron, box, ellipsoid): hand values,
+independent formulations, properties."""
 
 from __future__ import annotations
 
@@ -10,14 +11,9 @@ from scipy.integrate import quad
 from scipy.optimize import minimize
 
 from drake_grasp.errors import GraspInputError
-from drake_grasp.geometry.shapes import (
-    _SMALL_BATCH,
-    Box,
-    ConvexPolyhedron,
-    Ellipsoid,
-    Sphere,
-    read_mesh_vertices,
-)
+from drake_grasp.geometry.box import _SMALL_BATCH, Box
+from drake_grasp.geometry.ellipsoid import Ellipsoid, Sphere
+from drake_grasp.geometry.polyhedron import ConvexPolyhedron, read_mesh_vertices
 
 SQ = 1.0 / np.sqrt(2.0)
 coordinate = st.floats(-2.0, 2.0, allow_nan=False, allow_infinity=False)

@@ -589,7 +589,7 @@ def test_force_controller_rejects_bad_input(kwargs, match):
 
 
 def _residual_controller(targets, **kwargs):
-    from drake_grasp.geometry.shapes import Box
+    from drake_grasp.geometry.box import Box
     from drake_grasp.sim.residual_controller import ResidualGraspController
 
     return ResidualGraspController(Box([2 * HALF] * 3), targets, **kwargs)
@@ -637,7 +637,7 @@ def test_residual_controller_one_step_per_period():
 def test_residual_controller_converges_to_antipodal_and_holds():
     """From adjacent faces (force residual |n1 + n2|^2 / 2 = 1) to an antipodal grasp:
     opposite normals (eps_f = 0) on the line through both contacts (eps_tau = 0)."""
-    from drake_grasp.geometry.shapes import Box
+    from drake_grasp.geometry.box import Box
 
     controller = _residual_controller(ADJACENT)
     context = controller.CreateDefaultContext()
@@ -667,7 +667,7 @@ def test_residual_controller_projects_and_validates():
     controller = _residual_controller(off_surface)
     context = controller.CreateDefaultContext()
     x = controller.targets(context)
-    from drake_grasp.geometry.shapes import Box
+    from drake_grasp.geometry.box import Box
 
     np.testing.assert_allclose(Box([2 * HALF] * 3).signed_distance(x), 0.0, atol=1e-12)
     with pytest.raises(GraspInputError, match="initial_targets"):

@@ -48,7 +48,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: res
 from results_md import write_section
 from scipy.optimize import minimize
 
-from drake_grasp.geometry.shapes import Box, ConvexPolyhedron, Ellipsoid, Sphere
+from drake_grasp.geometry.box import Box
+from drake_grasp.geometry.ellipsoid import Ellipsoid, Sphere
+from drake_grasp.geometry.polyhedron import ConvexPolyhedron
 from drake_grasp.position.controllers import (
     optimize_contact_positions,
     optimize_contact_positions_batch,

@@ -17,7 +17,7 @@ the real surface of a scanned object.
   smooth one. Triangles are grouped into smoothing groups: connected across edges whose two
   faces are within ``crease_angle_deg`` (default 30) of each other; across any other edge (a
   crease, e.g. a box edge) the normal jumps from one face to the next, as on
-  :class:`~drake_grasp.geometry.shapes.ConvexPolyhedron`, and the controllers' edge unfolding
+  :class:`~drake_grasp.geometry.polyhedron.ConvexPolyhedron`, and the controllers' edge unfolding
   applies. Within a group, ``normals="kernel"`` (default) is a C2 field: the normalised sum of
   the area-weighted face normals of the group's triangles whose centroids lie within
   ``kernel_radius`` h of the point (default: 3 median edge lengths, but at most a tenth of the
@@ -62,9 +62,9 @@ from drake_grasp._validation import as_finite_array, is_file
 from drake_grasp.errors import GraspInputError
 from drake_grasp.geometry.shapes import (
     Shape,
-    _as_points,
-    _check_count,
-    _rng,
+    as_points,
+    as_rng,
+    check_count,
     cross,
     default_tangents,
     row_norm,
@@ -603,13 +603,13 @@ class MeshShape(Shape):
         return m / norm[:, None], norm
 
     def project(self, points) -> np.ndarray:
-        p, single = _as_points(points)
+        p, single = as_points(points)
         q = self._locate(p)[0]
         return q[0] if single else q
 
     def signed_distance(self, points) -> np.ndarray:
         """|p - q| with the sign of (p - q) . (pseudo-normal of the closest feature)."""
-        p, single = _as_points(points)
+        p, single = as_points(points)
         q, tri, w = self._locate(p)
         tol = 1e-9
         pseudo = self.face_normals[tri].copy()
@@ -632,22 +632,22 @@ class MeshShape(Shape):
 
     def triangle_index(self, points) -> np.ndarray:
         """The triangle each point's closest surface point lies on."""
-        p, single = _as_points(points)
+        p, single = as_points(points)
         tri = self._locate(p)[1]
         return tri[0] if single else tri
 
     def normal(self, points, face_hint=None) -> np.ndarray:
-        p, single = _as_points(points)
+        p, single = as_points(points)
         n = self._field(p)[1]
         return n[0] if single else n
 
     def tangent_frame(self, points, face_hint=None) -> tuple[np.ndarray, np.ndarray]:
-        p, single = _as_points(points)
+        p, single = as_points(points)
         t1, t2 = default_tangents(self._field(p)[1])
         return (t1[0], t2[0]) if single else (t1, t2)
 
     def surface_frame(self, points, face_hint=None):
-        p, single = _as_points(points)
+        p, single = as_points(points)
         q, n, _ = self._field(p)
         t1, t2 = default_tangents(n)
         return (q[0], n[0], t1[0], t2[0]) if single else (q, n, t1, t2)
@@ -655,7 +655,7 @@ class MeshShape(Shape):
     def curvature(self, points, face_hint=None) -> np.ndarray:
         """K = T' (dn/dx) T, the derivative of the normal field in the tangent basis
         (``dn = [t1 t2] K du``; module docstring); not symmetric in general."""
-        p, single = _as_points(points)
+        p, single = as_points(points)
         _, n, dn = self._field(p, with_derivative=True)
         tri = self._locate(p)[1]
         t1, t2 = default_tangents(n)
@@ -690,8 +690,8 @@ class MeshShape(Shape):
         return dn
 
     def sample_surface(self, n: int, rng=None) -> np.ndarray:
-        n = _check_count(n)
-        rng = _rng(rng)
+        n = check_count(n)
+        rng = as_rng(rng)
         pick = rng.choice(len(self.faces), size=n, p=self.face_areas / self.face_areas.sum())
         u, v = rng.random(n), rng.random(n)
         flip = u + v > 1.0
@@ -703,8 +703,8 @@ class MeshShape(Shape):
         """The first crossing at t > 1e-9 L of each ray through a triangle whose normal points
         along the ray (Moeller-Trumbore over all triangles); a ray that crosses none returns
         its origin's closest surface point."""
-        o, single = _as_points(origins, "origins")
-        d, _ = _as_points(directions, "directions")
+        o, single = as_points(origins, "origins")
+        d, _ = as_points(directions, "directions")
         d = d / np.maximum(row_norm(d), 1e-300)[:, None]
         e1, e2 = self._b - self._a, self._c - self._a
         out = np.empty_like(o)

@@ -118,7 +118,8 @@ def force_residual_jacobian(
         shape: the object.
         positions: (n_c, 3) contact points; they are projected onto the surface first, and
             normals, frames and curvature are those at the projections.
-        face_hint: optional face per contact (polyhedra), see :mod:`drake_grasp.geometry.shapes`.
+        face_hint: optional face per contact (polyhedra), see
+            :mod:`drake_grasp.geometry.polyhedron`.
         curvature: ``"exact"``: ``J_f = J^_f K`` with the shape's Weingarten maps (zero on
             flat faces); ``"unit"``: the thesis' controller Jacobian ``J^_f = [T_1 ... T_n]``
             of (3.19) (K = I).

@@ -56,7 +56,7 @@ from drake_grasp.force.point_models import (
     optimize_point_forces,
 )
 from drake_grasp.force.reuse import shared_optimizer
-from drake_grasp.geometry.shapes import check_contacts_on_surface
+from drake_grasp.geometry.surface_check import check_contacts_on_surface
 from drake_grasp.hands import load_hand
 from drake_grasp.initial.standin import (
     InitialGrasp,

@@ -156,7 +156,7 @@ from drake_grasp._validation import (
     choose,
 )
 from drake_grasp.errors import GraspInputError
-from drake_grasp.geometry.shapes import ConvexPolyhedron
+from drake_grasp.geometry.polyhedron import ConvexPolyhedron
 from drake_grasp.position.faceted import solve_on_faces
 from drake_grasp.position.state import (
     DONE,
