@@ -353,7 +353,7 @@ def geometry_points(geometry: GeometryFacts, model_path: Path | None = None) -> 
     elif geometry.kind == "sphere":
         local = np.vstack([np.eye(3), -np.eye(3)]) * geometry.radius
     else:
-        from drake_grasp.geometry.mesh import read_mesh_file
+        from drake_grasp.geometry.mesh_files import read_mesh_file
 
         if model_path is None:
             raise GraspInputError(f"mesh geometry {geometry.name!r} needs its model's path")

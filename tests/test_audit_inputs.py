@@ -295,7 +295,7 @@ def test_the_number_of_simulated_steps_is_capped(tmp_path, capsys):
 def test_meshes_over_the_triangle_cap_are_refused(tmp_path, monkeypatch):
     import trimesh
 
-    from drake_grasp.geometry.mesh import MAX_TRIANGLES, read_mesh_file
+    from drake_grasp.geometry.mesh_files import MAX_TRIANGLES, read_mesh_file
 
     path = binary_stl(tmp_path / "big.stl", MAX_TRIANGLES + 1)
     # Refused from the STL header, before any mesh is loaded (1.3 M triangles took 97 s).

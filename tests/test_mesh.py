@@ -13,8 +13,9 @@ import trimesh
 from drake_grasp.errors import GraspInputError
 from drake_grasp.geometry.box import Box
 from drake_grasp.geometry.ellipsoid import Sphere
-from drake_grasp.geometry.mesh import MeshShape, closest_points_on_triangles
+from drake_grasp.geometry.mesh import MeshShape
 from drake_grasp.geometry.normal_cones import strict_equilibrium_check
+from drake_grasp.geometry.triangles import closest_points_on_triangles
 from drake_grasp.mechanics.residuals import force_residual, moment_residual
 from drake_grasp.position.controllers import optimize_contact_positions
 

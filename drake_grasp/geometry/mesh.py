@@ -51,7 +51,6 @@ its convex hull; ``mass_properties_from`` says which ("mesh" or "convex_hull").
 
 from __future__ import annotations
 
-import warnings
 from collections import OrderedDict
 from pathlib import Path
 
@@ -60,6 +59,7 @@ from scipy.spatial import cKDTree
 
 from drake_grasp._validation import as_finite_array, is_file
 from drake_grasp.errors import GraspInputError
+from drake_grasp.geometry.mesh_files import MESH_SUFFIXES, read_mesh_file
 from drake_grasp.geometry.shapes import (
     Shape,
     as_points,
@@ -69,104 +69,19 @@ from drake_grasp.geometry.shapes import (
     default_tangents,
     row_norm,
 )
+from drake_grasp.geometry.triangles import (
+    closest_points_on_triangles,
+    consistent_winding,
+    corner_normals,
+    edge_partners,
+    smoothing_groups,
+    triangle_proxies,
+)
 
-__all__ = ["MeshShape", "closest_points_on_triangles"]
+__all__ = ["MeshShape"]
 
 _KERNEL_EDGES = 3.0  # default kernel radius, in median edge lengths
 _CACHE = 8  # located point sets kept (normal, tangent_frame and curvature share one query)
-_MESH_SUFFIXES = (".obj", ".stl", ".ply", ".gltf", ".glb", ".off")
-#: Most triangles of a mesh file read: 12x the YCB scans' 16,384. Above it the file is
-#: refused, not simplified (decimate it first): a 1.3 M-triangle STL took 97 s and 5.4 GB.
-MAX_TRIANGLES = 200_000
-
-
-def _binary_stl_triangles(file: Path) -> int | None:
-    """The triangle count a binary STL's header declares (None for an ASCII STL): known
-    before reading the file."""
-    with file.open("rb") as stream:
-        head = stream.read(84)
-    if len(head) < 84 or head[:5].lower() == b"solid":
-        return None
-    count = int.from_bytes(head[80:84], "little")
-    size = file.stat().st_size
-    return count if size == 84 + 50 * count else None
-
-
-def read_mesh_file(file: Path, max_triangles: int | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(vertices, faces) of a mesh file read with trimesh (every mesh of a scene
-    concatenated), with at most ``max_triangles`` (:data:`MAX_TRIANGLES`) triangles: above
-    it GraspInputError, before the file is read for a binary STL, after for other formats."""
-    import trimesh
-
-    limit = MAX_TRIANGLES if max_triangles is None else int(max_triangles)
-
-    def refuse(count: int):
-        return GraspInputError(
-            f"mesh file {str(file)[:80]!r} has {count:,} triangles, more than {limit:,}: "
-            "decimate it first (drake_grasp does not simplify meshes)"
-        )
-
-    try:
-        declared = _binary_stl_triangles(file) if file.suffix.lower() == ".stl" else None
-        if declared is not None and declared > limit:
-            raise refuse(declared)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            loaded = trimesh.load(str(file), force="mesh", process=False)
-    except GraspInputError:
-        raise
-    except Exception as exc:  # trimesh raises many types for malformed files
-        raise GraspInputError(f"cannot read mesh file {str(file)[:80]!r}: {exc}") from exc
-    vertices = np.asarray(getattr(loaded, "vertices", np.empty((0, 3))), dtype=float)
-    faces = np.asarray(getattr(loaded, "faces", np.empty((0, 3))), dtype=np.int64)
-    if len(faces) > limit:
-        raise refuse(len(faces))
-    return vertices, faces
-
-
-def closest_points_on_triangles(p, a, b, c) -> tuple[np.ndarray, np.ndarray]:
-    """Closest points of the triangles (a_i, b_i, c_i) to the points p_i, all (m, 3).
-
-    Returns ``(q, w)``: the points (m, 3) and their barycentric coordinates (m, 3),
-    ``q = w_0 a + w_1 b + w_2 c`` (Ericson 5.1.5: the Voronoi regions of the vertices, then the
-    edges, then the interior)."""
-    ab, ac = b - a, c - a
-    ap, bp, cp = p - a, p - b, p - c
-    d1 = np.einsum("ij,ij->i", ab, ap)
-    d2 = np.einsum("ij,ij->i", ac, ap)
-    d3 = np.einsum("ij,ij->i", ab, bp)
-    d4 = np.einsum("ij,ij->i", ac, bp)
-    d5 = np.einsum("ij,ij->i", ab, cp)
-    d6 = np.einsum("ij,ij->i", ac, cp)
-    va = d3 * d6 - d5 * d4
-    vb = d5 * d2 - d1 * d6
-    vc = d1 * d4 - d3 * d2
-    with np.errstate(divide="ignore", invalid="ignore"):
-        total = 1.0 / (va + vb + vc)
-        t_ab = d1 / (d1 - d3)
-        t_ac = d2 / (d2 - d6)
-        t_bc = (d4 - d3) / ((d4 - d3) + (d5 - d6))
-    # Ericson's order: vertex A, vertex B, edge AB, vertex C, edge AC, edge BC, interior
-    conditions = (
-        (d1 <= 0.0) & (d2 <= 0.0),
-        (d3 >= 0.0) & (d4 <= d3),
-        (vc <= 0.0) & (d1 >= 0.0) & (d3 <= 0.0),
-        (d6 >= 0.0) & (d5 <= d6),
-        (vb <= 0.0) & (d2 >= 0.0) & (d6 <= 0.0),
-        (va <= 0.0) & (d4 - d3 >= 0.0) & (d5 - d6 >= 0.0),
-    )
-    v, w = vb * total, vc * total
-    for condition, v_k, w_k in reversed(
-        list(
-            zip(
-                conditions, (0.0, 1.0, t_ab, 0.0, 0.0, 1.0 - t_bc), (0.0, 0.0, 0.0, 1.0, t_ac, t_bc)
-            )
-        )
-    ):  # the earlier region wins
-        v = np.where(condition, v_k, v)
-        w = np.where(condition, w_k, w)
-    q = a + v[:, None] * ab + w[:, None] * ac
-    return q, np.stack([1.0 - v - w, v, w], axis=1)
 
 
 class MeshShape(Shape):
@@ -252,7 +167,7 @@ class MeshShape(Shape):
         mesh.update_faces(mesh.unique_faces())
         if len(mesh.faces) == 0:
             raise GraspInputError(f"{self.name}: no triangle has a non-zero area")
-        faces_fixed = _consistent_winding(np.asarray(mesh.faces, dtype=np.int64))
+        faces_fixed = consistent_winding(np.asarray(mesh.faces, dtype=np.int64))
         mesh = trimesh.Trimesh(mesh.vertices, faces_fixed, process=False)
         if mesh.is_watertight and mesh.volume < 0.0:
             mesh.invert()  # closed and consistently wound: outward when the volume is positive
@@ -307,10 +222,10 @@ class MeshShape(Shape):
             raise GraspInputError(f"scale must be > 0, got {scale!r}")
         if not is_file(file):
             raise GraspInputError(f"mesh file {str(path)!r} not found")
-        if file.suffix.lower() not in _MESH_SUFFIXES:
+        if file.suffix.lower() not in MESH_SUFFIXES:
             raise GraspInputError(
                 f"mesh file {str(path)!r}: unknown format {file.suffix!r}; expected one of "
-                f"{list(_MESH_SUFFIXES)}"
+                f"{list(MESH_SUFFIXES)}"
             )
         vertices, faces = read_mesh_file(file)
         vertices = vertices * factor
@@ -366,7 +281,9 @@ class MeshShape(Shape):
         e2 = np.roll(corners, 1, axis=1) - corners
         cos = np.einsum("kij,kij->ki", e1, e2) / (row_norm(e1) * row_norm(e2))
         corner_angle = np.arccos(np.clip(cos, -1.0, 1.0))  # (k, 3)
-        self.corner_normals = self._corner_normals(corner_angle)
+        self.corner_normals = corner_normals(
+            self.faces, self.face_normals, corner_angle, len(self.vertices), self.crease_angle_deg
+        )
         # vertex pseudo-normals (all incident faces, angle-weighted) for the sign
         pseudo = np.zeros_like(v)
         np.add.at(
@@ -376,18 +293,7 @@ class MeshShape(Shape):
         )
         self._vertex_pseudo = pseudo
         # edge neighbours: the face across each triangle edge (k, 3); edge j is corners j, j+1
-        edges = np.sort(np.stack([f, np.roll(f, -1, axis=1)], axis=2).reshape(-1, 2), axis=1)
-        _, inverse, counts = np.unique(edges, axis=0, return_inverse=True, return_counts=True)
-        inverse = inverse.reshape(-1)
-        order = np.argsort(inverse, kind="stable")
-        first = np.zeros(counts.shape[0] + 1, dtype=np.int64)
-        first[1:] = np.cumsum(counts)
-        slot = np.empty_like(order)
-        slot[order] = np.arange(order.size) - first[inverse[order]]
-        partner = np.arange(edges.shape[0])
-        pair = np.flatnonzero(counts[inverse] == 2)  # manifold edges; others keep themselves
-        partner[pair] = order[first[inverse[pair]] + (1 - slot[pair])]
-        self._edge_partner = (partner // 3).reshape(-1, 3)
+        self._edge_partner = edge_partners(f)
         lo, hi = v.min(axis=0), v.max(axis=0)
         self.center = 0.5 * (lo + hi)
         self._length = float(row_norm(v - self.center).max())
@@ -398,44 +304,18 @@ class MeshShape(Shape):
             axis=0,
         )
         r0 = max(float(np.median(radius)), 1e-9 * self._length)
-        proxies, owners = [centroid], [np.arange(len(f))]
-        large = np.flatnonzero(radius > r0)
-        if large.size:
-            longest = np.max(np.stack([row_norm(b - a), row_norm(c - b), row_norm(a - c)]), axis=0)[
-                large
-            ]
-            levels = np.ceil(longest / r0).astype(int)
-            for level in np.unique(levels):
-                rows = large[levels == level]
-                i, j = np.meshgrid(np.arange(level + 1), np.arange(level + 1), indexing="ij")
-                keep = i + j <= level
-                u, w = i[keep] / level, j[keep] / level  # weights of b and c
-                grid = (
-                    (1.0 - u - w)[None, :, None] * a[rows, None]
-                    + u[None, :, None] * b[rows, None]
-                    + w[None, :, None] * c[rows, None]
-                )
-                proxies.append(grid.reshape(-1, 3))
-                owners.append(np.repeat(rows, keep.sum()))
+        proxies, owners = triangle_proxies(a, b, c, centroid, radius, r0)
         self._init_kernel(centroid)
-        self._proxy_owner = np.concatenate(owners)
-        self._tree = cKDTree(np.concatenate(proxies))
+        self._proxy_owner = owners
+        self._tree = cKDTree(proxies)
         self._r0 = r0 * (1.0 + 1e-9) + 1e-12 * self._length
 
     def _init_kernel(self, centroid: np.ndarray) -> None:
         """Smoothing groups (triangles connected across edges flatter than the crease angle)
         and the centroid index of the kernel normal field."""
-        from scipy.sparse import coo_matrix
-        from scipy.sparse.csgraph import connected_components
-
-        k = len(self.faces)
-        partner = self._edge_partner  # (k, 3)
-        rows = np.repeat(np.arange(k), 3)
-        cols = partner.reshape(-1)
-        cos = np.einsum("ij,ij->i", self.face_normals[rows], self.face_normals[cols])
-        smooth = (cols != rows) & (cos >= np.cos(np.deg2rad(self.crease_angle_deg)) - 1e-12)
-        graph = coo_matrix((np.ones(smooth.sum()), (rows[smooth], cols[smooth])), shape=(k, k))
-        _, self.smoothing_group = connected_components(graph, directed=False)
+        self.smoothing_group = smoothing_groups(
+            self._edge_partner, self.face_normals, self.crease_angle_deg
+        )
         edges = np.concatenate(
             [row_norm(self._b - self._a), row_norm(self._c - self._b), row_norm(self._a - self._c)]
         )
@@ -503,32 +383,6 @@ class MeshShape(Shape):
         if len(self._field_cache) > 2 * _CACHE:
             self._field_cache.popitem(last=False)
         return result
-
-    def _corner_normals(self, corner_angle: np.ndarray) -> np.ndarray:
-        """Angle-weighted mean face normal at each corner over the faces around its vertex
-        within the crease angle of the corner's face (the face itself always included)."""
-        f = self.faces
-        k = f.shape[0]
-        vertex = f.reshape(-1)  # corner c = 3 * face + j
-        order = np.argsort(vertex, kind="stable")
-        counts = np.bincount(vertex, minlength=len(self.vertices))
-        start = np.concatenate([[0], np.cumsum(counts)[:-1]])
-        degree = counts[vertex]  # per corner
-        c1 = np.repeat(np.arange(3 * k), degree)
-        offset = np.arange(c1.size) - np.repeat(np.cumsum(degree) - degree, degree)
-        c2 = order[start[vertex[c1]] + offset]
-        n1, n2 = self.face_normals[c1 // 3], self.face_normals[c2 // 3]
-        smooth = np.einsum("ij,ij->i", n1, n2) >= np.cos(np.deg2rad(self.crease_angle_deg)) - 1e-12
-        smooth |= c1 // 3 == c2 // 3
-        weight = corner_angle.reshape(-1)[c2] * smooth
-        total = np.zeros((3 * k, 3))
-        np.add.at(total, c1, weight[:, None] * n2)
-        total /= row_norm(total)[:, None]
-        # a corner whose interpolation normal equals its face normal to round-off is set to it
-        # exactly, so that flat regions have zero curvature
-        same = np.abs(total - self.face_normals[np.arange(3 * k) // 3]).max(axis=1) < 1e-12
-        total[same] = self.face_normals[np.arange(3 * k) // 3][same]
-        return total.reshape(k, 3, 3)
 
     def __repr__(self) -> str:
         return (
@@ -731,41 +585,6 @@ class MeshShape(Shape):
             out[start : start + chunk] = x
         out = self._locate(out)[0]
         return out[0] if single else out
-
-
-def _consistent_winding(faces: np.ndarray) -> np.ndarray:
-    """Flip triangles so that every two triangles sharing an edge traverse it in opposite
-    directions (a breadth-first walk over the edge adjacency of each connected piece; the
-    first triangle of a piece keeps its winding). Non-manifold edges (three or more
-    triangles) are not used for the walk."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import breadth_first_order, connected_components
-
-    k = faces.shape[0]
-    directed = np.stack([faces, np.roll(faces, -1, axis=1)], axis=2).reshape(-1, 2)
-    key = np.sort(directed, axis=1)
-    _, inverse, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
-    inverse = inverse.reshape(-1)
-    manifold = np.flatnonzero(counts[inverse] == 2)
-    order = manifold[np.argsort(inverse[manifold], kind="stable")]
-    first, second = order[0::2], order[1::2]  # the two half-edges of each manifold edge
-    same = directed[first, 0] == directed[second, 0]  # same direction: inconsistent pair
-    f1, f2 = first // 3, second // 3
-    graph = coo_matrix(
-        (np.concatenate([same, same]).astype(float) + 1.0, (np.r_[f1, f2], np.r_[f2, f1])),
-        shape=(k, k),
-    ).tocsr()
-    flip = np.zeros(k, dtype=bool)
-    count, label = connected_components(graph, directed=False)
-    for piece in range(count):
-        root = int(np.flatnonzero(label == piece)[0])
-        nodes, parent = breadth_first_order(graph, root, directed=False)
-        weight = graph[parent[nodes[1:]], nodes[1:]].A1 if len(nodes) > 1 else np.empty(0)
-        for node, up, w in zip(nodes[1:].tolist(), parent[nodes[1:]].tolist(), weight):
-            flip[node] = flip[up] ^ (w > 1.5)
-    out = faces.copy()
-    out[flip] = out[flip][:, ::-1]
-    return out
 
 
 def _is_numeric(value) -> bool:

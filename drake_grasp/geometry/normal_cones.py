@@ -48,7 +48,7 @@ def incident_triangles(mesh, points, tol: float | None = None) -> list[np.ndarra
     """Per point, the indices of the triangles within ``tol`` (default 1e-9 L) of it, by exact
     point-triangle distances over the triangles near it (an empty array for a point farther
     than ``tol`` from every triangle)."""
-    from drake_grasp.geometry.mesh import closest_points_on_triangles
+    from drake_grasp.geometry.triangles import closest_points_on_triangles
 
     p = np.atleast_2d(np.asarray(points, dtype=float))
     tol = CONTACT_TOL * mesh.characteristic_length if tol is None else float(tol)
@@ -124,7 +124,7 @@ class StrictCheck:
 def strict_equilibrium_check(mesh, positions, normals, tol: float = 1e-12) -> StrictCheck:
     """The strict UFE test (module docstring) of contacts ``positions`` with the ``normals``
     an optimiser reports, both (n, 3); the residuals are recomputed from them."""
-    from drake_grasp.geometry.mesh import closest_points_on_triangles
+    from drake_grasp.geometry.triangles import closest_points_on_triangles
 
     p = np.atleast_2d(np.asarray(positions, dtype=float))
     n = np.atleast_2d(np.asarray(normals, dtype=float))

@@ -317,7 +317,7 @@ def _face_edge(mesh, side_f, side_e, slack, first, rows):
 
 
 def _face_vertex(mesh, feats, side_f, side_v, slack, first, ref, rows):
-    from drake_grasp.geometry.mesh import closest_points_on_triangles
+    from drake_grasp.geometry.triangles import closest_points_on_triangles
 
     faces, verts = side_f.faces, side_v.vertices
     fi, vi = np.meshgrid(np.arange(len(faces)), np.arange(len(verts)), indexing="ij")
