@@ -16,15 +16,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pydrake.solvers import GurobiSolver, SolutionResult
 
-from drake_grasp.errors import GraspInputError, InfeasibleGraspError
-from drake_grasp.force.optimizer import (
-    ForceSolution,
-    GraspForceOptimizer,
-    InaccurateSolutionError,
-    lorentz_cone_matrix,
-    optimize_grasp_forces,
-    pyramid_filter_matrices,
-)
+from drake_grasp.errors import GraspInputError, InaccurateSolutionError, InfeasibleGraspError
+from drake_grasp.force.optimizer import ForceSolution, GraspForceOptimizer, optimize_grasp_forces
+from drake_grasp.force.program import lorentz_cone_matrix, pyramid_filter_matrices
 from drake_grasp.mechanics.cones import cone_violation, pyramid_matrix, pyramid_violation
 from drake_grasp.mechanics.contact import Contact, ContactModel
 from drake_grasp.mechanics.grasp import Grasp

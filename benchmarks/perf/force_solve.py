@@ -38,10 +38,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: res
 from results_md import write_section
 
 from drake_grasp.errors import InfeasibleGraspError
-from drake_grasp.force.optimizer import (
-    GraspForceOptimizer,
-    optimize_grasp_forces,
-)
+from drake_grasp.force.optimizer import GraspForceOptimizer, optimize_grasp_forces
 from drake_grasp.mechanics.contact import Contact
 from drake_grasp.mechanics.grasp import Grasp
 

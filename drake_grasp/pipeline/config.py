@@ -199,7 +199,7 @@ MAX_GRASPS = 1_000_000
 def _validate_fields(config: PipelineConfig) -> None:
     """Check every field before a run starts (before: mass -2 and safety_margin -1 passed,
     friction -1 or objective "bogus" failed every row instead of stopping at once)."""
-    from drake_grasp.force.optimizer import CONES, OBJECTIVES
+    from drake_grasp.force.program import CONES, OBJECTIVES
     from drake_grasp.mechanics.cones import check_edges
     from drake_grasp.position.controllers import CONTROLLERS
 
