@@ -41,6 +41,7 @@ import numpy as np
 
 import drake_grasp as dg
 from drake_grasp import errors
+from drake_grasp.mechanics import quality
 from drake_grasp.mechanics.contact import ContactModel
 
 TYPED = tuple(
@@ -308,7 +309,7 @@ def check_grasp(grasp: dg.Grasp, rng: np.random.Generator, optimizers: dict) -> 
     if kind == "ok" and kind_big == "ok":
         # Qhull's facet offsets are accurate to about 1e-9 of the primitive wrenches (the
         # resolution epsilon_metric itself uses for "on the boundary"): relative 1e-6 above it.
-        resolution = 1e-9 * float(np.abs(dg.primitive_wrenches(grasp)).max())
+        resolution = 1e-9 * float(np.abs(quality.primitive_wrenches(grasp)).max())
         if abs(epsilon - epsilon_big) > 1e-6 * abs(epsilon) + resolution:
             out.append("contradiction:epsilon_scale")
     if kind == "ok" and epsilon > EPSILON_TOLERANCE and verdict is False:
@@ -350,12 +351,12 @@ def check_grasp(grasp: dg.Grasp, rng: np.random.Generator, optimizers: dict) -> 
                     out.append(f"contradiction:relative_equilibrium_residual:{name}")
                 if cone_error > RESIDUAL_TOLERANCE:
                     out.append(f"contradiction:relative_cone_residual:{name}")
-            if kind == "typed" and isinstance(value, dg.InaccurateSolutionError):
+            if kind == "typed" and isinstance(value, errors.InaccurateSolutionError):
                 out.append(f"note:refused_inaccurate:{name}")
             if cone == "lorentz" and verdict:
-                if kind == "typed" and isinstance(value, dg.InfeasibleGraspError):
+                if kind == "typed" and isinstance(value, errors.InfeasibleGraspError):
                     out.append(f"contradiction:force_closure_but_infeasible:{name}")
-                if kind == "typed" and isinstance(value, dg.InaccurateSolutionError):
+                if kind == "typed" and isinstance(value, errors.InaccurateSolutionError):
                     out.append(f"note:force_closure_refused_inaccurate:{name}")
     if verdict:
         feasible = cvxpy_force_feasible(grasp, wrench)

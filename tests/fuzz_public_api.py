@@ -26,6 +26,8 @@ from hypothesis import strategies as st
 import drake_grasp as dg
 from drake_grasp import errors
 from drake_grasp.errors import GraspInputError, InaccurateSolutionError, InfeasibleGraspError
+from drake_grasp.force import point_models
+from drake_grasp.mechanics import quality
 
 #: The typed errors (UndecidableGraspError looked up by name, so that studies/fuzz_counts.py can
 #: count a revision from before it existed).
@@ -254,10 +256,10 @@ def calls(draw):
             friction = draw(coefficient)
             if draw(st.booleans()):
                 return "optimize_pad_forces", _thunk(
-                    dg.optimize_pad_forces, fingers, wrench, friction
+                    point_models.optimize_pad_forces, fingers, wrench, friction
                 )
             return "optimize_point_forces", _thunk(
-                dg.optimize_point_forces, fingers, wrench, friction
+                point_models.optimize_point_forces, fingers, wrench, friction
             )
         # cones
         name = draw(st.sampled_from(["cone_violation", "pyramid_violation", "pyramid_edges"]))
@@ -306,7 +308,7 @@ def outcome(name: str, thunk) -> str:
         return f"untyped:{type(exc).__name__}:{name}"
     if isinstance(value, bool | np.bool_ | type(None)):
         return "ok"
-    margin = isinstance(value, dg.ForceClosureMargin)
+    margin = isinstance(value, quality.ForceClosureMargin)
     for path, leaf in _leaves(value):
         array = np.asarray(leaf, dtype=float)
         if margin and path in ("result.lower", "result.upper") and value.forces is None:

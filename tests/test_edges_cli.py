@@ -7,8 +7,9 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
-from drake_grasp import Box, GraspInputError, GraspTrial, run_grasp_trial
+from drake_grasp import Box, GraspTrial, run_grasp_trial
 from drake_grasp.cli import main
+from drake_grasp.errors import GraspInputError
 from drake_grasp.geometry.surface_check import check_contacts_on_surface
 from drake_grasp.pipeline.config import MAX_GRASPS, PipelineConfig
 

@@ -15,10 +15,10 @@ from drake_grasp import (
     Ellipsoid,
     Grasp,
     GraspForceOptimizer,
-    GraspInputError,
     Sphere,
     optimize_grasp_forces,
 )
+from drake_grasp.errors import GraspInputError
 from drake_grasp.mechanics.cones import cone_violation
 
 R2 = 1.0 / math.sqrt(2.0)

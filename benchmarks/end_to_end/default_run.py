@@ -43,7 +43,7 @@ def baseline_trial() -> tuple[float, float, float]:
 
 
 def run_batch(grasps: int, workers: int):
-    from drake_grasp import PipelineConfig, run_pipeline
+    from drake_grasp.pipeline import PipelineConfig, run_pipeline
 
     out = Path(tempfile.mkdtemp(prefix="bench_pipeline_"))
     start = time.perf_counter()

@@ -45,8 +45,8 @@ def main() -> None:
     args = parser.parse_args()
     os.environ.setdefault("DRAKE_MODELS_PATH", str(HERE.parents[1] / "shared" / "drake_models"))
 
-    from drake_grasp import PipelineConfig, run_pipeline
     from drake_grasp.hands import HANDS
+    from drake_grasp.pipeline import PipelineConfig, run_pipeline
 
     hands = args.hands or list(HANDS)
     rows = []

@@ -28,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: res
 from mesh_families import family_meshes
 from results_md import write_section
 
-from drake_grasp import PipelineConfig, run_pipeline
+from drake_grasp.pipeline import PipelineConfig, run_pipeline
 
 SECTION = "## meshes never seen: pipeline"
 PICK = {"low_poly_convex": 0, "organic": 0, "cavity": 1, "blocks": 0}

@@ -41,7 +41,8 @@ def main() -> None:
     )
     import numpy as np
 
-    from drake_grasp import PipelineConfig, load_object, run_pipeline
+    from drake_grasp import load_object
+    from drake_grasp.pipeline import PipelineConfig, run_pipeline
     from drake_grasp.position.controllers import optimize_contact_positions
 
     rows = []
