@@ -94,6 +94,7 @@ SUBPACKAGES = {
         "RadialHand",
         "load_hand",
         "register_hand",
+        "rest_pose_hand",
     ],
     "sim": [
         "ContactPoints",

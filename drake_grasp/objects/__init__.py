@@ -40,3 +40,9 @@ Modules: :mod:`~drake_grasp.objects.description` (:class:`GraspObject`),
 (``load_object``), :mod:`~drake_grasp.objects.from_model` (SDF/URDF),
 :mod:`~drake_grasp.objects.from_mesh` (bare meshes), :mod:`~drake_grasp.objects.rest_pose`.
 """
+
+from drake_grasp._lazy import lazy_exports
+
+__getattr__, __dir__, __all__ = lazy_exports(
+    __name__, {"description": ["GraspObject"], "load": ["load_object"]}
+)
