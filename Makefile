@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test lint format bench clean
+.PHONY: run test test-quick lint format bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -20,6 +20,11 @@ test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/python -m pytest -n 2 --dist loadfile
+
+# The edit-test loop: the suite without simulations, subprocess runs and long studies (the
+# tests marked slow), in parallel.
+test-quick: $(STAMP)
+	$(BIN)/python -m pytest -m "not slow" -n 2 -q
 
 lint: $(STAMP)
 	$(BIN)/ruff check --fix .

@@ -149,6 +149,7 @@ def test_torque_system_alone_is_j_transpose_f_and_clips_at_the_limit(cube_scene)
     np.testing.assert_allclose(tau[~over], expected[~over], atol=1e-6)
 
 
+@pytest.mark.slow
 def test_allegro_holds_the_cube_with_optimised_forces_and_drops_below_the_bound(hand):
     from drake_grasp.sim.allegro_trial import AllegroTrial, run_allegro_trial
 
@@ -176,6 +177,7 @@ def test_allegro_holds_the_cube_with_optimised_forces_and_drops_below_the_bound(
     assert not weak.held
 
 
+@pytest.mark.slow
 def test_allegro_holds_the_soup_can_standing_and_drops_it_below_the_bound(hand):
     """The Allegro's can stands (its stable rest pose: lying, it rolled away under the pinch);
     the thumb's friction carries half the weight, f_thumb >= m g / (2 mu) = 3.42 N."""
@@ -283,6 +285,7 @@ def test_the_pipeline_runs_the_allegro_hand_and_holds_with_less_than_the_squeeze
         assert np.isfinite(row[prefix])
 
 
+@pytest.mark.slow
 def test_grasp_trial_runs_the_allegro_from_contact_targets(hand):
     from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
 

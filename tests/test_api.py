@@ -160,11 +160,13 @@ def _pydrake_modules_after(code: str) -> list[str]:
     return ast.literal_eval(out.stdout.strip().splitlines()[-1])
 
 
+@pytest.mark.slow
 def test_importing_the_packages_loads_no_pydrake():
     packages = ", ".join(f"drake_grasp.{p}" for p in sorted(SUBPACKAGES))
     assert _pydrake_modules_after(f"import drake_grasp\nimport {packages}") == []
 
 
+@pytest.mark.slow
 def test_the_numpy_names_load_no_pydrake():
     """Grasps, quality, shapes and the position controllers are numpy/scipy only."""
     code = (

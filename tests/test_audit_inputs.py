@@ -47,6 +47,7 @@ def run_exit(capsys, object_path, *extra) -> tuple[int, list[str]]:
     return code, capsys.readouterr().err.strip().splitlines()
 
 
+@pytest.mark.slow
 def test_every_reproducer_is_a_typed_error(tmp_path):
     """The list benchmarks/studies/input_audit.py reports: all GraspInputError."""
     cases = reproducers(tmp_path)
@@ -226,6 +227,7 @@ def test_broken_policy_outputs_are_errors_naming_the_policy(tmp_path, bias, dtyp
     assert str(path) in str(error.value)
 
 
+@pytest.mark.slow
 def test_clipped_policy_actions_are_counted_per_row(tmp_path):
     from drake_grasp.initial.policy import policy_initial_poses
     from drake_grasp.pipeline.config import PipelineConfig
@@ -343,6 +345,7 @@ def test_two_finger_bound_is_finite_or_a_typed_error():
 # ------------------------------------------------------------- Drake's model package online
 
 
+@pytest.mark.slow
 def test_without_drake_models_path_drake_is_asked_and_its_failure_explained(tmp_path):
     """DRAKE_MODELS_PATH unset, an empty cache: Drake's remote drake_models entry is consulted
     (its downloader's report is in the message: this machine is offline); one line, exit 2.

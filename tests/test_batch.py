@@ -165,6 +165,7 @@ def test_journal_survives_a_cut_line_and_the_last_row_wins(tmp_path):
 # ----------------------------------------------------------------------------- faults
 
 
+@pytest.mark.slow
 def test_killed_worker_is_retried_then_recorded_and_resume_reruns_only_it(tmp_path, monkeypatch):
     markers = tmp_path / "markers"
     markers.mkdir()
@@ -250,6 +251,7 @@ def test_second_ctrl_c_stops_at_once(tmp_path):
     assert (table["status"] == "interrupted: Ctrl-C twice").sum() >= 2
 
 
+@pytest.mark.slow
 def test_sigkilled_main_process_takes_its_workers_and_keeps_its_rows(tmp_path):
     out, log = tmp_path / "out", tmp_path / "log.txt"
     args = ["run", "--grasps", "60", "--no-simulation", "--out", str(out)]
@@ -277,6 +279,7 @@ def test_sigkilled_main_process_takes_its_workers_and_keeps_its_rows(tmp_path):
     assert all(again.loc[i, "time_total_s"] == r["time_total_s"] for i, r in by_id.items())
 
 
+@pytest.mark.slow
 def test_existing_results_need_resume_or_overwrite(tmp_path, capsys):
     out = str(tmp_path / "out")
     base = ["run", "--no-simulation", "--workers", "1", "--out", out]
@@ -305,6 +308,7 @@ def test_existing_results_need_resume_or_overwrite(tmp_path, capsys):
     assert "backend='ray'" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_resume_with_other_settings_exits_2_unless_forced(tmp_path, capsys):
     out = tmp_path / "out"
     base = ["run", "--no-simulation", "--workers", "1", "--out", str(out)]
@@ -339,6 +343,7 @@ def test_resume_with_other_settings_exits_2_unless_forced(tmp_path, capsys):
 # ----------------------------------------------------------------------------- Ray
 
 
+@pytest.mark.slow
 def test_ray_rows_equal_process_rows(tmp_path):
     pytest.importorskip("ray")
     frames = {}
@@ -388,6 +393,7 @@ def test_a_reused_scene_gives_the_trial_a_fresh_build_gives():
     pd.testing.assert_frame_equal(reused.logs, fresh.logs)
 
 
+@pytest.mark.slow
 def test_resume_of_a_folder_written_before_the_journal_imports_its_table(tmp_path, capsys):
     out = tmp_path / "out"
     base = ["run", "--no-simulation", "--workers", "1", "--out", str(out)]

@@ -77,6 +77,7 @@ def test_demo_prints_the_bound_and_table_41(capsys):
     assert out.count("| exact |") == 2
 
 
+@pytest.mark.slow
 def test_run_without_simulation_writes_the_outputs(tmp_path, capsys):
     code = main(
         ["run", "--grasps", "2", "--workers", "1", "--out", str(tmp_path), "--no-simulation"]
@@ -88,6 +89,7 @@ def test_run_without_simulation_writes_the_outputs(tmp_path, capsys):
     assert (tmp_path / "summary.md").is_file() and (tmp_path / "figures").is_dir()
 
 
+@pytest.mark.slow
 def test_run_with_a_contacts_file(tmp_path, capsys):
     rows = [
         ("g", 0, [0.003, 0.025, 0.0], [0, 1, 0], 70.0),

@@ -49,6 +49,7 @@ def test_unknown_model_is_rejected_by_name():
         Contact([0, 0, 0], [0, 0, 1], "sticky")
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None)
 @given(normal=vector3, tangent=vector3, use_tangent=st.booleans())
 def test_contact_frame_is_orthonormal_right_handed_with_x_along_minus_n(

@@ -65,6 +65,7 @@ def test_contacts_off_the_surface_or_with_inward_normals_are_named():
         check_contacts_on_surface(cube, [[0, 0, 0]], [[0, 0, 1]])
 
 
+@pytest.mark.slow
 def test_inconsistent_contacts_become_failure_rows(tmp_path, capsys):
     path = tmp_path / "contacts.csv"
     inward = "h,0,0.0,0.025,0.0,0,-1,0,70\n", "h,1,0.0,-0.025,0.0,0,1,0,70\n"

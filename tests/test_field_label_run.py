@@ -196,6 +196,7 @@ def test_ctrl_c_and_resume_of_a_label_run(tmp_path):
     assert not table["status"].str.startswith("interrupted").any()
 
 
+@pytest.mark.slow
 @pytest.mark.usefixtures("drake_models_path")
 def test_the_sampled_ycb_grasps_open_around_the_box(tmp_path):
     """The round trip's grasps are sound before any physics: proper poses whose open

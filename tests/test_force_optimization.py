@@ -444,6 +444,7 @@ def cvxpy_optimum(grasp: Grasp, wrench, cone: str, objective: str, edges: int = 
     return problem.value
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cone", ["lorentz", "pyramid"])
 @settings(max_examples=25, deadline=None, derandomize=True)
 @given(case=random_grasps(4), objective=st.sampled_from(["seed", "l2", "normal_sum"]))
@@ -530,6 +531,7 @@ def test_solve_matrix_equals_solve():
     np.testing.assert_allclose(a.x, b.x, atol=1e-12)
 
 
+@pytest.mark.slow
 @FAST
 @given(
     case=random_grasps(3),

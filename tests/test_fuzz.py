@@ -5,10 +5,12 @@ counts."""
 
 from __future__ import annotations
 
+import pytest
 from fuzz_public_api import calls, outcome
 from hypothesis import HealthCheck, given, settings
 
 
+@pytest.mark.slow
 @settings(
     max_examples=150,
     deadline=None,

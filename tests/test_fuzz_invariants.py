@@ -135,6 +135,7 @@ def test_the_reported_relative_residual_is_the_independent_one():
 # ----------------------------------------------------------------------------- the slice
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("block", range(4))
 def test_invariants_hold_on_a_deterministic_slice(block):
     """40 fuzzed grasps (seeds [20, 0..39]): no untyped error, no silent non-finite value,

@@ -76,6 +76,7 @@ def test_rows_skip_and_count_every_line_that_is_not_a_row(tmp_path):
         assert journal.skipped_lines == len(NOT_ROWS)
 
 
+@pytest.mark.slow
 def test_resume_over_a_journal_with_bad_lines_runs_on_and_reports_them(tmp_path, capsys):
     out = tmp_path / "out"
     args = [*BASE, "--out", str(out)]
@@ -139,6 +140,7 @@ def test_append_on_a_full_disk_raises_out_of_space_and_keeps_the_journal_readabl
         assert [r["grasp_id"] for r in journal.rows()] == [0, 2]
 
 
+@pytest.mark.slow
 def test_cli_out_of_space_is_one_line_with_the_resume_command(tmp_path, capsys, monkeypatch):
     code = errno.ENOSPC
     out = tmp_path / "out"
@@ -193,6 +195,7 @@ def efbig_on_grasp_1(job, config, replay_dir):
     return process_grasp(job, config, replay_dir)
 
 
+@pytest.mark.slow
 def test_efbig_in_a_worker_stops_the_run_and_resume_reruns_that_grasp(tmp_path):
     config = PipelineConfig(
         grasps=3, simulate=False, policy="standin", out=str(tmp_path), workers=2
@@ -213,6 +216,7 @@ def test_efbig_in_a_worker_stops_the_run_and_resume_reruns_that_grasp(tmp_path):
     assert (table["status"] == "ok").all()
 
 
+@pytest.mark.slow
 def test_a_real_file_size_limit_ends_the_cli_with_one_line(tmp_path):
     """``ulimit -f``: the kernel refuses the first journal row (EFBIG; Python ignores
     SIGXFSZ), in a real ``drake-grasp run``."""

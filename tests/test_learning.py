@@ -192,6 +192,7 @@ def test_cem_config_rejects_too_few_steps():
 # ----------------------------------------------------------------------------- ONNX
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("hidden", [(), (5,), (6, 3)])
 def test_onnx_round_trip_gives_the_numpy_actions(tmp_path, hidden):
     rng = np.random.default_rng(7)
@@ -304,6 +305,7 @@ def test_shipped_policy_squeezes_above_the_bound_below_the_stand_in():
 # ----------------------------------------------------------------------------- pipeline
 
 
+@pytest.mark.slow
 def test_pipeline_runs_from_the_learned_policy(tmp_path):
     from drake_grasp.pipeline.config import PipelineConfig
     from drake_grasp.pipeline.run import build_jobs, run_pipeline
@@ -324,6 +326,7 @@ def test_pipeline_runs_from_the_learned_policy(tmp_path):
         PipelineConfig(policy="learned", poses_file="x.csv")
 
 
+@pytest.mark.slow
 def test_cli_run_policy_flag(tmp_path):
     from drake_grasp.cli import build_parser, main
 
@@ -374,6 +377,7 @@ def test_cli_train_writes_the_policy_its_sidecar_and_curve(tmp_path, capsys):
     assert ".onnx" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_resume_refuses_another_initial_grasp_source(tmp_path):
     # A run's identity names its policy (path and content digest): resuming a stand-in run
     # with --policy, or a policy run with another ONNX file, is refused, not silently mixed.

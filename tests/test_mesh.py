@@ -84,6 +84,7 @@ def test_icosphere_against_the_analytic_sphere(icosphere):
     assert np.allclose(np.cross(t1, t2), icosphere.normal(surface))
 
 
+@pytest.mark.slow
 def test_curvature_is_the_derivative_of_the_normal(icosphere):
     """dn = [t1 t2] K du for an in-plane step (central differences; K is not symmetric in
     general on a mesh, so both columns are checked)."""
@@ -212,6 +213,7 @@ def _assert_mesh_ufe(mesh: MeshShape, solution) -> None:
         assert _angle_deg(n, triangle).max() < 10.0
 
 
+@pytest.mark.slow
 def test_torus_pinch_reaches_ufe_across_the_tube():
     """Two contacts on the top and the bottom of the tube (z = +-r at radius R), 0.1 rad apart
     around the axis. Every pair antipodal across the tube (same azimuth, through the core
@@ -264,6 +266,7 @@ def test_l_shape_mass_properties_by_hand():
     assert np.allclose(mesh.center_of_mass, [cx, cy, 0.02])
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not YCB.is_dir(), reason="DRAKE_MODELS_PATH has no ycb/meshes")
 def test_ycb_mustard_bottle_mesh():
     mesh = MeshShape.from_file(YCB / "006_mustard_bottle_textured.gltf")
@@ -278,6 +281,7 @@ def test_ycb_mustard_bottle_mesh():
     _assert_mesh_ufe(mesh, solution)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not YCB.is_dir(), reason="DRAKE_MODELS_PATH has no ycb/meshes")
 def test_ycb_sugar_box_start_that_stalled_reaches_ufe_with_joint_steps():
     """Start 13 of the benchmark's sugar-box set (seed 1): the switching controller alone ends

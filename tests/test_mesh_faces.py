@@ -103,6 +103,7 @@ def test_edge_start_that_alternates_today(cube):
     assert max(new.face_angles_deg) == 0.0
 
 
+@pytest.mark.slow
 def test_concave_start_that_stalls_today():
     name, v, f = _families().family_meshes("cavity", 2, seed=0)[1]
     bowl = MeshShape(v, f, name=name)
@@ -117,6 +118,7 @@ def test_concave_start_that_stalls_today():
     assert new.converged and new.force_residual <= 1e-12
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("family", ["low_poly_convex", "organic", "cavity", "blocks"])
 def test_family_slice_reaches_strict_ufe(family):
     """Two meshes of each generated family (seed 0), two seeded starts each: every result
@@ -134,6 +136,7 @@ def test_family_slice_reaches_strict_ufe(family):
             assert sol.force_residual == pytest.approx(check.force_residual, abs=1e-30)
 
 
+@pytest.mark.slow
 def test_max_separation_is_respected():
     name, v, f = _families().family_meshes("blocks", 1, seed=0)[0]
     block = MeshShape(v, f, name=name)

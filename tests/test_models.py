@@ -155,6 +155,7 @@ def test_gripper_actuators_limits_and_pads():
     assert plant.GetCollisionGeometriesForBody(plant.GetBodyByName("palm")) == []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(OBJECT_URLS))
 def test_smoke_every_model_simulates_half_a_second_at_rest(name, caplog):
     with caplog.at_level(logging.WARNING):

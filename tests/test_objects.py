@@ -69,6 +69,7 @@ def test_parallel_jaw_limits_are_the_sdf_joint_limits():
     )
 
 
+@pytest.mark.slow
 def test_package_urls_resolve_or_name_the_problem(monkeypatch, tmp_path):
     assert resolve_url("package://drake_grasp/cube.sdf").name == "cube.sdf"
     with pytest.raises(GraspInputError, match="unknown package 'nope'"):
@@ -88,6 +89,7 @@ def test_drake_models_resolve_from_the_offline_folder(drake_models_path):
     assert path.is_file() and path.is_relative_to(drake_models_path)
 
 
+@pytest.mark.slow
 def test_scene_sets_the_descriptions_friction_and_mass():
     """The simulated pair's mu is the description's: set on the object AND on the pads (Drake
     combines 2 mu1 mu2 / (mu1 + mu2)); the object's mass parameter is the description's."""
@@ -153,6 +155,7 @@ def test_cli_run_with_friction_half_gives_the_bound_and_holds(tmp_path):
 # ----------------------------------------------------------------------------- files
 
 
+@pytest.mark.slow
 def test_a_ycb_model_loads_with_its_mass_and_a_mesh_on_its_collision_box(drake_models_path):
     """Drake's mustard bottle: mass from the SDF (0.603 kg), no friction declared (the default,
     said so), the visual glTF mesh (turned z-up as Drake reads glTF) lying on the collision
@@ -268,6 +271,7 @@ def _signed_distance_in_simulation(model_url: str, p_WQ) -> float:
     return min(d.distance for d in query.ComputeSignedDistanceToPoint(np.asarray(p_WQ), 1.0))
 
 
+@pytest.mark.slow
 def test_a_non_convex_mesh_collides_as_its_convex_decomposition(tmp_path):
     """Q = (0.04, 0.04, 0.02) in the L's notch: 0.01 m from the L (its faces x = 0.03 and
     y = 0.03), but 0.01 / sqrt(2) inside the convex hull (the face x + y = 0.09)."""
@@ -339,6 +343,7 @@ def test_a_urdf_object_carries_its_facts_and_holds_above_the_bound(tmp_path):
     assert held.held and not dropped.held
 
 
+@pytest.mark.slow
 def test_the_light_gelatin_box_holds_above_the_bound_and_drops_below(drake_models_path):
     """The 97 g gelatin box at mu 0.5 needs m g / (2 mu) = 0.95 N per finger. At that squeeze
     the fingers (joint damping b = 100 N s/m in the hand's SDF) close at f / b = 1 cm/s: the

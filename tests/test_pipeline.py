@@ -211,6 +211,7 @@ def test_results_frame_columns_first():
 # ----------------------------------------------------------------------------- batch
 
 
+@pytest.mark.slow
 def test_run_pipeline_writes_outputs_and_resumes(tmp_path):
     config = PipelineConfig(grasps=2, seed=5, out=str(tmp_path), simulate=False, workers=1)
     first = run_pipeline(config)
@@ -239,6 +240,7 @@ def test_run_pipeline_writes_outputs_and_resumes(tmp_path):
     assert len(again) == 3
 
 
+@pytest.mark.slow
 def test_run_jobs_in_spawned_workers_match_inline():
     jobs = [GraspJob(p.grasp_id, pose=p) for p in sample_initial_poses(2, seed=11)]
     inline = run_jobs(jobs, _no_sim(), workers=1)
@@ -446,6 +448,7 @@ def test_point_contact_grasp_drops_unloaded_points_and_rejects_empty_fingers():
 # ----------------------------------------------------------------------------- reporting
 
 
+@pytest.mark.slow
 def test_summary_and_figures_from_a_hand_made_table(tmp_path):
     results = pd.DataFrame(
         {
@@ -585,6 +588,7 @@ def test_the_summary_states_the_runs_object_facts_not_the_thesis_cubes():
     assert "mu 0.5 (override)" in text and "collision geometry: model" in text
 
 
+@pytest.mark.slow
 def test_regrasp_targets_are_the_candidate_with_the_lowest_optimal_force(drake_models_path):
     """The cracker box's scan: from a centred closing the position controller finds an exact
     UFE pair off the centre of mass (its face is dented: the closing's normals are 7 degrees

@@ -245,6 +245,7 @@ def test_residuals_decrease_in_each_descent_phase(axis, sign, shift, sign2, offs
             assert merit[k] < merit[k - 1]
 
 
+@pytest.mark.slow
 def test_three_fingers_on_a_cube_suggest_a_lift_and_lift_auto_converges():
     """6.1.2: three axis normals can never sum to zero, two can."""
     box = Box(CUBE)
@@ -351,6 +352,7 @@ def test_two_contacts_on_an_ellipsoid_end_on_a_principal_axis(controller):
     assert np.allclose(np.delete(p[0], axis), 0.0, atol=1e-6 * radii.max())
 
 
+@pytest.mark.slow
 def test_three_contacts_on_an_ellipsoid_null_space_gauss_newton_vs_gradient():
     """The null-space controller reaches UFE with three contacts on an ellipsoid; its
     Gauss-Newton steps on curved patches need far fewer iterations than the gradient steps."""

@@ -156,6 +156,7 @@ def test_ellipsoid_volume_is_sqrt_det_g_gt(grasp):
     assert isotropy_index(grasp) == pytest.approx(sigma[-1] / sigma[0])
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None)
 @given(grasp=random_grasps(2, 4), data=st.data())
 def test_metrics_do_not_depend_on_the_tangent_frames(grasp, data):
@@ -175,6 +176,7 @@ def test_metrics_do_not_depend_on_the_tangent_frames(grasp, data):
         assert before.lower <= after.upper + 1e-7
 
 
+@pytest.mark.slow
 @settings(max_examples=20, deadline=None)
 @given(grasp=random_grasps(2, 4), quaternion=st.tuples(*[st.floats(-1, 1)] * 4))
 def test_metrics_are_invariant_to_rotations_of_the_object_frame(grasp, quaternion):
@@ -342,6 +344,7 @@ def _random_cube_contacts(rng, count):
     return positions, normals
 
 
+@pytest.mark.slow
 def test_frictionless_force_closure_agrees_with_the_exact_wrench_hull():
     # For frictionless contacts the L1 hull is exact (no pyramid), so origin strictly inside
     # the Qhull hull (epsilon > 0) must coincide with the LP decision.
@@ -372,6 +375,7 @@ def _coplanar_two_finger(mu, gamma, a1, a2, side1, side2, plane_seed):
     return Grasp.from_arrays([p1, p2], [n1, n2], mu, gamma)
 
 
+@pytest.mark.slow
 @settings(max_examples=40, deadline=None)
 @given(
     mu=st.floats(0.1, 1.0),
@@ -467,6 +471,7 @@ def _cvxpy_margin(grasp):
     return float(t.value)
 
 
+@pytest.mark.slow
 def test_margin_agrees_with_an_independent_cvxpy_socp():
     rng = np.random.default_rng(3)
     checked = 0
@@ -500,6 +505,7 @@ def test_epsilon_positive_for_closure_and_zero_otherwise():
     assert epsilon_metric(single) == 0.0
 
 
+@pytest.mark.slow
 def test_epsilon_increases_with_friction_and_edges():
     values = [epsilon_metric(antipodal(mu=mu)) for mu in (0.1, 0.2, 0.33, 0.5, 0.8)]
     assert all(b > a for a, b in itertools.pairwise(values))
@@ -614,6 +620,7 @@ def test_bad_force_closure_options_and_finger_count():
         two_finger_force_closure_geometric(seven_frictionless())
 
 
+@pytest.mark.slow
 def test_epsilon_survives_qhull_precision_failures_on_many_edges():
     """Regression (found by the rotation property): three soft fingers whose 16- and 32-edge
     primitive wrenches made Qhull's default merge fail on a full-dimensional hull, so epsilon
@@ -667,6 +674,7 @@ def test_force_closure_just_inside_the_boundary_is_found():
     assert tight.upper - tight.lower <= 1e-9
 
 
+@pytest.mark.slow
 def test_margin_brackets_the_exact_value_to_its_gap_on_random_cube_grasps():
     # Issue 9: brackets wider than 1e-5 on 29 of 600 random grasps (1.1e-3 once), many of them
     # degenerate LP faces (the binding contact fixes t, the others sit on polygon corners).

@@ -111,6 +111,7 @@ def _alive(pid: int) -> bool:
     return text[text.rfind(b")") + 2 :].split()[0] != b"Z"
 
 
+@pytest.mark.slow
 def test_local_ray_listens_on_loopback_only_and_dies_with_its_driver(tmp_path):
     pytest.importorskip("ray")
     driver = subprocess.Popen(

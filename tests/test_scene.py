@@ -272,6 +272,7 @@ def test_bad_scene_configs_raise_naming_the_value(changes, word):
         build_scene(SceneConfig(**changes))
 
 
+@pytest.mark.slow
 def test_meshcat_replay_is_standalone_html():
     from pydrake.systems.analysis import Simulator
 

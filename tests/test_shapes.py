@@ -116,6 +116,7 @@ def test_box_agrees_with_generic_polyhedron():
     np.testing.assert_array_equal(box.normal(points)[off_edges], hull.normal(points)[off_edges])
 
 
+@pytest.mark.slow
 @FAST
 @given(st.lists(point, min_size=1, max_size=_SMALL_BATCH), st.integers(0, 5))
 def test_box_small_batch_path_matches_vectorised(points, hint):
@@ -130,6 +131,7 @@ def test_box_small_batch_path_matches_vectorised(points, hint):
     np.testing.assert_array_equal(box._locate_small(p, hints)[1], box._face_index(p, q_vec, hints))
 
 
+@pytest.mark.slow
 @FAST
 @given(point)
 def test_box_projection_properties(p):
@@ -202,6 +204,7 @@ def _closest_point_qp(shape, p):
     return result.x
 
 
+@pytest.mark.slow
 def test_polyhedron_projection_matches_qp_and_nearest_plane():
     rng = np.random.default_rng(11)
     shape = ConvexPolyhedron(rng.normal(size=(9, 3)))
@@ -365,6 +368,7 @@ def test_ellipsoid_axis_cases():
         Ellipsoid([0.3, -0.2, 0.1])
 
 
+@pytest.mark.slow
 @FAST
 @given(point, st.sampled_from([(0.3, 0.2, 0.1), (0.1, 0.1, 0.3), (0.2, 0.05, 0.2), (1, 1, 1)]))
 def test_ellipsoid_projection_is_the_closest_point(p, radii):

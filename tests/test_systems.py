@@ -118,6 +118,7 @@ def _expected_positions_O(X_WO):
 # ---------------------------------------------------------------------------- FingerContactSensor
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("box_first", [True, False])
 def test_sensor_static_box_tilted_gravity(box_first):
     """A box at rest on four spheres under a tilted gravity g = (gx, 0, -G): the fingers'
@@ -173,6 +174,7 @@ def test_sensor_static_box_tilted_gravity(box_first):
     np.testing.assert_allclose(RollPitchYaw(X_WO.rotation()).vector(), [0, 0, yaw], atol=2e-3)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("box_first", [True, False])
 def test_sensor_hydroelastic_contacts(box_first):
     """The same scene with compliant hydroelastic spheres: the readings come from
@@ -757,6 +759,7 @@ def _pinch(controller_friction):
     )
 
 
+@pytest.mark.slow
 def test_closed_loop_force_controller_holds_with_minimal_force():
     """The controller raises the squeeze from 25 N (too little) to 1.08 f* within one period
     and the cube is held: no slip over the last 0.25 s, measured forces = command within 5 %."""
@@ -773,6 +776,7 @@ def test_closed_loop_force_controller_holds_with_minimal_force():
     assert controller_output("solve_ok")[0] == 1.0
 
 
+@pytest.mark.slow
 def test_closed_loop_force_controller_too_little_force_drops():
     """A controller that believes mu is 0.33 / 0.85 commands 0.85 x 1.08 f* = 0.918 f*: the
     cube slides out of the grasp (falls more than 2 cm in 0.4 s)."""

@@ -90,6 +90,7 @@ def test_closing_line_squeeze_matches_the_rigid_point_contact_bound():
         closing_line_squeeze(points, normals, -u, prism.weight_wrench(), 0.0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("name", "bound"), [("hexagonal_prism", 13.972), ("cube", 27.944)])
 def test_palm_pose_search_reaches_the_capacity_bound_or_better(name, bound):
     obj = load_object(name)
@@ -135,6 +136,7 @@ def test_fingertip_sphere_on_a_cube_edge_sees_the_normal_along_its_line():
     np.testing.assert_allclose(point_normals[0], [1.0, 0.0, 0.0])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", range(4))
 def test_palm_fit_recovers_the_pose_that_made_the_targets(seed):
     from pydrake.math import RigidTransform, RollPitchYaw
@@ -180,6 +182,7 @@ def _trial(name: str, squeeze: float, yaw_deg: float):
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("name", "yaw_deg"),
     [("hexagonal_prism", 0.0), ("cube", -45.0)],  # prism: symmetric; cube: finger 0 on an edge
@@ -201,6 +204,7 @@ def test_three_fingers_hold_above_the_bound_and_drop_below(name, yaw_deg):
     assert dropped.status == "ok" and not dropped.held, dropped.summary()
 
 
+@pytest.mark.slow
 def test_pipeline_with_three_fingers_holds_with_less_than_the_initial_squeeze(tmp_path):
     from drake_grasp.pipeline.config import PipelineConfig
     from drake_grasp.pipeline.run import run_pipeline
@@ -218,6 +222,7 @@ def test_pipeline_with_three_fingers_holds_with_less_than_the_initial_squeeze(tm
             assert f"optimized_p{i}_x" in frame and f"normal_force_combined_finger{i}" in frame
 
 
+@pytest.mark.slow
 def test_cli_runs_three_fingers_and_names_the_hands_on_a_bad_one(tmp_path, capsys):
     from drake_grasp.cli import main
 
