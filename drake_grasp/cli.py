@@ -418,8 +418,9 @@ def _run(args) -> int:
 
 
 def _check_writable(out) -> None:
-    """``--out`` must be a folder we can create and write (before: an unwritable one gave a
-    traceback, ``--out ""`` wrote into the working directory)."""
+    """``--out`` must be a folder we can create and write, named by a non-empty path: checked
+    here so that an unwritable folder is one line and exit 2, not a traceback, and ``--out ""``
+    does not mean the working directory."""
     import os
     from pathlib import Path
 

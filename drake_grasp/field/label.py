@@ -8,8 +8,8 @@ in the output folder's journal the moment it exists (``--resume`` re-runs only t
 without a row or whose worker died or was interrupted) and writes the outputs
 (:mod:`drake_grasp.field.outputs`).
 
-The per-grasp work is :func:`label_one`. Its simulation is the interface of issue 17 (the free
-6-DoF palm):
+The per-grasp work is :func:`label_one`. Its simulation is the trial on the free 6-DoF palm
+(docs/hands.md):
 
 * ``GraspTrial(object=..., scale=..., mass=..., friction=..., hand=..., scene="free",
   hand_pose=X_OH (4 x 4 list), pose_convention="acronym", squeeze_force=F, protocol=...,

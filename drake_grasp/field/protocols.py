@@ -6,7 +6,7 @@ hand is put at the grasp pose X_OH around the object floating in the free scene,
 close with the squeeze F per finger (default: the hand's effort limit, as a real gripper
 closes at its set force) and settle.
 
-``lift`` (today's trial at the batch's settings, :data:`LABEL_TRIAL`): gravity on, lift 10 cm
+``lift`` (the default trial at the batch's settings, :data:`LABEL_TRIAL`): gravity on, lift 10 cm
 in 1 s, hold 1 s; held = the object followed the hand and every finger touches it.
 
 ``disturb6`` (BODex's MuJoCo benchmark, JYChen18/DexGraspBench ``src/task/eval_func/

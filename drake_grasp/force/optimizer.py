@@ -297,9 +297,9 @@ class GraspForceOptimizer(ForceProgram):
         solve_time = _perf_counter() - start
         success = result.is_success()
         if not success and result.get_solution_result() not in _INFEASIBLE_RESULTS:
-            # An interior-point run that stalls (Clarabel: InsufficientProgress; seen once in
-            # 24,000 random cube solves with the scaled program) is retried once with the force
-            # unit doubled: a different path to the same optimum.
+            # An interior-point run that stalls (Clarabel: InsufficientProgress; how often:
+            # docs/force_optimization.md, "The maths") is retried once with the force unit
+            # doubled: a different path to the same optimum.
             force *= 2.0
             self._scale(force, length)
             self._equilibrium.UpdateCoefficients(scaled_g, self._minus_scaled_wrench)

@@ -39,7 +39,7 @@ def point_contact_grasp(
     contacts: list[Contact] = []
     slices = []
     for i, finger in enumerate(points):
-        # A NaN force used to fail "> min_force" and drop its point silently.
+        # Finite forces only: a NaN fails "> min_force" and would drop its point silently.
         forces = as_finite_array(finger.normal_forces, f"finger {i} normal_forces", (None,))
         count = len(forces)
         positions = as_finite_array(finger.positions, f"finger {i} positions", (count, 3))

@@ -27,9 +27,9 @@ the real surface of a scanned object.
   (all those normals equal) has exactly the face normal and zero curvature.
   ``normals="phong"`` is the classic alternative: per-corner normals (angle-weighted mean of
   the group's face normals around the vertex) interpolated barycentrically, which is only C0
-  across triangle edges: good on clean tessellations of smooth surfaces (a torus: 95 % of
-  two-contact starts reach UFE, 100 % with the kernel field), worst on scans (the YCB meshes:
-  27-67 % against 60-85 % with the kernel field; docs/shapes.md).
+  across triangle edges: good on clean tessellations of smooth surfaces, worst on scans (the
+  shares of starts reaching UFE with each field: docs/shapes.md, "Position control on meshes
+  (measured)").
 * **Curvature**: the derivative of the normal field, ``dn = [t1 t2] K du`` for a step
   ``du`` along (t1, t2) retracted onto the triangle's plane: ``K = T' (dn/dx) P T`` with
   ``dn/dx = (I - n n') dM/dx / |M|`` of the field's unnormalised sum M, P the projector onto

@@ -338,8 +338,8 @@ def _read_table(path) -> pd.DataFrame:
 
 
 def _check_csv_fields(path: Path) -> None:
-    """Every CSV row has as many fields as the header (before: an extra field in row 1 made
-    pandas take the first column as the index and report "row 2 normal_force NaN")."""
+    """Every CSV row has as many fields as the header: with an extra field in a row, pandas
+    would take the first column as the index and misreport the row's values."""
     with path.open(newline="", encoding="utf-8", errors="replace") as handle:
         reader = csv.reader(handle)
         header = next(reader, None)

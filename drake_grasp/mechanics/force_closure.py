@@ -125,7 +125,7 @@ def _normalised_columns(grasp: Grasp):
     are measured in units of rho (tau' = tau / rho, so their columns are multiplied by rho
     and their bound is |tau'| <= (gamma / rho) f_n). This is an invertible change of rows and
     variables: ker G, the cones and the margin t* are the same sets in other units, but every
-    entry of G is now at most about 1 whatever the length unit, so that HiGHS' absolute
+    entry of G is at most about 1 whatever the length unit, so that HiGHS' absolute
     tolerances, the rank test and the certified projection mean the same thing at 1e-9 m
     and at 1e3 m. Returns (G, layout, columns, rho, gamma / rho).
     """

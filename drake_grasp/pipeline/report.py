@@ -101,8 +101,8 @@ def force_table(results: pd.DataFrame) -> pd.DataFrame:
     and std over the ok grasps, and the fraction of grasps that held. The force-only
     trial's ``held`` goes with the model that drove its squeeze (``force_only_model``)."""
     ok = ok_rows(results)
-    # which force-only optimum drove the force-only trial (column "force_only_model"; tables
-    # from before it existed: the soft-finger one)
+    # which force-only optimum drove the force-only trial (column "force_only_model"; a table
+    # without that column: the soft-finger one)
     drove = (
         ok["force_only_model"].astype(str)
         if "force_only_model" in ok.columns

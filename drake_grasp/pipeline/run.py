@@ -137,7 +137,7 @@ def _check_backend(backend: str, address, workers) -> None:
     choose(backend, "backend", BACKENDS)
     cpus = os.cpu_count() or 1
     if backend == "process" and workers is not None and workers > cpus:
-        raise GraspInputError(  # before: --workers 1000 started 1000 processes
+        raise GraspInputError(  # one simulation process per worker: no more than the CPUs
             f"workers={workers} exceeds this machine's {cpus} CPUs (the process backend "
             "runs one simulation per worker process); use at most that, or --backend ray"
         )
@@ -383,8 +383,8 @@ def _prepare_folder(journal: ResultsJournal, config: PipelineConfig, overwrite, 
 
 
 def _read_results_table(path: Path) -> pd.DataFrame:
-    """A results table to resume from, or GraspInputError (before: a corrupt or foreign
-    results.parquet raised pyarrow's error with a traceback)."""
+    """A results table to resume from, or GraspInputError naming the file (a corrupt or
+    foreign results.parquet is one line, not pyarrow's traceback)."""
     try:
         frame = pd.read_parquet(path)
     except (OSError, ValueError) as exc:  # pyarrow's ArrowInvalid is a ValueError
