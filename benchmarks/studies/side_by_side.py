@@ -1,4 +1,4 @@
-"""The layout refactor ("Objects and hands as data") against the code before it, side by side.
+"""This checkout against an older revision, side by side (a refactor must keep the figures).
 
 Three user-visible figures, each measured on this checkout and on an older commit (default:
 the tag ``pre-layout``, checked out into a temporary git worktree) in alternating rounds in
@@ -10,8 +10,9 @@ one run, through the public API both versions export (``from drake_grasp import 
 * trial: CPU real-time rate of the default centred cube trial (close, lift 10 cm in 2 s,
   hold 2 s) at 1.08 m g / (2 mu).
 
-Usage: ``python benchmarks/studies/side_by_side.py [--rounds 3] [--base pre-layout]``; writes the
-section ``## layout`` of benchmarks/RESULTS.md.
+Usage: ``python benchmarks/studies/side_by_side.py [--rounds 3] [--base pre-layout]
+[--heading "## layout"] [--no-write]``; writes the section ``--heading`` of benchmarks/RESULTS.md
+(default ``## layout``: the layout refactor, "Objects and hands as data", against ``pre-layout``).
 """
 
 from __future__ import annotations
@@ -94,6 +95,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--base", default="pre-layout")
+    parser.add_argument(
+        "--heading", default=SECTION, help="the RESULTS.md section to write (default: %(default)s)"
+    )
+    parser.add_argument("--no-write", action="store_true", help="do not write RESULTS.md")
     args = parser.parse_args()
     base_commit = subprocess.run(
         ["git", "rev-parse", "--short", args.base], cwd=REPO, capture_output=True, text=True
@@ -125,7 +130,7 @@ def main() -> None:
     }
     o, n = best["old"], best["new"]
     lines = [
-        SECTION,
+        args.heading,
         "",
         f"This checkout ({head_commit}) against `{args.base}` ({base_commit}), alternating "
         f"rounds in one run, CPU time, best of {args.rounds}.",
@@ -150,8 +155,9 @@ def main() -> None:
         "to 0.79 ms when it was written (commit 6eef14a), which the 1 ms figure needs.",
         "",
     ]
-    write_section(SECTION, "\n".join(lines))
     print("\n".join(lines))
+    if not args.no_write:
+        write_section(args.heading, "\n".join(lines))
 
 
 if __name__ == "__main__":
