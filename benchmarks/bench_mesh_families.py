@@ -38,7 +38,7 @@ from results_md import write_section
 
 from drake_grasp.geometry.mesh import MeshShape
 from drake_grasp.geometry.normal_cones import strict_equilibrium_check
-from drake_grasp.position.controllers import optimize_contact_positions
+from drake_grasp.position.optimize import optimize_contact_positions
 
 ROOT = Path(__file__).resolve().parents[1]
 SECTION = "## meshes never seen"

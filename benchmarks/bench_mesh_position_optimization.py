@@ -33,7 +33,7 @@ import trimesh
 from results_md import write_section
 
 from drake_grasp.geometry.mesh import MeshShape
-from drake_grasp.position.controllers import optimize_contact_positions
+from drake_grasp.position.optimize import optimize_contact_positions
 
 ROOT = Path(__file__).resolve().parents[1]
 SECTION = "## mesh_position_optimization"

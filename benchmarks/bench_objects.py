@@ -39,7 +39,7 @@ def main() -> None:
     from results_md import write_section
 
     from drake_grasp import PipelineConfig, load_object, run_pipeline
-    from drake_grasp.position.controllers import optimize_contact_positions
+    from drake_grasp.position.optimize import optimize_contact_positions
 
     rows = []
     started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())

@@ -48,10 +48,8 @@ from results_md import write_section
 from scipy.optimize import minimize
 
 from drake_grasp.geometry.shapes import Box, ConvexPolyhedron, Ellipsoid, Sphere
-from drake_grasp.position.controllers import (
-    optimize_contact_positions,
-    optimize_contact_positions_batch,
-)
+from drake_grasp.position.batch import optimize_contact_positions_batch
+from drake_grasp.position.optimize import optimize_contact_positions
 
 TOL = 1e-12
 MAX_ITERATIONS = 300

@@ -1,8 +1,24 @@
-"""Rotations from roll-pitch-yaw, in numpy (the math layers do not import pydrake.math)."""
+"""Rotations from roll-pitch-yaw and about the vertical, in numpy (the math layers do not
+import pydrake.math)."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+
+def rotation_z(yaw: float) -> np.ndarray:
+    """R_z(yaw), 3 x 3: the rotation by ``yaw`` about z."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def closing_axis(yaw: float) -> np.ndarray:
+    """R_z(yaw) e_y: the closing axis (a frame's y axis) of a grasp yawed by ``yaw`` about
+    the vertical."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([-s, c, 0.0])
 
 
 def heading(R_WO, R_WO_rest) -> float:
@@ -17,8 +33,7 @@ def heading(R_WO, R_WO_rest) -> float:
 def rotation_from_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
     """R = R_z(yaw) R_y(pitch) R_x(roll), Drake's RollPitchYaw convention."""
     cr, sr, cp, sp = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch)
-    cy, sy = np.cos(yaw), np.sin(yaw)
-    rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    rz = rotation_z(yaw)
     ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
     rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
     return rz @ ry @ rx

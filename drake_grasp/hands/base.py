@@ -16,7 +16,6 @@ close), ``p_HF`` in H. ``top_down_rotation`` is R_WH of the hand's top-down gras
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 from typing import ClassVar
 
@@ -24,12 +23,7 @@ import numpy as np
 
 from drake_grasp._validation import as_nonnegative_float
 from drake_grasp.errors import GraspInputError
-
-
-def rotation_z(yaw: float) -> np.ndarray:
-    """R_z(yaw), 3 x 3."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+from drake_grasp.geometry.transforms import rotation_z
 
 
 class Hand(ABC):
@@ -93,4 +87,4 @@ class Hand(ABC):
         return p_WH, R_WH
 
 
-__all__ = ["Hand", "rotation_z"]
+__all__ = ["Hand"]

@@ -42,7 +42,8 @@ import numpy as np
 
 from drake_grasp._validation import as_finite_array
 from drake_grasp.errors import GraspInputError
-from drake_grasp.hands.base import Hand, rotation_z
+from drake_grasp.geometry.transforms import rotation_z
+from drake_grasp.hands.base import Hand
 from drake_grasp.mechanics.contact import ContactModel
 
 THREE_FINGER_URL = "package://drake_grasp/three_finger_gripper.sdf"

@@ -44,6 +44,7 @@ import pandas as pd
 
 from drake_grasp._validation import as_finite_array, is_file, short
 from drake_grasp.errors import GraspInputError
+from drake_grasp.geometry.transforms import closing_axis
 from drake_grasp.hands.radial import STANDIN_SQUEEZE_RANGE
 
 POSITION_COLUMNS = ("px", "py", "pz")
@@ -78,7 +79,7 @@ class InitialPose:
         on the +y side."""
         c = np.asarray(self.pose[:3], dtype=float)
         yaw = float(self.pose[3])
-        axis = np.array([-math.sin(yaw), math.cos(yaw), 0.0])
+        axis = closing_axis(yaw)
         return np.array([c + half_width * axis, c - half_width * axis])
 
 
@@ -197,7 +198,7 @@ def kinematic_closing(pose: InitialPose, half_extents=None, grasp_id=None) -> In
     h = as_finite_array(half_extents, "half_extents", (3,))
     c = np.asarray(pose.pose[:3], dtype=float)
     yaw = float(pose.pose[3])
-    a = np.array([-math.sin(yaw), math.cos(yaw), 0.0])
+    a = closing_axis(yaw)
     if np.any(np.abs(c) >= h):
         raise GraspInputError(f"the fingertip midpoint {c.tolist()} is outside the box {h}")
     positions, normals = [], []
@@ -233,7 +234,7 @@ def closing_contacts(
     c = np.asarray(pose.pose[:3], dtype=float)
     R = np.eye(3) if R_WO is None else as_finite_array(R_WO, "R_WO", (3, 3))
     yaw = float(pose.pose[3]) + float(base_yaw)  # at rest the object's heading is 0
-    a = R.T @ np.array([-math.sin(yaw), math.cos(yaw), 0.0])
+    a = R.T @ closing_axis(yaw)
     inside = float(shape.signed_distance(c)) < 0.0
     scale = float(shape.characteristic_length)
     positions, normals = [], []

@@ -45,6 +45,7 @@ import math
 import numpy as np
 
 from drake_grasp.geometry.rays import exit_distance
+from drake_grasp.geometry.transforms import rotation_z
 
 OBSERVATION_NAMES = (
     "object_x",
@@ -75,9 +76,7 @@ def grasp_frame_axes(grasp_object) -> np.ndarray:
     the face, y the closing axis R_OW R_z(yaw_O + grasp_yaw) e_y, z the world vertical."""
     R = grasp_object.rest_rotation
     yaw = grasp_object.grasp_yaw  # at rest the object's heading is 0
-    c, s = math.cos(yaw), math.sin(yaw)
-    R_WG = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-    return (R.T @ R_WG).T
+    return (R.T @ rotation_z(yaw)).T
 
 
 def object_features(grasp_object) -> np.ndarray:

@@ -201,7 +201,7 @@ def _validate_fields(config: PipelineConfig) -> None:
     friction -1 or objective "bogus" failed every row instead of stopping at once)."""
     from drake_grasp.force.optimizer import CONES, OBJECTIVES
     from drake_grasp.mechanics.cones import check_edges
-    from drake_grasp.position.controllers import CONTROLLERS
+    from drake_grasp.position.controller import CONTROLLERS
 
     def integer(name, value, low, high=None):
         if isinstance(value, bool) or not isinstance(value, int | np.integer):

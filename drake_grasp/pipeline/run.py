@@ -11,7 +11,6 @@ arrives (:mod:`drake_grasp.pipeline.journal`) and rebuilds ``results.parquet``,
 from __future__ import annotations
 
 import contextlib
-import math
 import os
 from collections.abc import Callable
 from dataclasses import asdict, replace
@@ -24,6 +23,7 @@ from drake_grasp._validation import choose
 from drake_grasp.errors import GraspInputError
 from drake_grasp.force.edge_sweep import force_against_edges
 from drake_grasp.geometry.rays import exit_distance
+from drake_grasp.geometry.transforms import closing_axis, rotation_z
 from drake_grasp.hands import load_hand
 from drake_grasp.initial.standin import (
     InitialPose,
@@ -97,7 +97,7 @@ def _half_extent(grasp_object) -> float:
     scale of the stand-in's offsets (the cube's half edge, 0.025 m)."""
     R = grasp_object.rest_rotation
     yaw = grasp_object.grasp_yaw  # at rest the object's heading is 0
-    axis_O = R.T @ np.array([-math.sin(yaw), math.cos(yaw), 0.0])
+    axis_O = R.T @ closing_axis(yaw)
     return exit_distance(grasp_object.shape, grasp_object.center_of_mass, axis_O)
 
 
@@ -109,8 +109,7 @@ def sampled_pose_in_object_frame(pose: InitialPose, R_WO, base_yaw: float) -> In
     y."""
     R = np.asarray(R_WO, dtype=float)
     yaw = float(base_yaw)
-    c, s = math.cos(yaw), math.sin(yaw)
-    offset_W = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ np.asarray(pose.pose[:3])
+    offset_W = rotation_z(yaw) @ np.asarray(pose.pose[:3])
     offset_O = R.T @ offset_W
     return replace(pose, pose=np.append(offset_O, pose.pose[3]))
 

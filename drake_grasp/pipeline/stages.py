@@ -414,7 +414,7 @@ def palm_pose_optimisation(state: GraspState) -> None:
 def position_optimisation(state: GraspState) -> None:
     if state.hand.squeeze_along_closing_lines:
         return palm_pose_optimisation(state)
-    from drake_grasp.position.controllers import optimize_contact_positions
+    from drake_grasp.position.optimize import optimize_contact_positions
 
     row, config, shape = state.row, state.config, state.grasp_object.shape
     start = time.perf_counter()

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 
 import pandas as pd
 
-from drake_grasp.position.controllers import optimize_contact_positions
+from drake_grasp.position.optimize import optimize_contact_positions
 
 
 def convergence_histories(

@@ -1,7 +1,7 @@
 """Two-contact position optimisation on a mesh's own faces, edges and vertices (the default).
 
 :func:`optimize_on_faces` is what
-:func:`~drake_grasp.position.controllers.optimize_contact_positions` runs on a
+:func:`~drake_grasp.position.optimize.optimize_contact_positions` runs on a
 :class:`~drake_grasp.geometry.mesh.MeshShape` with two contacts unless ``normals="smooth"``
 is passed. The result's normals are the ones a simulation sees
 (:mod:`drake_grasp.geometry.normal_cones`): a face's normal inside a face, a direction of the
@@ -44,6 +44,7 @@ import numpy as np
 from drake_grasp.geometry.normal_cones import face_angles_deg, pair_cone_normals
 from drake_grasp.geometry.shapes import row_norm
 from drake_grasp.position.double_normals import double_normals_near
+from drake_grasp.position.solution import PositionSolution, start_row
 
 __all__ = ["REMEDIES", "optimize_on_faces", "solve_on_faces"]
 
@@ -175,7 +176,6 @@ def solve_on_faces(
     shape,
     points,
     smooth_run,
-    solution_type,
     *,
     controller,
     tol,
@@ -184,10 +184,10 @@ def solve_on_faces(
     length,
     level=None,
 ):
-    """:func:`optimize_on_faces` as a ``solution_type``
-    (:class:`~drake_grasp.position.controllers.PositionSolution`, what
-    ``optimize_contact_positions`` returns on a mesh with two contacts); ``smooth_run(start)``
-    is stage 1, the smooth controllers' run, and ``controller`` / ``tol`` its settings."""
+    """:func:`optimize_on_faces` as the :class:`~drake_grasp.position.solution.PositionSolution`
+    that ``optimize_contact_positions`` returns on a mesh with two contacts;
+    ``smooth_run(start)`` is stage 1, the smooth controllers' run, and ``controller`` / ``tol``
+    its settings."""
     positions, normals, found, remedy, first, _ = optimize_on_faces(
         shape,
         points,
@@ -201,12 +201,12 @@ def solve_on_faces(
     tau = np.cross(positions - positions.mean(axis=0), n).sum(axis=0)
     eps_f, eps_tau = 0.5 * float(f @ f), 0.5 * float(tau @ tau) / length**2
     if first is None:  # the start is in equilibrium: no step taken
-        rows = [(0, "start", eps_f, eps_tau, 0.0, True, False, False, -1, "")]
+        rows = [start_row(eps_f, eps_tau)]
         iterations, parametrization = 0, "pole_free"
     else:
         rows, iterations = first.history_rows, first.iterations
         controller, parametrization = first.controller, first.parametrization
-    return solution_type(
+    return PositionSolution(
         positions=positions,
         normals=n,
         force_residual=eps_f,

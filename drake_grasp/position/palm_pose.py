@@ -29,14 +29,10 @@ import numpy as np
 
 from drake_grasp.errors import InfeasibleGraspError
 from drake_grasp.force.closing_lines import closing_line_squeeze
+from drake_grasp.geometry.transforms import rotation_z
 
 #: Squeeze standing in for "no squeeze holds" in the search [N].
 _INFEASIBLE = 1e6
-
-
-def _rz(yaw: float) -> np.ndarray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def fingertip_contacts(shape, centre, opening_directions, radius: float = 0.0):
@@ -128,7 +124,7 @@ def optimise_palm_pose(
     def contacts(x):
         dx, dy, yaw = x
         centre = com + R_OW @ np.array([dx, dy, 0.0])
-        u_O = (R_OW @ _rz(yaw) @ u_P.T).T
+        u_O = (R_OW @ rotation_z(yaw) @ u_P.T).T
         return centre, u_O, fingertip_contacts(shape, centre, u_O, radius)
 
     def cost(x):

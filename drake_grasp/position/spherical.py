@@ -1,6 +1,6 @@
 """The thesis' residual controllers in sphere coordinates (Algorithms 1-2, 3.9-3.31, 6.4-6.5).
 
-Used by :class:`drake_grasp.position.controllers.ContactPositionController` with
+Used by :class:`drake_grasp.position.controller.ContactPositionController` with
 ``parametrization="spherical"``. This is a faithful reproduction, kept beside the pole-free
 default so the two can be compared; where the thesis is ambiguous the most reasonable reading is
 taken and said so below.
@@ -58,7 +58,7 @@ import math
 import numpy as np
 
 from drake_grasp.errors import GraspInputError
-from drake_grasp.position.state import DONE, FORCE, MOMENT, BatchState
+from drake_grasp.position.state import BatchState, Phase
 
 __all__ = [
     "choose_v",
@@ -221,7 +221,7 @@ def spherical_step_batch(ctrl, state, lam: np.ndarray) -> dict:
     accepted = np.zeros(b, dtype=bool)
     alternation = np.zeros(b, dtype=bool)
     gamma = lam.copy()
-    pending = phase != DONE
+    pending = phase != Phase.CONVERGED
     for _ in range(ctrl.max_backtracks + 1):
         rows = np.flatnonzero(pending)
         if rows.size == 0:
@@ -229,7 +229,7 @@ def spherical_step_batch(ctrl, state, lam: np.ndarray) -> dict:
         targets = np.empty((rows.size, n, 3))
         for k, row in enumerate(rows):
             normals = state.normals[row]
-            if phase[row] == MOMENT:
+            if phase[row] == Phase.MOMENT:
                 points, _ = spherical_moment_update(
                     normals, state.tau[row] / ctrl.length, ctrl.spherical_step
                 )
@@ -240,14 +240,14 @@ def spherical_step_batch(ctrl, state, lam: np.ndarray) -> dict:
         new = ctrl.evaluate_batch(projected.reshape(rows.size, n, 3))
         changed = np.linalg.norm(new.normals - state.normals[rows], axis=2) > 1e-9
         same_f = np.abs(new.eps_f - state.eps_f[rows]) <= 1e-12 * state.eps_f[rows] + 1e-30
-        alt = (phase[rows] == FORCE) & same_f & (changed.sum(axis=1) >= 2)
+        alt = (phase[rows] == Phase.FORCE) & same_f & (changed.sum(axis=1) >= 2)
         ok = ~alt
         good = rows[ok]
         out_pos[good] = new.positions[ok]
         out_n[good] = new.normals[ok]
         out_eps_f[good] = new.eps_f[ok]
         out_eps_tau[good] = new.eps_tau[ok]
-        moment = phase[good] == MOMENT
+        moment = phase[good] == Phase.MOMENT
         taken[good] = np.where(moment, ctrl.spherical_step, gamma[good])
         next_lam[good] = np.where(moment, lam[good], gamma[good])
         accepted[good] = True

@@ -28,7 +28,7 @@ from drake_grasp.position.centring import centre_on_com
 @dataclass
 class PinchCandidates:
     """The two-contact solution (``pair``: a
-    :class:`~drake_grasp.position.controllers.PositionSolution`) and the thumb-first pinches
+    :class:`~drake_grasp.position.solution.PositionSolution`) and the thumb-first pinches
     (3, 3) with their outward normals built from it: ``{"ufe": (positions, normals),
     "centred": ...}`` (``centred`` when the pair could be slid onto the centre of mass)."""
 
@@ -69,7 +69,7 @@ def pinch_candidates(
     of mass with normals turning by at most ``angle_tol_deg``, the centred one. A pinch whose
     split leaves the object (a pair at the end of a can) is left out. ``options`` go to the
     position controller."""
-    from drake_grasp.position.controllers import optimize_contact_positions
+    from drake_grasp.position.optimize import optimize_contact_positions
 
     p = np.asarray(positions, dtype=float)
     if p.shape != (3, 3):

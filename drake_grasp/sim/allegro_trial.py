@@ -175,6 +175,7 @@ def pinch_contact_positions(
     along the horizontal a = z_W x d leave along -d (the virtual finger's split,
     :func:`~drake_grasp.position.virtual_finger.split_virtual_finger`)."""
     from drake_grasp.geometry.rays import exit_distance
+    from drake_grasp.geometry.transforms import rotation_z
     from drake_grasp.position.virtual_finger import split_virtual_finger
 
     shape, com = grasp_object.shape, np.asarray(grasp_object.center_of_mass, dtype=float)
@@ -182,12 +183,12 @@ def pinch_contact_positions(
     best = None
     for k in range(angles):
         phi = -0.5 * np.pi + np.pi * k / angles
-        d_W = np.array([np.cos(phi), np.sin(phi), 0.0])
+        d_W = rotation_z(phi)[:, 0]
         width = exit_distance(shape, com, R_OW @ d_W) + exit_distance(shape, com, -R_OW @ d_W)
         if best is None or width < best[0] - 1e-9:
             best = (width, phi)
     phi = best[1] + float(yaw)
-    d = R_OW @ np.array([np.cos(phi), np.sin(phi), 0.0])
+    d = R_OW @ rotation_z(phi)[:, 0]
     centre = com + as_finite_array(offset_O, "offset_O", (3,))
     thumb = centre + exit_distance(shape, centre, d) * d
     virtual = centre + exit_distance(shape, centre, -d) * -d

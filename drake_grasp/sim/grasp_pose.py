@@ -9,15 +9,13 @@ open; :func:`check_table_clearance` refuses a pose that would put the hand into 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from drake_grasp.errors import GraspInputError
 from drake_grasp.geometry.rays import exit_distance
-from drake_grasp.geometry.transforms import heading
-from drake_grasp.hands.base import rotation_z
+from drake_grasp.geometry.transforms import closing_axis, heading, rotation_z
 
 
 def initial_pad_pose(trial, X_WO, grasp_object) -> tuple[np.ndarray, float]:
@@ -113,11 +111,6 @@ def initial_grasp_centre(trial, X_WO, grasp_object, hand):
     return X_WO @ pose[:3], yaw_O + grasp_object.grasp_yaw + pose[3], 0.0
 
 
-def closing_axis_W(yaw: float) -> np.ndarray:
-    """The palm's closing axis P_y in W for a palm yawed by ``yaw``."""
-    return np.array([-math.sin(yaw), math.cos(yaw), 0.0])
-
-
 def closing_half_width(grasp_object, X_WO, p_WF, closing_W) -> float:
     """How far the fingertips are from the grasp centre when they first touch: the largest
     distance at which a finger's line through p_WF, outward (against its closing direction
@@ -136,7 +129,7 @@ def expected_contacts(trial, X_WO, p_WF, yaw: float, half: float) -> np.ndarray:
     measured contacts when the regrasp starts."""
     if trial.contact_targets is not None:
         return np.asarray(trial.contact_targets, dtype=float)
-    y_W = closing_axis_W(yaw)
+    y_W = closing_axis(yaw)  # the palm's closing axis P_y in W
     X_OW = X_WO.inverse()
     return np.array([X_OW @ (p_WF + half * y_W), X_OW @ (p_WF - half * y_W)])
 
@@ -200,7 +193,6 @@ def _collision_ids(plant, instance) -> set:
 __all__ = [
     "GraspPose",
     "check_table_clearance",
-    "closing_axis_W",
     "closing_half_width",
     "expected_contacts",
     "grasp_pose",

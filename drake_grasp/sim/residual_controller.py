@@ -128,7 +128,7 @@ class ResidualGraspController(LeafSystem):
     O (group ``contact_targets``, 6 numbers, projected onto the shape at construction) and
     ``[step_size, converged, force_residual, moment_residual, updates, phase]``. Every
     ``period`` seconds (first at t = ``period``) the update performs ONE step of a
-    :class:`~drake_grasp.position.controllers.ContactPositionController` (the descent of
+    :class:`~drake_grasp.position.controller.ContactPositionController` (the descent of
     the unit frictionless force residual 3.1-3.2 and moment residual 3.3-3.4 of
     Algorithms 1-2, combined by the switching rule 3.32-3.33 by default), i.e. roughly
     ``p_i <- project(p_i - lambda grad_i eps)`` on the shape, and stores the new targets, the
@@ -168,7 +168,7 @@ class ResidualGraspController(LeafSystem):
         **controller_options,
     ):
         LeafSystem.__init__(self)
-        from drake_grasp.position.controllers import ContactPositionController
+        from drake_grasp.position.controller import ContactPositionController
 
         geometry = ParallelJawGeometry() if geometry is None else geometry
         if not isinstance(geometry, ParallelJawGeometry):
