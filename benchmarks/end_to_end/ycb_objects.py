@@ -43,7 +43,7 @@ def main() -> None:
 
     from drake_grasp import load_object
     from drake_grasp.pipeline import PipelineConfig, run_pipeline
-    from drake_grasp.position.controllers import optimize_contact_positions
+    from drake_grasp.position.optimize import optimize_contact_positions
 
     rows = []
     for sdf in sorted((models / "ycb").glob("*.sdf")):

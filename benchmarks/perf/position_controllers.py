@@ -51,10 +51,8 @@ from scipy.optimize import minimize
 from drake_grasp.geometry.box import Box
 from drake_grasp.geometry.ellipsoid import Ellipsoid, Sphere
 from drake_grasp.geometry.polyhedron import ConvexPolyhedron
-from drake_grasp.position.controllers import (
-    optimize_contact_positions,
-    optimize_contact_positions_batch,
-)
+from drake_grasp.position.batch import optimize_contact_positions_batch
+from drake_grasp.position.optimize import optimize_contact_positions
 
 TOL = 1e-12
 MAX_ITERATIONS = 300

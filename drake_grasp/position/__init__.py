@@ -6,13 +6,9 @@ from drake_grasp._lazy import lazy_exports
 __getattr__, __dir__, __all__ = lazy_exports(
     __name__,
     {
-        "controllers": [
-            "optimize_contact_positions",
-            "optimize_contact_positions_batch",
-            "PositionSolution",
-            "BatchPositionSolution",
-            "ContactPositionController",
-            "ControllerStep",
-        ],
+        "optimize": ["optimize_contact_positions"],
+        "batch": ["optimize_contact_positions_batch"],
+        "solution": ["PositionSolution", "BatchPositionSolution"],
+        "controller": ["ContactPositionController", "ControllerStep"],
     },
 )
