@@ -21,7 +21,7 @@ from drake_grasp._validation import (
     choose,
 )
 from drake_grasp.errors import GraspInputError
-from drake_grasp.geometry.shapes import ConvexPolyhedron
+from drake_grasp.geometry.polyhedron import ConvexPolyhedron
 from drake_grasp.position.escapes import escape_kind_name, escape_rows
 from drake_grasp.position.linalg import cross
 from drake_grasp.position.line_search import line_search
