@@ -16,15 +16,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pydrake.solvers import GurobiSolver, SolutionResult
 
-from drake_grasp.errors import GraspInputError, InfeasibleGraspError
-from drake_grasp.force.optimizer import (
-    ForceSolution,
-    GraspForceOptimizer,
-    InaccurateSolutionError,
-    lorentz_cone_matrix,
-    optimize_grasp_forces,
-    pyramid_filter_matrices,
-)
+from drake_grasp.errors import GraspInputError, InaccurateSolutionError, InfeasibleGraspError
+from drake_grasp.force.optimizer import ForceSolution, GraspForceOptimizer, optimize_grasp_forces
+from drake_grasp.force.program import lorentz_cone_matrix, pyramid_filter_matrices
 from drake_grasp.mechanics.cones import cone_violation, pyramid_matrix, pyramid_violation
 from drake_grasp.mechanics.contact import Contact, ContactModel
 from drake_grasp.mechanics.grasp import Grasp
@@ -450,6 +444,7 @@ def cvxpy_optimum(grasp: Grasp, wrench, cone: str, objective: str, edges: int = 
     return problem.value
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cone", ["lorentz", "pyramid"])
 @settings(max_examples=25, deadline=None, derandomize=True)
 @given(case=random_grasps(4), objective=st.sampled_from(["seed", "l2", "normal_sum"]))
@@ -536,6 +531,7 @@ def test_solve_matrix_equals_solve():
     np.testing.assert_allclose(a.x, b.x, atol=1e-12)
 
 
+@pytest.mark.slow
 @FAST
 @given(
     case=random_grasps(3),

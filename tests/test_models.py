@@ -17,7 +17,7 @@ from pydrake.multibody.tree import CalcSpatialInertia
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_grasp.geometry.shapes import ConvexPolyhedron
+from drake_grasp.geometry.polyhedron import ConvexPolyhedron
 from drake_grasp.hands import load_hand
 from drake_grasp.model_io.packages import configure_parser, models_directory
 from drake_grasp.objects.load import load_object
@@ -155,6 +155,7 @@ def test_gripper_actuators_limits_and_pads():
     assert plant.GetCollisionGeometriesForBody(plant.GetBodyByName("palm")) == []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(OBJECT_URLS))
 def test_smoke_every_model_simulates_half_a_second_at_rest(name, caplog):
     with caplog.at_level(logging.WARNING):

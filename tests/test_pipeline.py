@@ -55,7 +55,7 @@ def test_unit_residuals_by_hand():
 def test_unit_residuals_agree_with_the_position_optimiser_start(x0, x1, z):
     # Independent implementation: the position optimiser's history row 0 for on-surface
     # contacts (its normals are the shape's, equal to the face normals here).
-    from drake_grasp.geometry.shapes import Box
+    from drake_grasp.geometry.box import Box
     from drake_grasp.position.controllers import optimize_contact_positions
 
     positions = np.array([[x0, H, z], [x1, -H, -z]])
@@ -150,7 +150,7 @@ def test_process_grasp_yawed_grasp_is_improved():
 
 
 def test_centre_on_com_by_hand():
-    from drake_grasp.geometry.shapes import Box
+    from drake_grasp.geometry.box import Box
     from drake_grasp.position.centring import centre_on_com
 
     box = Box(2 * H)
@@ -213,6 +213,7 @@ def test_results_frame_columns_first():
 # ----------------------------------------------------------------------------- batch
 
 
+@pytest.mark.slow
 def test_run_pipeline_writes_outputs_and_resumes(tmp_path):
     config = _no_sim({"grasps": 2, "seed": 5, "out": str(tmp_path)})
     first = run_pipeline(config)
@@ -241,6 +242,7 @@ def test_run_pipeline_writes_outputs_and_resumes(tmp_path):
     assert len(again) == 3
 
 
+@pytest.mark.slow
 def test_run_jobs_in_spawned_workers_match_inline():
     jobs = [GraspJob(p.grasp_id, pose=p) for p in sample_initial_poses(2, seed=11)]
     inline = run_jobs(jobs, _no_sim(), workers=1)
@@ -450,6 +452,7 @@ def test_point_contact_grasp_drops_unloaded_points_and_rejects_empty_fingers():
 # ----------------------------------------------------------------------------- reporting
 
 
+@pytest.mark.slow
 def test_summary_and_figures_from_a_hand_made_table(tmp_path):
     results = pd.DataFrame(
         {
@@ -561,7 +564,7 @@ def test_centring_on_a_curved_surface_accepts_a_few_degrees():
     the normals are exactly opposite; a grasp whose axis misses the centre by 3 mm (normals
     turned by 4.1 degrees, atan(1.2 / 16.7) by hand) is moved
     onto it when the normals turn by less than the tolerance, and left alone with 0."""
-    from drake_grasp.geometry.shapes import Ellipsoid
+    from drake_grasp.geometry.ellipsoid import Ellipsoid
     from drake_grasp.position.centring import axis_offset, centre_on_com
 
     shape = Ellipsoid([0.05, 0.06, 0.05])
@@ -590,6 +593,7 @@ def test_the_summary_states_the_runs_object_facts_not_the_thesis_cubes():
     assert "mu 0.5 (override)" in text and "collision geometry: model" in text
 
 
+@pytest.mark.slow
 def test_regrasp_targets_are_the_candidate_with_the_lowest_optimal_force(drake_models_path):
     """The cracker box's scan: from a centred closing the position controller finds an exact
     UFE pair off the centre of mass (its face is dented: the closing's normals are 7 degrees

@@ -133,10 +133,8 @@ def test_the_cli_flags_map_into_the_sections():
 def test_the_options_are_fields_of_what_they_configure():
     """Every TrialOptions field is a GraspTrial field of the same type (None: not set), every
     PositionOptions field a parameter of optimize_contact_positions or its controller."""
-    from drake_grasp.position.controllers import (
-        ContactPositionController,
-        optimize_contact_positions,
-    )
+    from drake_grasp.position.controller import ContactPositionController
+    from drake_grasp.position.optimize import optimize_contact_positions
     from drake_grasp.sim.trial import GraspTrial
 
     trial_types = typing.get_type_hints(GraspTrial)

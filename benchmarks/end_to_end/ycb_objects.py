@@ -41,8 +41,9 @@ def main() -> None:
     )
     import numpy as np
 
-    from drake_grasp import PipelineConfig, load_object, run_pipeline
-    from drake_grasp.position.controllers import optimize_contact_positions
+    from drake_grasp import load_object
+    from drake_grasp.pipeline import PipelineConfig, run_pipeline
+    from drake_grasp.position.optimize import optimize_contact_positions
 
     rows = []
     for sdf in sorted((models / "ycb").glob("*.sdf")):

@@ -127,7 +127,7 @@ class SourceSection:
 
 @dataclass
 class PositionOptions:
-    """Keyword arguments of :func:`~drake_grasp.position.controllers.optimize_contact_positions`
+    """Keyword arguments of :func:`~drake_grasp.position.optimize.optimize_contact_positions`
     (and its controller) for every grasp of a run; None: the function's default."""
 
     parametrization: str | None = None
@@ -352,9 +352,9 @@ class PipelineConfig:
 def _validate_fields(config: PipelineConfig) -> None:
     """Check every field before a run starts, so that a bad value stops the run at once
     instead of failing every row."""
-    from drake_grasp.force.optimizer import CONES, OBJECTIVES
+    from drake_grasp.force.program import CONES, OBJECTIVES
     from drake_grasp.mechanics.cones import check_edges
-    from drake_grasp.position.controllers import CONTROLLERS
+    from drake_grasp.position.controller import CONTROLLERS
 
     run, force, trial = config.run, config.force, config.trial
 

@@ -56,7 +56,7 @@ from drake_grasp.force.point_models import (
     optimize_point_forces,
 )
 from drake_grasp.force.reuse import shared_optimizer
-from drake_grasp.geometry.shapes import check_contacts_on_surface
+from drake_grasp.geometry.surface_check import check_contacts_on_surface
 from drake_grasp.hands import load_hand
 from drake_grasp.initial.standin import (
     InitialGrasp,
@@ -435,7 +435,7 @@ def palm_pose_optimisation(state: GraspState) -> None:
 def position_optimisation(state: GraspState) -> None:
     if state.hand.squeeze_along_closing_lines:
         return palm_pose_optimisation(state)
-    from drake_grasp.position.controllers import optimize_contact_positions
+    from drake_grasp.position.optimize import optimize_contact_positions
 
     row, config, shape = state.row, state.config, state.grasp_object.shape
     start = time.perf_counter()
