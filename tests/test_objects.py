@@ -13,7 +13,7 @@ from drake_grasp.model_io.sdf import read_sdf
 G = 9.81
 
 
-def test_registered_objects_carry_the_model_files_facts():
+def test_registered_objects_carry_the_facts_of_their_model_file():
     cube = load_object("cube")
     # models/cube.sdf: <mass>2.0</mass>, mu 0.33 on every geometry; gamma = 0.2 (thesis).
     assert (cube.mass, cube.friction, cube.torsional_friction) == (2.0, 0.33, 0.2)
