@@ -4,12 +4,15 @@ side by side.
 Families from ``benchmarks/mesh_families.py`` (seeded; tuned on seed 0, reported on another
 ``--seed``) and Drake's six YCB scans (``$DRAKE_MODELS_PATH/ycb/meshes``). For each mesh,
 ``--starts`` random two-contact starts (uniform by area, seeded) through
-``optimize_contact_positions`` twice, interleaved start by start in the same process:
+``optimize_contact_positions`` three times, interleaved start by start in the same process:
 
-* **faces** (the default): the mesh's own normals (face normals, edge and vertex cones;
-  :mod:`drake_grasp.position.faceted`);
+* **faces** (the default): the controllers step on the mesh's own normals (the face normal
+  inside a face, a generator of the normal cone on an edge or at a vertex), then the
+  equilibrium test with the cone choice (:mod:`drake_grasp.position.faceted`);
+* **faces, smoothing** (``smoothing=True``): the same, with the controllers' stage on the
+  interpolated kernel field;
 * **smooth** (today's method, ``normals="smooth"``): the controllers on the interpolated
-  kernel normal field.
+  kernel normal field only.
 
 Both results are judged by the strict check
 (:func:`drake_grasp.geometry.normal_cones.strict_equilibrium_check`): contacts within 1e-9 L of
@@ -38,6 +41,7 @@ from results_md import write_section
 
 from drake_grasp.geometry.mesh import MeshShape
 from drake_grasp.geometry.normal_cones import strict_equilibrium_check
+from drake_grasp.position.faceted import faceted_view
 from drake_grasp.position.optimize import optimize_contact_positions
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -50,12 +54,25 @@ YCB = (
     "009_gelatin_box",
     "010_potted_meat_can",
 )
-STAGES = ("polish", "pinch", "start", "restart")
+STAGES = ("at_start", "polish", "pinch", "start", "restart")
 
 
 def run_mesh(mesh: MeshShape, starts: int, seed: int) -> dict:
     rng = np.random.default_rng(seed)
-    out = {"new": [], "old": [], "old_loose": [], "t_new": [], "t_old": [], "remedy": []}
+    out = {
+        "new": [],
+        "old": [],
+        "old_loose": [],
+        "smoothed": [],
+        "t_new": [],
+        "t_old": [],
+        "t_smoothed": [],
+        "remedy": [],
+        "t_view": [],
+    }
+    t0 = time.process_time()
+    faceted_view(mesh)  # the faces' view of the mesh, built once per mesh
+    out["t_view"].append(time.process_time() - t0)
     out["angles"] = []
     for _ in range(starts):
         start = mesh.sample_surface(2, rng)
@@ -64,8 +81,13 @@ def run_mesh(mesh: MeshShape, starts: int, seed: int) -> dict:
         t1 = time.process_time()
         old = optimize_contact_positions(mesh, start, normals="smooth")
         t2 = time.process_time()
+        smoothed = optimize_contact_positions(mesh, start, smoothing=True)
+        t3 = time.process_time()
         out["t_new"].append(t1 - t0)
         out["t_old"].append(t2 - t1)
+        out["t_smoothed"].append(t3 - t2)
+        check = strict_equilibrium_check(mesh, smoothed.positions, smoothed.normals)
+        out["smoothed"].append(check.ufe)
         out["new"].append(strict_equilibrium_check(mesh, new.positions, new.normals).ufe)
         out["old"].append(strict_equilibrium_check(mesh, old.positions, old.normals).ufe)
         out["old_loose"].append(old.converged)
@@ -91,6 +113,8 @@ def row(name: str, count: int, r: dict) -> str:
         f"{100 * np.mean(r['old']):.1f} % | {100 * np.mean(r['old_loose']):.1f} % | "
         f"{1000 * np.median(r['t_new']):.0f} / {1000 * np.percentile(r['t_new'], 99):.0f} | "
         f"{1000 * np.median(r['t_old']):.0f} / {1000 * np.percentile(r['t_old'], 99):.0f} | "
+        f"{100 * np.mean(r['smoothed']):.1f} % | "
+        f"{1000 * np.median(r['t_smoothed']):.0f} | {1000 * np.median(r['t_view']):.0f} | "
         f"{' / '.join(cumulative)} | {np.mean(angles == 0.0) * 100:.0f} % / "
         f"{angles.max():.2f} |"
     )
@@ -129,20 +153,24 @@ def main() -> int:
             f"{platform.python_version()}; shared 2-core machine, CPU time of this process). "
             f"Generated families of `benchmarks/mesh_families.py` with seed {args.seed} "
             "(the code was tuned on seed 0); YCB scans with the start seeds of section "
-            "mesh_position_optimization. Per start, the default (`faces`: the mesh's own face "
-            "normals, edge and vertex cones) and today's method (`smooth`: "
-            "`normals='smooth'`, the interpolated field) run on the same start in the same "
-            "process. **Strict UFE**: contacts within 1e-9 L of a triangle, normals within "
+            "mesh_position_optimization. Per start, the default (`faces`: the controllers step "
+            "on the mesh's own face normals, then the equilibrium test with the edge and "
+            "vertex cones), the same with `smoothing=True` (the controllers' stage on the "
+            "interpolated field) and today's method (`smooth`: `normals='smooth'`, the "
+            "interpolated field only) run on the same start in the same process; the faces "
+            "view (every edge a crease) is built once per mesh, its time in its own column. "
+            "**Strict UFE**: contacts within 1e-9 L of a triangle, normals within "
             "0.5 deg of a face normal or inside the edge/vertex cone, eps_f <= 1e-12 and "
             "eps_tau / L^2 <= 1e-12. `smooth, residuals` is today's own test (its "
             "interpolated normals' residuals). Remedies: cumulative strict UFE of the faces "
-            "run with polish only / + pinch / + start / + restarts. Face angle: share of "
+            "run at the start / + polish / + pinch / + start / + restarts. Face angle: share of "
             "contacts at 0 (on the face normal or inside the cone) / largest angle [deg].",
             "",
             "| family | meshes | starts | faces: strict UFE | smooth: strict UFE | smooth, "
-            "residuals | faces ms median / p99 | smooth ms median / p99 | remedies "
-            "polish / +pinch / +start / +restart [%] | face angle 0 / max |",
-            "|---|---:|---:|---:|---:|---:|---:|---:|---|---|",
+            "residuals | faces ms median / p99 | smooth ms median / p99 | faces, smoothing: "
+            "strict UFE | faces, smoothing ms median | faces view ms per mesh | remedies "
+            "at start / +polish / +pinch / +start / +restart [%] | face angle 0 / max |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---|",
             *rows,
             "",
         ]

@@ -199,3 +199,53 @@ def test_regrasp_candidates_outside_the_hands_reach_are_never_chosen():
     assert not within_reach(reach, [[0.0, 0.025, 0.005], [0.0, -0.025, 0.0]])
     assert within_reach(reach, [[0.0, 0.025, 0.0015], [0.0, -0.025, 0.0]])  # 1.7 degrees
     assert within_reach({}, [[0.0, 1.0, 0.0], [0.0, -1.0, 0.0]])  # no limits known
+
+
+def test_the_controllers_step_on_the_faces_by_default(cube):
+    # the faces view: the face normal inside a face, one of the two faces' normals on an edge
+    # (a generator of its cone), zero curvature; the default reports "faces", smoothing
+    # (the controllers' stage on the interpolated field) is reported as "faces_smoothed"
+    from drake_grasp.position.faceted import faceted_view
+
+    view = faceted_view(cube)
+    assert faceted_view(cube) is view  # built once per mesh
+    np.testing.assert_allclose(view.normal([[0.025, 0.01, -0.005]]), [[1, 0, 0]], atol=1e-12)
+    edge = view.normal([[0.025, 0.025, 0.004]])[0]
+    assert min(np.abs(edge - [1, 0, 0]).max(), np.abs(edge - [0, 1, 0]).max()) <= 1e-12
+    assert not np.any(view.curvature([[0.025, 0.01, -0.005], [0.025, 0.025, 0.004]]))
+    start = np.array([[0.025, 0.004, 0.003], [0.002, 0.025, -0.005]])  # adjacent faces
+    default = optimize_contact_positions(cube, start)
+    smoothed = optimize_contact_positions(cube, start, smoothing=True)
+    assert (default.normal_model, smoothed.normal_model) == ("faces", "faces_smoothed")
+    for sol in (default, smoothed):
+        assert strict_equilibrium_check(cube, sol.positions, sol.normals).ufe
+
+
+def test_columns_above_the_contacts(cube):
+    """A cup standing upright (opening up): above its inner floor the column is free, above
+    its outer bottom it crosses the cup; lying on its side (up = +x) the inner floor's column
+    crosses the wall. On the cube, the column above a side face's point is free."""
+    from drake_grasp.position.faceted import columns_free
+
+    profile = np.array(
+        [[0, 0], [0.04, 0], [0.045, 0.05], [0.041, 0.05], [0.036, 0.004], [0, 0.004]]
+    )
+    mesh = trimesh.creation.revolve(profile, sections=32)
+    cup = MeshShape(mesh.vertices, mesh.faces, name="cup")
+    points = [[0.0, 0.0, 0.004], [0.0, 0.0, 0.0]]
+    normals = [[0.0, 0.0, 1.0], [0.0, 0.0, -1.0]]
+    assert columns_free(cup, points, normals, [0.0, 0.0, 1.0]).tolist() == [True, False]
+    assert columns_free(cup, points[:1], normals[:1], [1.0, 0.0, 0.0]).tolist() == [False]
+    assert columns_free(cube, [[0.025, 0.0, 0.0]], [[1.0, 0.0, 0.0]], [0, 0, 1.0]).all()
+
+
+def test_targets_on_a_mesh_carry_the_faces_normals(cube):
+    from drake_grasp.geometry.normal_cones import surface_normals
+    from drake_grasp.position.centring import centre_on_com
+
+    points = np.array([[0.025, 0.01, -0.005], [-0.025, 0.01, -0.005]])
+    np.testing.assert_allclose(surface_normals(cube, points), [[1, 0, 0], [-1, 0, 0]], atol=1e-15)
+    # a UFE pair off the centre of mass slides onto it; its normals are the faces'
+    moved, normals, ok = centre_on_com(cube, points, [[1, 0, 0], [-1, 0, 0]])
+    assert ok and np.allclose(moved[:, 1:], 0.0, atol=1e-12)
+    np.testing.assert_array_equal(normals, cube.face_normals[cube.triangle_index(moved)])

@@ -9,6 +9,9 @@ mesh's signed distance; the Clarke generalised gradient on a concave edge). This
   face, two on an edge, the star at a vertex);
 * :func:`cone_angle`: the angle between a direction and a cone (0 inside), by non-negative
   least squares;
+* :func:`surface_normals`: the normal a simulation sees at points of a shape: on a mesh the
+  face normal of the triangle each point is on (on an edge or at a vertex, that of the
+  closest-point query's triangle: a generator of the cone); the shape's normal elsewhere;
 * :func:`face_angles_deg`: per contact, the angle between its normal and the nearest face
   normal of the faces at the contact, or 0 when the normal lies inside their cone (the
   ``optimized_n{i}_face_angle_deg`` columns of a result row);
@@ -37,6 +40,7 @@ __all__ = [
     "face_angles_deg",
     "incident_triangles",
     "strict_equilibrium_check",
+    "surface_normals",
 ]
 
 CONTACT_TOL = 1e-9  # a contact is on a triangle within this times L
@@ -65,6 +69,17 @@ def incident_triangles(mesh, points, tol: float | None = None) -> list[np.ndarra
         )
         out.append(tri[row_norm(q - point) <= tol])
     return out
+
+
+def surface_normals(shape, points) -> np.ndarray:
+    """(n, 3) outward normals at surface ``points`` (n, 3): on a triangle mesh (a shape with
+    ``face_normals``) the normal of the triangle each point is on, inside the normal cone on
+    an edge or at a vertex; ``shape.normal`` on any other shape."""
+    p = np.atleast_2d(np.asarray(points, dtype=float))
+    if getattr(shape, "face_normals", None) is None:
+        return np.asarray(shape.normal(p), dtype=float)
+    tri = np.asarray(shape.triangle_index(p)).reshape(-1)
+    return np.asarray(shape.face_normals[tri], dtype=float)
 
 
 def cone_angle(direction, generators) -> float:

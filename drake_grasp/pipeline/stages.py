@@ -437,9 +437,10 @@ def position_optimisation(state: GraspState) -> None:
     if solution.remedy:
         row["position_remedy"] = solution.remedy
     if solution.remedy == "none" and "max_separation" in reach:
+        limits = " and level, with the fingers' columns above free" if "clearance" in reach else ""
         row["position_note"] = (
             f"no equilibrium on the mesh's faces within the hand's opening "
-            f"({reach['max_separation']:.4f} m)"
+            f"({reach['max_separation']:.4f} m){limits}"
         )
     positions, normals = np.asarray(solution.positions), np.asarray(solution.normals)
     row.update(contacts_columns("ufe", positions, normals))

@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from drake_grasp.errors import InfeasibleGraspError
+from drake_grasp.geometry.normal_cones import surface_normals
 from drake_grasp.mechanics.wrenches import GRAVITY
 from drake_grasp.position.centring import centre_on_com
 
@@ -42,6 +43,7 @@ def reach_limits(hand, count: int, R_WO, top_down: bool = True) -> dict:
         if np.abs(directions[:, 2]).max() <= 1e-9:
             up_O = np.asarray(R_WO, dtype=float).T @ np.array([0.0, 0.0, 1.0])
             reach["level"] = (up_O, LEVEL_TILT_DEG)
+            reach["clearance"] = up_O  # the fingers hang from the palm above the contacts
     return reach
 
 
@@ -68,7 +70,7 @@ def choose_targets(state, positions, normals):
         if ok:
             candidates.insert(0, ("centred", moved, moved_normals))
     initial = np.asarray(shape.project(state.initial.positions), dtype=float)
-    candidates.append(("initial", initial, np.asarray(shape.normal(initial), dtype=float)))
+    candidates.append(("initial", initial, surface_normals(shape, initial)))
     reach = state.extra.get("reach", {})
     reachable = [c for c in candidates if within_reach(reach, c[1])]
     if not reachable:

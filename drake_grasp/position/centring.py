@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from drake_grasp.geometry.normal_cones import surface_normals
 from drake_grasp.mechanics import residuals
 
 
@@ -46,7 +47,8 @@ def centre_on_com(
     capacity is about mu x 11 mm, and it shares its friction between torsion and the
     tangential force), so such grasps slip at the optimiser's force. The step: with
     a = (p_0 - p_1)/|p_0 - p_1| and d = (p_0 + p_1)/2 - p_com, move both contacts by
-    -(d - (d.a) a) (:func:`axis_offset`) and project them on the surface. Accepted when both
+    -(d - (d.a) a) (:func:`axis_offset`) and project them on the surface (their normals
+    those a simulation sees: on a mesh the faces', :func:`surface_normals`). Accepted when both
     contacts keep their normals (same faces) and the unit residuals stay <= ``tol``, or, with
     ``angle_tol_deg`` > 0, when each normal turned by at most that angle and the two stay
     antipodal within it: on a tessellated or scanned surface UFE points are isolated (the
@@ -59,7 +61,7 @@ def centre_on_com(
     if p.shape != (2, 3) or float(np.linalg.norm(p[0] - p[1])) < 1e-12:
         return p, n, False
     moved = np.asarray(shape.project(p - axis_offset(p, center_of_mass)), dtype=float)
-    moved_normals = np.asarray(shape.normal(moved), dtype=float)
+    moved_normals = surface_normals(shape, moved)
     same_faces = np.allclose(moved_normals, n, atol=1e-9)
     eps_f, eps_tau = unit_residuals(moved, moved_normals)
     if same_faces and eps_f <= tol and eps_tau <= tol:

@@ -3,24 +3,26 @@
 :func:`optimize_on_faces` is what
 :func:`~drake_grasp.position.optimize.optimize_contact_positions` runs on a
 :class:`~drake_grasp.geometry.mesh.MeshShape` with two contacts unless ``normals="smooth"``
-is passed. The result's normals are the ones a simulation sees
-(:mod:`drake_grasp.geometry.normal_cones`): a face's normal inside a face, a direction of the
-normal cone on an edge or at a vertex.
+is passed. The normals the controllers step on and the result's normals are the ones a
+simulation sees (:mod:`drake_grasp.geometry.normal_cones`): a face's normal inside a face, a
+direction of the normal cone on an edge or at a vertex.
 
 Stages (docs/position_optimization.md, "Meshes: the faces' own normals"):
 
 0. **the equilibrium test at the start** (``"at_start"``): a start that already is a UFE on
    the cones of its faces, edges or vertices (:func:`pair_cone_normals`, e.g. two contacts on
    opposite edges of a cube) is returned as it is, after 0 steps;
-
-1. **continuation**: the switching controller on the mesh's smooth (kernel) normal field from
-   the start, as with ``normals="smooth"`` but short (at most 60 steps, no escapes, no joint
-   Gauss-Newton stage); it brings the contacts near an equilibrium of the smoothed surface;
+1. **the controllers on the faces**: the switching controller on :func:`faceted_view`, the mesh
+   with every edge a crease (inside a face its normal, on an edge or at a vertex the normal of
+   one of the faces there, a generator of the cone; zero curvature, so the controllers step
+   and unfold over edges as on a polyhedron), short (at most 60 steps, no escapes). With
+   ``smoothing=True`` this stage runs on the mesh's interpolated (kernel) field instead;
 2. **polish** (``"polish"``): every generalised double normal
    (:func:`~drake_grasp.position.double_normals.double_normals_near`) with each contact on a
    feature of the triangles within ``radius`` of where stage 1 stopped (radii 3 and 8 median
    edge lengths, at least the 12 nearest triangles); the one nearest the stage-1 contacts is
-   taken. This is the equilibrium test: n1 + n2 = 0 exactly and n1 parallel to p1 - p2;
+   taken. This is the equilibrium test with the cone choice: n1 + n2 = 0 exactly, n1 parallel
+   to p1 - p2 and each inside its contact's cone;
 3. remedies when no double normal is near, in this order (each is measured in
    ``benchmarks/bench_mesh_families.py``):
 
@@ -33,8 +35,11 @@ Stages (docs/position_optimization.md, "Meshes: the faces' own normals"):
 ``max_separation`` (the hand's opening) removes every candidate whose contacts are farther
 apart; ``level = (up, max_tilt_deg)`` every candidate whose line through the contacts is
 tilted more than that out of the plane normal to ``up`` (a jaw that closes horizontally);
-``squeeze_only`` keeps squeezes (each normal points away from the other contact). When
-no candidate survives, the result is not converged and ``remedy`` is ``"none"``.
+``squeeze_only`` keeps squeezes (each normal points away from the other contact);
+``clearance = up`` keeps candidates whose fingers can be there: the column from each contact
+(a hair outside it) along ``up`` is free of the object (a jaw whose fingers hang from a palm
+above; a pinch of a wall from inside a cavity whose other wall lies above fails). When no
+candidate survives, the result is not converged and ``remedy`` is ``"none"``.
 """
 
 from __future__ import annotations
@@ -46,13 +51,26 @@ from drake_grasp.geometry.shapes import row_norm
 from drake_grasp.position.double_normals import double_normals_near
 from drake_grasp.position.solution import PositionSolution, start_row
 
-__all__ = ["REMEDIES", "optimize_on_faces", "solve_on_faces"]
+__all__ = ["REMEDIES", "faceted_view", "optimize_on_faces", "solve_on_faces"]
 
 REMEDIES = ("polish", "pinch", "start", "restart")
 _RADII = (3.0, 8.0)  # polish radii, in median edge lengths
 _MIN_TRIANGLES = 12
 _MAX_TRIANGLES = 400
 _RESTARTS = 8
+
+
+def faceted_view(mesh):
+    """``mesh`` with every edge a crease (``crease_angle_deg=0``, built once and kept on the
+    mesh): its normal is the face normal inside a face and the normal of one of the faces
+    that meet on an edge or at a vertex (a generator of the normal cone), its curvature 0."""
+    view = getattr(mesh, "_faceted_view", None)
+    if view is None:
+        from drake_grasp.geometry.mesh import MeshShape
+
+        view = MeshShape(mesh.vertices, mesh.faces, crease_angle_deg=0.0, name=mesh.name)
+        mesh._faceted_view = view
+    return view
 
 
 def _median_edge(mesh) -> float:
@@ -79,10 +97,36 @@ def _near(mesh, point, radius) -> np.ndarray:
     return np.unique(np.concatenate([idx[keep], [own]]))
 
 
-def _polish(mesh, reference, *, slack_deg, squeeze_only, max_separation, level=None):
+def columns_free(mesh, points, normals, up) -> np.ndarray:
+    """Per contact (points, normals (n, 3)), whether the ray from a hair outside it
+    (1e-3 L along its normal) along ``up`` (3,) crosses no triangle (Moeller-Trumbore over
+    all triangles, either facing)."""
+    p = np.atleast_2d(np.asarray(points, dtype=float))
+    n = np.atleast_2d(np.asarray(normals, dtype=float))
+    d = np.asarray(up, dtype=float) / np.linalg.norm(up)
+    origin = p + 1e-3 * mesh.characteristic_length * n
+    e1, e2 = mesh._b - mesh._a, mesh._c - mesh._a
+    h = np.cross(d, e2)  # (k, 3)
+    det = np.einsum("ki,ki->k", e1, h)
+    ok = np.abs(det) > 1e-300
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    s = origin[:, None, :] - mesh._a[None]  # (r, k, 3)
+    u = np.einsum("rki,ki->rk", s, h) * inv
+    q = np.cross(s, e1[None])
+    v = (q @ d) * inv
+    t = np.einsum("rki,ki->rk", q, e2) * inv
+    eps = 1e-12
+    hit = ok & (u >= -eps) & (v >= -eps) & (u + v <= 1 + eps) & (t > 0.0)
+    return ~hit.any(axis=1)
+
+
+def _polish(
+    mesh, reference, *, slack_deg, squeeze_only, max_separation, level=None, clearance=None
+):
     """The double normal nearest ``reference`` (2, 3) within the polish radii, or None.
     ``level`` = (up (3,), max_tilt_deg): the line through the contacts must be within that
-    angle of the plane normal to ``up``."""
+    angle of the plane normal to ``up``; ``clearance`` = up (3,): the column above each
+    contact must be free (:func:`columns_free`)."""
     edge = _median_edge(mesh)
     for factor in _RADII:
         t1 = _near(mesh, reference[0], factor * edge)
@@ -103,9 +147,11 @@ def _polish(mesh, reference, *, slack_deg, squeeze_only, max_separation, level=N
             p, normal = p[keep], normal[keep]
         if len(p):
             cost = row_norm(p[:, 0] - reference[0]) + row_norm(p[:, 1] - reference[1])
-            best = int(np.argmin(cost))
-            n1 = normal[best] / np.linalg.norm(normal[best])
-            return p[best].copy(), np.stack([n1, -n1])
+            for best in np.argsort(cost, kind="stable"):
+                n1 = normal[best] / np.linalg.norm(normal[best])
+                pair = np.stack([n1, -n1])
+                if clearance is None or columns_free(mesh, p[best], pair, clearance).all():
+                    return p[best].copy(), pair
     return None
 
 
@@ -118,6 +164,7 @@ def optimize_on_faces(
     squeeze_only: bool = False,
     max_separation: float | None = None,
     level=None,
+    clearance=None,
     remedies=REMEDIES,
     seed: int = 0,
 ):
@@ -127,13 +174,19 @@ def optimize_on_faces(
     ``first`` the stage-1 solution from the start."""
     start = np.asarray(mesh.project(positions), dtype=float)
     options = dict(
-        slack_deg=slack_deg, squeeze_only=squeeze_only, max_separation=max_separation, level=level
+        slack_deg=slack_deg,
+        squeeze_only=squeeze_only,
+        max_separation=max_separation,
+        level=level,
+        clearance=clearance,
     )
     at_start = pair_cone_normals(mesh, start)
     reachable = max_separation is None or np.linalg.norm(start[0] - start[1]) <= max_separation
     if level is not None:
         axis = (start[0] - start[1]) / max(np.linalg.norm(start[0] - start[1]), 1e-300)
         reachable &= abs(float(axis @ level[0])) <= np.sin(np.radians(level[1]))
+    if at_start is not None and clearance is not None:
+        reachable &= bool(columns_free(mesh, start, at_start, clearance).all())
     squeeze = at_start is not None and float((start[0] - start[1]) @ at_start[0]) > 0.0
     if at_start is not None and reachable and (squeeze or not squeeze_only):
         return start, at_start, True, "at_start", None, 0
@@ -143,7 +196,8 @@ def optimize_on_faces(
     remedy = "polish"
     if found is None and "pinch" in remedies:
         remedy = "pinch"
-        for p, n in ((first.positions, first.normals), (start, mesh.normal(start))):
+        start_normals = faceted_view(mesh).normal(start)
+        for p, n in ((first.positions, first.normals), (start, start_normals)):
             for i in range(2):
                 other = np.asarray(mesh.ray_exit(p[i], -np.asarray(n[i])), dtype=float)
                 if np.linalg.norm(other - p[i]) <= 1e-9 * mesh.characteristic_length:
@@ -168,7 +222,8 @@ def optimize_on_faces(
             if found is not None:
                 break
     if found is None:
-        return start, np.asarray(mesh.normal(start)), False, "none", first, attempts
+        start_normals = np.asarray(faceted_view(mesh).normal(start), dtype=float)
+        return start, start_normals, False, "none", first, attempts
     return found[0], found[1], True, remedy, first, attempts
 
 
@@ -183,11 +238,14 @@ def solve_on_faces(
     squeeze_only,
     length,
     level=None,
+    clearance=None,
+    smoothing: bool = False,
 ):
     """:func:`optimize_on_faces` as the :class:`~drake_grasp.position.solution.PositionSolution`
     that ``optimize_contact_positions`` returns on a mesh with two contacts;
-    ``smooth_run(start)`` is stage 1, the smooth controllers' run, and ``controller`` / ``tol``
-    its settings."""
+    ``smooth_run(start)`` is stage 1, the controllers' run (on the faces, or on the smooth
+    field when ``smoothing``: reported as ``normal_model="faces_smoothed"``), and
+    ``controller`` / ``tol`` its settings."""
     positions, normals, found, remedy, first, _ = optimize_on_faces(
         shape,
         points,
@@ -195,6 +253,7 @@ def solve_on_faces(
         squeeze_only=squeeze_only,
         max_separation=max_separation,
         level=level,
+        clearance=clearance,
     )
     n = normals / np.linalg.norm(normals, axis=1, keepdims=True)
     f = n.sum(axis=0)
@@ -220,7 +279,7 @@ def solve_on_faces(
         controller=controller,
         parametrization=parametrization,
         length=length,
-        normal_model="faces",
+        normal_model="faces_smoothed" if smoothing else "faces",
         face_angles_deg=tuple(float(a) for a in face_angles_deg(shape, positions, n)),
         remedy=remedy,
     )

@@ -13,7 +13,7 @@ from drake_grasp._validation import as_finite_array, as_nonnegative_float, as_po
 from drake_grasp.errors import GraspInputError
 from drake_grasp.position.controller import ContactPositionController, as_grasps
 from drake_grasp.position.escapes import escape_kind_name, escape_rows
-from drake_grasp.position.faceted import solve_on_faces
+from drake_grasp.position.faceted import faceted_view, solve_on_faces
 from drake_grasp.position.solution import PositionSolution, start_row
 from drake_grasp.position.stall import (
     MESH_MAX_ESCAPES,
@@ -44,6 +44,8 @@ def optimize_contact_positions(
     max_separation: float | None = None,
     squeeze_only: bool = False,
     level=None,
+    clearance=None,
+    smoothing: bool = False,
     **options,
 ) -> PositionSolution:
     """Move the contacts ``positions`` (n, 3), n >= 2, on ``shape`` towards UFE.
@@ -83,6 +85,12 @@ def optimize_contact_positions(
         level: (``"faces"``) ``(up, max_tilt_deg)``: keep only contact pairs whose line is
             within ``max_tilt_deg`` of the plane normal to ``up`` (3,) (a jaw closing
             horizontally; ``up`` in the shape's frame).
+        clearance: (``"faces"``) ``up`` (3,): keep only contact pairs where the column from
+            each contact along ``up`` is free of the object (fingers hanging from a palm
+            above them; ``up`` in the shape's frame).
+        smoothing: (``"faces"``) run the controllers' stage on the mesh's interpolated
+            normal field instead of its faces (off by default; reported as
+            ``normal_model="faces_smoothed"``).
 
     Returns:
         A :class:`PositionSolution`. A stalled grasp with >= 3 contacts gets a
@@ -100,8 +108,12 @@ def optimize_contact_positions(
     ctrl = ContactPositionController(shape, controller, parametrization, tol=tol, **options)
     on_mesh = hasattr(shape, "face_normals") and ctrl.interpolated
     two = points.shape[1] == 2
+    if not isinstance(smoothing, bool | np.bool_):
+        raise GraspInputError(f"smoothing must be True or False, got {smoothing!r}")
     if on_mesh and model == "faces" and two and ctrl.parametrization == "pole_free":
-        # stage 1 is a short continuation: the polish and its remedies do the rest
+        # stage 1 is a short run of the controllers on the faces (or, with smoothing, on the
+        # interpolated field): the polish and its remedies do the rest
+        stage_shape = shape if smoothing else faceted_view(shape)
         smooth = dict(
             controller=controller,
             tol=tol,
@@ -112,7 +124,7 @@ def optimize_contact_positions(
         )
 
         def smooth_run(start):
-            return optimize_contact_positions(shape, start, normals="smooth", **smooth)
+            return optimize_contact_positions(stage_shape, start, normals="smooth", **smooth)
 
         return solve_on_faces(
             shape,
@@ -124,6 +136,8 @@ def optimize_contact_positions(
             squeeze_only=bool(squeeze_only),
             length=ctrl.length,
             level=_check_level(level),
+            clearance=_check_clearance(clearance),
+            smoothing=bool(smoothing),
         )
     max_escapes_arg = max_escapes
     stall_iterations, max_escapes = stall_defaults(ctrl, stall_iterations, max_escapes)
@@ -316,6 +330,16 @@ def _search_lift(ctrl, run, max_iterations, stall_iterations, max_escapes):
             suggestion = lifted[0] if len(lifted) == 1 else lifted
             return suggestion, sub_run, subset
     return None, None, None
+
+
+def _check_clearance(clearance):
+    if clearance is None:
+        return None
+    up = as_finite_array(clearance, "clearance", shape=(3,))
+    norm = float(np.linalg.norm(up))
+    if norm == 0.0:
+        raise GraspInputError("clearance must be a non-zero vector")
+    return up / norm
 
 
 def _check_level(level):

@@ -36,8 +36,9 @@ class PositionSolution:
         lifted: indices of fingers actually lifted (``lift="auto"``), else ().
         active: indices of the contacts that the residuals refer to.
         normal_model: ``"faces"`` (a mesh's own face normals, edge and vertex cones; the
-            default on meshes with two contacts) or ``"smooth"`` (the shape's normal field,
-            interpolated on a mesh).
+            default on meshes with two contacts), ``"faces_smoothed"`` (the same result, with
+            the controllers' stage run on the interpolated field: ``smoothing=True``) or
+            ``"smooth"`` (the shape's normal field, interpolated on a mesh).
         face_angles_deg: on a mesh, per contact the angle between its normal and the nearest
             face normal at it, 0 inside an edge's or vertex's cone (else ()).
         remedy: on ``normal_model="faces"``, the stage that found the equilibrium
