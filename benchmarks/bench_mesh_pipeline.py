@@ -26,7 +26,8 @@ import trimesh
 from mesh_families import family_meshes
 from results_md import write_section
 
-from drake_grasp import PipelineConfig, run_pipeline
+from drake_grasp import PipelineConfig, load_object, run_pipeline
+from drake_grasp.geometry.normal_cones import contact_features
 
 SECTION = "## meshes never seen: pipeline"
 PICK = {"low_poly_convex": 0, "organic": 0, "cavity": 1, "blocks": 0}
@@ -36,6 +37,20 @@ def _count(frame, column) -> int:
     if column not in frame:
         return 0
     return int(frame[column].fillna(False).astype(bool).sum())
+
+
+def _target_features(shape, frame) -> dict:
+    """How often each pair of features (face, edge, vertex) the optimised targets lie on
+    occurs over the rows (:func:`~drake_grasp.geometry.normal_cones.contact_features`)."""
+    counts: dict = {}
+    for _, r in frame.iterrows():
+        columns = [f"optimized_p{i}_{a}" for i in range(2) for a in "xyz"]
+        if not all(c in frame and np.isfinite(r[c]) for c in columns):
+            continue
+        points = np.array([[r[f"optimized_p{i}_{a}"] for a in "xyz"] for i in range(2)])
+        key = "-".join(contact_features(shape, points, tol=1e-6 * shape.characteristic_length))
+        counts[key] = counts.get(key, 0) + 1
+    return counts
 
 
 def main() -> int:
@@ -61,6 +76,8 @@ def main() -> int:
                 seed=0,
             )
             frame = run_pipeline(config)
+            shape = load_object(str(path), mass=args.mass).shape
+            features = _target_features(shape, frame)
         ok = frame[frame["status"] == "ok"]
         angles = [c for c in frame.columns if c.endswith("_face_angle_deg")]
         largest = float(np.nanmax(frame[angles].to_numpy())) if angles else float("nan")
@@ -75,6 +92,7 @@ def main() -> int:
             f"{_count(ok, 'held_combined')} | "
             f"{', '.join(f'{k} {v}' for k, v in sources.items()) or '-'} | "
             f"{', '.join(f'{k} {v}' for k, v in remedies.items()) or '-'} | {largest:.2f} | "
+            f"{', '.join(f'{k} {v}' for k, v in features.items()) or '-'} | "
             f"{failures or '-'}{' / ' + notes if notes else ''} |"
         )
         print(rows[-1], flush=True)
@@ -91,12 +109,12 @@ def main() -> int:
             "optimised targets and with the combined optimised forces; `remedy`: the position "
             "stage that found the equilibrium; `face angle`: the largest angle between an "
             "optimised target's normal and its nearest face normal [deg] (0 inside an edge or "
-            "vertex cone; targets centred on the centre of mass keep the smooth field's normals, "
-            "within the friction cone).",
+            "vertex cone; every target carries the faces' normals); `target features`: what "
+            "the two targets lie on (face, edge, vertex; within 1e-6 L), over the rows.",
             "",
             "| mesh | triangles | ok | held regrasp | held combined | targets | remedy | "
-            "face angle max | failures |",
-            "|---|---:|---:|---:|---:|---|---|---:|---|",
+            "face angle max | target features | failures |",
+            "|---|---:|---:|---:|---:|---|---|---:|---|---|",
             *rows,
             "",
         ]

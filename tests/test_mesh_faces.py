@@ -249,3 +249,12 @@ def test_targets_on_a_mesh_carry_the_faces_normals(cube):
     moved, normals, ok = centre_on_com(cube, points, [[1, 0, 0], [-1, 0, 0]])
     assert ok and np.allclose(moved[:, 1:], 0.0, atol=1e-12)
     np.testing.assert_array_equal(normals, cube.face_normals[cube.triangle_index(moved)])
+
+
+def test_contact_features_by_hand(cube):
+    from drake_grasp.geometry.normal_cones import contact_features
+
+    points = [[0.025, 0.01, -0.005], [0.025, 0.0, 0.0], [0.025, 0.025, 0.004], [0.025] * 3]
+    # a face's interior, its diagonal (two coplanar triangles: one face), an edge, a corner
+    assert contact_features(cube, points) == ("face", "face", "edge", "vertex")
+    assert contact_features(cube, [[0.03, 0.0, 0.0]]) == ("off",)

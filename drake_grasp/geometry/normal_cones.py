@@ -7,6 +7,8 @@ mesh's signed distance; the Clarke generalised gradient on a concave edge). This
 
 * :func:`incident_triangles`: the triangles within a tolerance of each point (one inside a
   face, two on an edge, the star at a vertex);
+* :func:`contact_features`: whether each point lies inside a face, on an edge or at a vertex
+  (by the distinct planes of its incident triangles);
 * :func:`cone_angle`: the angle between a direction and a cone (0 inside), by non-negative
   least squares;
 * :func:`surface_normals`: the normal a simulation sees at points of a shape: on a mesh the
@@ -37,6 +39,7 @@ __all__ = [
     "FACE_ANGLE_DEG",
     "StrictCheck",
     "cone_angle",
+    "contact_features",
     "face_angles_deg",
     "incident_triangles",
     "strict_equilibrium_check",
@@ -69,6 +72,23 @@ def incident_triangles(mesh, points, tol: float | None = None) -> list[np.ndarra
         )
         out.append(tri[row_norm(q - point) <= tol])
     return out
+
+
+def contact_features(mesh, points, tol: float | None = None) -> tuple[str, ...]:
+    """Per point, ``"face"``, ``"edge"`` or ``"vertex"``: how many distinct planes (face
+    normals more than 1e-6 rad apart) its incident triangles (:func:`incident_triangles`) have,
+    1, 2 or more (``"off"`` for a point on no triangle). Coplanar triangles count as one face."""
+    out = []
+    for tri in incident_triangles(mesh, points, tol):
+        if tri.size == 0:
+            out.append("off")
+            continue
+        planes: list[np.ndarray] = []
+        for g in mesh.face_normals[tri]:
+            if all(float(g @ h) < 1.0 - 5e-13 for h in planes):
+                planes.append(g)
+        out.append(("face", "edge")[len(planes) - 1] if len(planes) <= 2 else "vertex")
+    return tuple(out)
 
 
 def surface_normals(shape, points) -> np.ndarray:

@@ -58,6 +58,7 @@ _RADII = (3.0, 8.0)  # polish radii, in median edge lengths
 _MIN_TRIANGLES = 12
 _MAX_TRIANGLES = 400
 _RESTARTS = 8
+_CLEARANCE_CHUNK = 32  # candidates whose columns are tested at once
 
 
 def faceted_view(mesh):
@@ -110,14 +111,18 @@ def columns_free(mesh, points, normals, up) -> np.ndarray:
     det = np.einsum("ki,ki->k", e1, h)
     ok = np.abs(det) > 1e-300
     inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
-    s = origin[:, None, :] - mesh._a[None]  # (r, k, 3)
-    u = np.einsum("rki,ki->rk", s, h) * inv
-    q = np.cross(s, e1[None])
-    v = (q @ d) * inv
-    t = np.einsum("rki,ki->rk", q, e2) * inv
-    eps = 1e-12
-    hit = ok & (u >= -eps) & (v >= -eps) & (u + v <= 1 + eps) & (t > 0.0)
-    return ~hit.any(axis=1)
+    free = np.ones(len(origin), dtype=bool)
+    chunk = max(1, 1_000_000 // max(1, len(e1)))
+    for start in range(0, len(origin), chunk):
+        s = origin[start : start + chunk, None, :] - mesh._a[None]  # (r, k, 3)
+        u = np.einsum("rki,ki->rk", s, h) * inv
+        q = np.cross(s, e1[None])
+        v = (q @ d) * inv
+        t = np.einsum("rki,ki->rk", q, e2) * inv
+        eps = 1e-12
+        hit = ok & (u >= -eps) & (v >= -eps) & (u + v <= 1 + eps) & (t > 0.0)
+        free[start : start + chunk] = ~hit.any(axis=1)
+    return free
 
 
 def _polish(
@@ -147,11 +152,22 @@ def _polish(
             p, normal = p[keep], normal[keep]
         if len(p):
             cost = row_norm(p[:, 0] - reference[0]) + row_norm(p[:, 1] - reference[1])
-            for best in np.argsort(cost, kind="stable"):
+            if clearance is None:
+                best = int(np.argmin(cost))
                 n1 = normal[best] / np.linalg.norm(normal[best])
-                pair = np.stack([n1, -n1])
-                if clearance is None or columns_free(mesh, p[best], pair, clearance).all():
-                    return p[best].copy(), pair
+                return p[best].copy(), np.stack([n1, -n1])
+            order = np.argsort(cost, kind="stable")
+            n1 = normal / row_norm(normal)[:, None]
+            pairs = np.stack([n1, -n1], axis=1)  # (count, 2, 3)
+            for start in range(0, len(order), _CLEARANCE_CHUNK):
+                rows = order[start : start + _CLEARANCE_CHUNK]
+                free = columns_free(
+                    mesh, p[rows].reshape(-1, 3), pairs[rows].reshape(-1, 3), clearance
+                )
+                ok = np.flatnonzero(free.reshape(-1, 2).all(axis=1))
+                if ok.size:
+                    best = rows[ok[0]]
+                    return p[best].copy(), pairs[best]
     return None
 
 
