@@ -245,6 +245,10 @@ def test_targets_on_a_mesh_carry_the_faces_normals(cube):
 
     points = np.array([[0.025, 0.01, -0.005], [-0.025, 0.01, -0.005]])
     np.testing.assert_allclose(surface_normals(cube, points), [[1, 0, 0], [-1, 0, 0]], atol=1e-15)
+    from drake_grasp.geometry.shapes import Box
+
+    box = Box(0.05)  # any other shape: its own normal field
+    np.testing.assert_array_equal(surface_normals(box, points), box.normal(points))
     # a UFE pair off the centre of mass slides onto it; its normals are the faces'
     moved, normals, ok = centre_on_com(cube, points, [[1, 0, 0], [-1, 0, 0]])
     assert ok and np.allclose(moved[:, 1:], 0.0, atol=1e-12)
