@@ -39,6 +39,12 @@ def _count(frame, column) -> int:
     return int(frame[column].fillna(False).astype(bool).sum())
 
 
+def _largest_mm(frame, column) -> str:
+    if column not in frame or not frame[column].notna().any():
+        return "-"
+    return f"{1000 * float(frame[column].max()):.1f}"
+
+
 def _target_features(shape, frame) -> dict:
     """How often each pair of features (face, edge, vertex) the optimised targets lie on
     occurs over the rows (:func:`~drake_grasp.geometry.normal_cones.contact_features`)."""
@@ -93,6 +99,7 @@ def main() -> int:
             f"{', '.join(f'{k} {v}' for k, v in sources.items()) or '-'} | "
             f"{', '.join(f'{k} {v}' for k, v in remedies.items()) or '-'} | {largest:.2f} | "
             f"{', '.join(f'{k} {v}' for k, v in features.items()) or '-'} | "
+            f"{_largest_mm(frame, 'target_axis_offset_m')} | "
             f"{failures or '-'}{' / ' + notes if notes else ''} |"
         )
         print(rows[-1], flush=True)
@@ -110,11 +117,13 @@ def main() -> int:
             "stage that found the equilibrium; `face angle`: the largest angle between an "
             "optimised target's normal and its nearest face normal [deg] (0 inside an edge or "
             "vertex cone; every target carries the faces' normals); `target features`: what "
-            "the two targets lie on (face, edge, vertex; within 1e-6 L), over the rows.",
+            "the two targets lie on (face, edge, vertex; within 1e-6 L), over the rows; `axis "
+            "offset`: the largest distance of the targets' axis from the centre of mass (the "
+            "weight's lever arm about the axis, resisted by the pads' torsion).",
             "",
             "| mesh | triangles | ok | held regrasp | held combined | targets | remedy | "
-            "face angle max | target features | failures |",
-            "|---|---:|---:|---:|---:|---|---|---:|---|---|",
+            "face angle max | target features | axis offset max [mm] | failures |",
+            "|---|---:|---:|---:|---:|---|---|---:|---|---:|---|",
             *rows,
             "",
         ]

@@ -93,8 +93,8 @@ def contact_features(mesh, points, tol: float | None = None) -> tuple[str, ...]:
 
 def surface_normals(shape, points) -> np.ndarray:
     """(n, 3) outward normals at surface ``points`` (n, 3): on a triangle mesh (a shape with
-    ``face_normals`` and ``triangle_index``) the normal of the triangle each point is on, inside the normal cone on
-    an edge or at a vertex; ``shape.normal`` on any other shape."""
+    ``face_normals`` and ``triangle_index``) the normal of the triangle each point is on,
+    inside the normal cone on an edge or at a vertex; ``shape.normal`` on any other shape."""
     p = np.atleast_2d(np.asarray(points, dtype=float))
     if getattr(shape, "face_normals", None) is None or not hasattr(shape, "triangle_index"):
         return np.asarray(shape.normal(p), dtype=float)

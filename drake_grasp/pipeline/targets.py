@@ -13,7 +13,7 @@ import numpy as np
 from drake_grasp.errors import InfeasibleGraspError
 from drake_grasp.geometry.normal_cones import surface_normals
 from drake_grasp.mechanics.wrenches import GRAVITY
-from drake_grasp.position.centring import centre_on_com
+from drake_grasp.position.centring import axis_offset, centre_on_com
 
 
 def target_grasp(state) -> dict:
@@ -82,6 +82,9 @@ def choose_targets(state, positions, normals):
         )
     state.row["targets_unreachable"] = ",".join(c[0] for c in candidates if c not in reachable)
     name, best, best_normals = state.cheapest(reachable)
+    if len(best) == 2:  # the weight's lever arm about the grasp axis (pads resist it by torsion)
+        offset = axis_offset(best, obj.center_of_mass)
+        state.row["target_axis_offset_m"] = float(np.linalg.norm(offset))
     return best, best_normals, name
 
 
