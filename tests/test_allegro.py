@@ -27,7 +27,7 @@ def hand():
 
 @pytest.fixture(scope="module")
 def cube_scene(hand):
-    from drake_grasp.objects import load_object
+    from drake_grasp.objects.load import load_object
     from drake_grasp.sim.allegro_scene import build_allegro_scene
 
     return build_allegro_scene(load_object("cube", mass=0.3), hand)
@@ -149,6 +149,7 @@ def test_torque_system_alone_is_j_transpose_f_and_clips_at_the_limit(cube_scene)
     np.testing.assert_allclose(tau[~over], expected[~over], atol=1e-6)
 
 
+@pytest.mark.slow
 def test_allegro_holds_the_cube_with_optimised_forces_and_drops_below_the_bound(hand):
     from drake_grasp.sim.allegro_trial import AllegroTrial, run_allegro_trial
 
@@ -176,17 +177,19 @@ def test_allegro_holds_the_cube_with_optimised_forces_and_drops_below_the_bound(
     assert not weak.held
 
 
+@pytest.mark.slow
 def test_allegro_holds_the_soup_can_standing_and_drops_it_below_the_bound(hand):
     """The Allegro's can stands (its stable rest pose: lying, it rolled away under the pinch);
     the thumb's friction carries half the weight, f_thumb >= m g / (2 mu) = 3.42 N."""
-    from drake_grasp.objects import load_object
+    from drake_grasp.hands import load_hand
+    from drake_grasp.objects.load import load_object
     from drake_grasp.sim.allegro_trial import (
         AllegroTrial,
         pinch_contact_positions,
         run_allegro_trial,
     )
 
-    lying = load_object(SOUP_CAN)
+    lying = load_object(SOUP_CAN, hand=load_hand("parallel_jaw"))
     can = lying.resting(hand.stable_rest)
     # The SDF's collision cylinder: radius 0.03185 m, length 0.0999 m (posed at -1.57 rad).
     assert lying.rest_pose[2] == pytest.approx(0.03185, abs=1e-9)  # the parallel jaw's
@@ -233,7 +236,7 @@ def test_a_pinch_is_optimised_through_its_virtual_finger():
     """Thumb against index and middle on the cube (no simulation): the pair thumb / virtual
     finger reaches UFE and is centred on the centre of mass, so the thumb sits at the -y face
     centre and the fingers 12 mm either side of the +y face centre (a = z x d = -x)."""
-    from drake_grasp.objects import load_object
+    from drake_grasp.objects.load import load_object
     from drake_grasp.position.centring import unit_residuals
     from drake_grasp.position.virtual_finger import pinch_candidates
 
@@ -283,6 +286,7 @@ def test_the_pipeline_runs_the_allegro_hand_and_holds_with_less_than_the_squeeze
         assert np.isfinite(row[prefix])
 
 
+@pytest.mark.slow
 def test_grasp_trial_runs_the_allegro_from_contact_targets(hand):
     from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
 

@@ -7,9 +7,10 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
-from drake_grasp import Box, GraspInputError, GraspTrial, run_grasp_trial
+from drake_grasp import Box, GraspTrial, run_grasp_trial
 from drake_grasp.cli import main
-from drake_grasp.geometry.shapes import check_contacts_on_surface
+from drake_grasp.errors import GraspInputError
+from drake_grasp.geometry.surface_check import check_contacts_on_surface
 from drake_grasp.pipeline.config import MAX_GRASPS, PipelineConfig
 
 HEADER = "grasp_id,finger,px,py,pz,nx,ny,nz,normal_force\n"
@@ -64,6 +65,7 @@ def test_contacts_off_the_surface_or_with_inward_normals_are_named():
         check_contacts_on_surface(cube, [[0, 0, 0]], [[0, 0, 1]])
 
 
+@pytest.mark.slow
 def test_inconsistent_contacts_become_failure_rows(tmp_path, capsys):
     path = tmp_path / "contacts.csv"
     inward = "h,0,0.0,0.025,0.0,0,-1,0,70\n", "h,1,0.0,-0.025,0.0,0,1,0,70\n"

@@ -1,4 +1,5 @@
-"""Tests for drake_grasp.geometry.shapes: hand values, independent formulations, properties."""
+"""Tests for the shapes of drake_grasp.geometry (shapes, polyhedron, box, ellipsoid): hand values,
+independent formulations, properties."""
 
 from __future__ import annotations
 
@@ -10,14 +11,9 @@ from scipy.integrate import quad
 from scipy.optimize import minimize
 
 from drake_grasp.errors import GraspInputError
-from drake_grasp.geometry.shapes import (
-    _SMALL_BATCH,
-    Box,
-    ConvexPolyhedron,
-    Ellipsoid,
-    Sphere,
-    read_mesh_vertices,
-)
+from drake_grasp.geometry.box import _SMALL_BATCH, Box
+from drake_grasp.geometry.ellipsoid import Ellipsoid, Sphere
+from drake_grasp.geometry.polyhedron import ConvexPolyhedron, read_mesh_vertices
 
 SQ = 1.0 / np.sqrt(2.0)
 coordinate = st.floats(-2.0, 2.0, allow_nan=False, allow_infinity=False)
@@ -120,6 +116,7 @@ def test_box_agrees_with_generic_polyhedron():
     np.testing.assert_array_equal(box.normal(points)[off_edges], hull.normal(points)[off_edges])
 
 
+@pytest.mark.slow
 @FAST
 @given(st.lists(point, min_size=1, max_size=_SMALL_BATCH), st.integers(0, 5))
 def test_box_small_batch_path_matches_vectorised(points, hint):
@@ -134,6 +131,7 @@ def test_box_small_batch_path_matches_vectorised(points, hint):
     np.testing.assert_array_equal(box._locate_small(p, hints)[1], box._face_index(p, q_vec, hints))
 
 
+@pytest.mark.slow
 @FAST
 @given(point)
 def test_box_projection_properties(p):
@@ -206,6 +204,7 @@ def _closest_point_qp(shape, p):
     return result.x
 
 
+@pytest.mark.slow
 def test_polyhedron_projection_matches_qp_and_nearest_plane():
     rng = np.random.default_rng(11)
     shape = ConvexPolyhedron(rng.normal(size=(9, 3)))
@@ -369,6 +368,7 @@ def test_ellipsoid_axis_cases():
         Ellipsoid([0.3, -0.2, 0.1])
 
 
+@pytest.mark.slow
 @FAST
 @given(point, st.sampled_from([(0.3, 0.2, 0.1), (0.1, 0.1, 0.3), (0.2, 0.05, 0.2), (1, 1, 1)]))
 def test_ellipsoid_projection_is_the_closest_point(p, radii):

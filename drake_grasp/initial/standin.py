@@ -179,7 +179,7 @@ def _kinematic_grasp(pose: InitialPose, grasp_id, positions, normals) -> Initial
 
 def _cube_half_extents() -> np.ndarray:
     """The thesis cube's half edges, from its object description."""
-    from drake_grasp.objects import load_object
+    from drake_grasp.objects.load import load_object
 
     return load_object("cube").shape.half
 
@@ -230,7 +230,7 @@ def closing_contacts(
     as a = R_OW a_W (``R_WO``: the object's rest orientation, identity by default; at rest
     the object's heading is 0), the convention of
     :class:`drake_grasp.sim.trial.GraspTrial`'s ``initial_gripper_pose``; ``base_yaw`` is the
-    object's default grasp yaw (:attr:`drake_grasp.objects.GraspObject.grasp_yaw`)."""
+    object's default grasp yaw (:attr:`drake_grasp.objects.description.GraspObject.grasp_yaw`)."""
     c = np.asarray(pose.pose[:3], dtype=float)
     R = np.eye(3) if R_WO is None else as_finite_array(R_WO, "R_WO", (3, 3))
     yaw = float(pose.pose[3]) + float(base_yaw)  # at rest the object's heading is 0
@@ -339,8 +339,8 @@ def _read_table(path) -> pd.DataFrame:
 
 
 def _check_csv_fields(path: Path) -> None:
-    """Every CSV row has as many fields as the header (before: an extra field in row 1 made
-    pandas take the first column as the index and report "row 2 normal_force NaN")."""
+    """Every CSV row has as many fields as the header: with an extra field in a row, pandas
+    would take the first column as the index and misreport the row's values."""
     with path.open(newline="", encoding="utf-8", errors="replace") as handle:
         reader = csv.reader(handle)
         header = next(reader, None)

@@ -17,9 +17,9 @@ from drake_grasp._validation import (
 )
 from drake_grasp.errors import GraspInputError
 from drake_grasp.force.edge_sweep import DEFAULT_EDGES
-from drake_grasp.hands import DEFAULT_HAND, load_hand
+from drake_grasp.hands import DEFAULT_HAND, load_hand, rest_pose_hand
 from drake_grasp.initial.standin import InitialGrasp, InitialPose
-from drake_grasp.objects import load_object
+from drake_grasp.objects.load import load_object
 
 #: The columns every results table starts with, in order (README "Result columns"; more follow).
 RESULT_COLUMNS = (
@@ -166,6 +166,7 @@ class PipelineConfig:
         (:meth:`GraspObject.resting`)."""
         return load_object(
             self.object,
+            hand=rest_pose_hand(),
             mass=self.mass,
             friction=self.friction,
             torsional_friction=self.torsional_friction,
@@ -199,7 +200,7 @@ MAX_GRASPS = 1_000_000
 def _validate_fields(config: PipelineConfig) -> None:
     """Check every field before a run starts (before: mass -2 and safety_margin -1 passed,
     friction -1 or objective "bogus" failed every row instead of stopping at once)."""
-    from drake_grasp.force.optimizer import CONES, OBJECTIVES
+    from drake_grasp.force.program import CONES, OBJECTIVES
     from drake_grasp.mechanics.cones import check_edges
     from drake_grasp.position.controller import CONTROLLERS
 
