@@ -36,7 +36,6 @@ from __future__ import annotations
 import math
 import warnings
 
-import cvxpy as cp
 import numpy as np
 
 import drake_grasp as dg
@@ -148,6 +147,8 @@ def moment_arm(grasp: dg.Grasp) -> float:
 def _blocks(grasp: dg.Grasp, f, length: float, t=0.0):
     """cvxpy constraints: every exact cone on the contact-frame force f (torsion in units of
     F L), shifted by t along the normal (t = 0: the cones themselves)."""
+    import cvxpy as cp  # imported when used: it costs a second at collection
+
     mu, gamma = grasp.friction, grasp.torsional_friction / length
     constraints = []
     for contact, block in zip(grasp.contacts, grasp.component_slices):
@@ -198,6 +199,8 @@ def effective_conditioning(grasp: dg.Grasp, length: float) -> float:
 def cvxpy_margin(grasp: dg.Grasp) -> float | None:
     """Independent t* = max t s.t. G f = 0, sum f_n = 1, f - t e in every exact cone (the
     torque rows over L); None when cvxpy cannot decide."""
+    import cvxpy as cp  # imported when used: it costs a second at collection
+
     length = moment_arm(grasp)
     G = normalised_matrix(grasp, length)
     f, t = cp.Variable(G.shape[1]), cp.Variable()
@@ -212,6 +215,8 @@ def cvxpy_margin(grasp: dg.Grasp) -> float | None:
 
 def _solve(problem) -> str | None:
     """The problem's status after Clarabel, None when cvxpy raises."""
+    import cvxpy as cp  # imported when used: it costs a second at collection
+
     try:
         with warnings.catch_warnings():  # "may be inaccurate": read from the status
             warnings.simplefilter("ignore")
@@ -224,6 +229,8 @@ def _solve(problem) -> str | None:
 def cvxpy_force_feasible(grasp: dg.Grasp, wrench: np.ndarray) -> bool | None:
     """Independent feasibility of G f = -w, f in every exact cone, in units of the load and
     L; None when cvxpy cannot decide."""
+    import cvxpy as cp  # imported when used: it costs a second at collection
+
     length = moment_arm(grasp)
     load = max(np.abs(wrench[:3]).max(), np.abs(wrench[3:]).max() / length)
     if load == 0.0:

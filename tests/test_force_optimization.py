@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 
-import cvxpy as cp
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -396,6 +395,8 @@ def cvxpy_optimum(grasp: Grasp, wrench, cone: str, objective: str, edges: int = 
     is the facet form <f_t, m_j> <= mu cos(pi/s) f_n instead of f = F alpha.
     Returns the optimal value or None if infeasible.
     """
+    import cvxpy as cp  # imported when used: it costs a second at collection
+
     force, torque, cost_terms, linear, normal_sum, constraints = 0, 0, [], [], 0, []
     mid = 2 * np.pi * (np.arange(edges) + 0.5) / edges
     facets = np.column_stack([np.cos(mid), np.sin(mid)])
