@@ -176,8 +176,8 @@ def _efbig_stage(state):
 
 
 def test_efbig_in_a_stage_is_out_of_space_not_a_grasp_failure(monkeypatch):
-    first = stages.PIPELINES["radial"][0]
-    monkeypatch.setitem(stages.PIPELINES, "radial", (first, ("replay", _efbig_stage)))
+    first = stages.STAGES[0]
+    monkeypatch.setattr(stages, "STAGES", (first, ("replay", _efbig_stage)))
     config = PipelineConfig(grasps=1, simulate=False, policy="standin")
     row = process_grasp(build_jobs(config)[0], config)
     assert row["status"].startswith("out of space writing "), row["status"]

@@ -44,7 +44,7 @@ def register_hand(name: str, factory) -> None:
 
 def load_hand(name_or_hand=DEFAULT_HAND):
     """The hand description named ``name_or_hand`` (a description is returned as it is)."""
-    if isinstance(name_or_hand, Hand | AllegroHand):
+    if isinstance(name_or_hand, Hand):
         return name_or_hand
     if not isinstance(name_or_hand, str) or name_or_hand not in HANDS:
         raise GraspInputError(f"unknown hand {name_or_hand!r}; expected one of {sorted(HANDS)}")

@@ -38,8 +38,28 @@ class Hand(ABC):
     Data members each hand provides: ``name``, ``model_url``, ``base_body``, ``finger_joints``,
     ``finger_bodies``, ``finger_labels`` (log-column prefixes), ``max_force`` [N],
     ``finger_travel`` [m], ``contact_model`` (the force optimiser's model of one fingertip),
-    ``drive`` (which list of pipeline stages: ``"radial"`` or ``"fingertips"``).
+    ``drive`` (``"radial"``: prismatic fingers; ``"fingertips"``: jointed fingers driven by
+    fingertip forces).
+
+    What the scene, the trial and the pipeline ask of every hand (each a method, so that no
+    code outside ``hands/`` branches on the hand): :meth:`add_driver` (its systems in the scene
+    and the driver object the trial commands them with), :meth:`closing` (how a trial puts the
+    hand on the object and closes it: the closing lines of a radial hand, the fingertip IK of
+    a fingertip hand), :meth:`contact_body_groups` (which bodies are each finger for the
+    contact sensor), :meth:`check_trial` (the trial options it refuses),
+    :meth:`standin_grasp` (the trial fields of a stand-in pose) and the data members above.
     """
+
+    #: The hand's own links collide with each other (False: the scene filters every pair
+    #: within the hand, e.g. the Allegro's knuckle boxes, which overlap in its SDF).
+    self_collisions: ClassVar[bool] = True
+    #: The pipeline's position search for this hand (pipeline/stages.py): ``"contacts"`` (the
+    #: switching controller on the contacts), ``"palm_pose"`` (a radial hand's palm pose along
+    #: its closing lines) or ``"pinch"`` (a thumb against a virtual finger).
+    position_search: ClassVar[str] = "contacts"
+    #: The trial plans each fingertip's force vector itself (GraspTrial.force_mode
+    #: ``"optimized"``) instead of a common squeeze.
+    plans_fingertip_forces: ClassVar[bool] = False
 
     #: Frames of other grasp conventions: name -> X_HA (4 x 4) of that convention's gripper
     #: frame A in H. "hand" (A = H) is always accepted.
@@ -61,6 +81,41 @@ class Hand(ABC):
     @abstractmethod
     def approach_direction_H(self) -> np.ndarray:
         """The unit direction (in H) along which the hand moves onto the object."""
+
+    @abstractmethod
+    def add_driver(self, parts):
+        """Add the hand's command systems to a scene being built (``parts``: a
+        :class:`~drake_grasp.sim.scene.SceneParts`) and return the scene's driver."""
+
+    @abstractmethod
+    def closing(self, trial, grasp_object, X_WO):
+        """The trial's approach and closing for this hand (a
+        :class:`~drake_grasp.sim.closing.Closing`)."""
+
+    def contact_body_groups(self) -> tuple[tuple[str, ...], ...]:
+        """Per finger, the bodies whose contacts with the object are that finger's."""
+        return tuple((body,) for body in self.finger_bodies)
+
+    def friction_bodies(self) -> tuple[str, ...]:
+        """The hand's bodies that get the object's friction coefficient."""
+        return tuple(body for group in self.contact_body_groups() for body in group)
+
+    def check_trial(self, trial) -> None:  # noqa: B027 (a hook: every option by default)
+        """GraspInputError for a trial option this hand does not take (none by default)."""
+
+    def signs(self) -> np.ndarray:
+        """Per prismatic finger, the sign of its joint coordinate's opening direction."""
+        return np.ones(self.num_fingers)
+
+    def standin_grasp(self, grasp_object, pose) -> dict:
+        """The trial fields that put the hand at a stand-in pose (``pose.pose`` = [x, y, z,
+        yaw] of the grasp centre in O at rest)."""
+        return {"initial_gripper_pose": [float(v) for v in pose.pose]}
+
+    def standin_contacts(self, grasp_object, pose):
+        """(positions, normals, normal forces) of a stand-in pose closed without simulation,
+        or None when the pipeline's closing model for the hand's family applies."""
+        return None
 
     def check_squeeze(self, force: float, name: str = "squeeze_force") -> float:
         """``force`` [N per finger] if the fingers can apply it, else GraspInputError naming

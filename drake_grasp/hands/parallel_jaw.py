@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -44,6 +45,8 @@ class ParallelJawHand(RadialHand):
     squeeze_along_closing_lines = False
     #: The stand-in's yaw spread (about the thesis' learned grasps' spread).
     standin_max_yaw_deg = 12.0
+    #: The pipeline moves the contacts (the switching controller), the pads follow them.
+    position_search: ClassVar[str] = "contacts"
 
     @classmethod
     def from_model(cls, model_url: str = MODEL_URL) -> ParallelJawHand:

@@ -37,6 +37,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -95,6 +96,8 @@ class RadialHand(Hand):
     stable_rest = False
     #: The stand-in's squeeze per finger [N].
     standin_squeeze_range = STANDIN_SQUEEZE_RANGE
+    #: The pipeline searches the palm pose along the closing lines.
+    position_search: ClassVar[str] = "palm_pose"
 
     @classmethod
     def from_model(cls, model_url: str = THREE_FINGER_URL, name: str = "three_finger"):
@@ -207,6 +210,28 @@ class RadialHand(Hand):
     def approach_direction_H(self) -> np.ndarray:
         """The fingers hang along -P_z: the palm moves onto the object along -P_z."""
         return np.array([0.0, 0.0, -1.0])
+
+    def add_driver(self, parts):
+        """The prismatic fingers' command systems (:func:`~drake_grasp.sim.gripper_driver.
+        add_prismatic_driver`)."""
+        from drake_grasp.sim.gripper_driver import add_prismatic_driver
+
+        return add_prismatic_driver(parts, self)
+
+    def closing(self, trial, grasp_object, X_WO):
+        """Approach along the closing lines, squeeze (:mod:`~drake_grasp.sim.prismatic_closing`)."""
+        from drake_grasp.sim.prismatic_closing import PrismaticClosing
+
+        return PrismaticClosing(self, trial, grasp_object, X_WO)
+
+    def check_trial(self, trial) -> None:
+        """Every finger squeezes with ``squeeze_force``: no planned fingertip forces."""
+        if trial.force_mode != "squeeze" or trial.force_scale != 1.0:
+            raise GraspInputError(
+                f"the {self.name}'s fingers squeeze with squeeze_force: force_mode "
+                f"{trial.force_mode!r} and force_scale {trial.force_scale!r} apply to "
+                "fingertip hands"
+            )
 
     def palm_pose_for_midpoint(self, p_WF, yaw: float) -> np.ndarray:
         """Carriage coordinates [x, y, z, yaw, pitch, roll] of the top-down grasp (the carriage

@@ -71,13 +71,6 @@ from drake_grasp.pipeline.columns import (
     quality_columns,
 )
 from drake_grasp.pipeline.config import GraspJob, PipelineConfig
-from drake_grasp.pipeline.fingertip_stages import (
-    fingertip_initial_grasp,
-    fingertip_position_optimisation,
-    fingertip_regrasp,
-    fingertip_validation_combined,
-    fingertip_validation_force_only,
-)
 from drake_grasp.pipeline.journal import is_out_of_space, out_of_space_message
 from drake_grasp.pipeline.targets import (
     choose_targets,
@@ -188,6 +181,9 @@ class GraspState:
         start = time.perf_counter()
         result = simulation.run_grasp_trial(simulation.GraspTrial(**options))
         self.row[f"time_trial_{name}_s"] = time.perf_counter() - start
+        if self.hand.plans_fingertip_forces:  # the joints' torque limits bind or not
+            self.row[f"torque_limit_binding_{name}"] = bool(result.torque_limit_binding)
+            self.row[f"binding_joints_{name}"] = " ".join(result.binding_joints)
         return result
 
     def replay(self, name: str) -> str | None:
@@ -257,11 +253,13 @@ def initial_grasp(state: GraspState) -> None:
     elif job.hand_pose is not None:
         _initial_grasp_6dof(state)
     elif state.simulation is not None:
+        grasp = state.hand.standin_grasp(state.grasp_object, pose)
+        state.extra["initial_grasp"] = grasp
         result = state.trial(
             "initial",
-            initial_gripper_pose=[float(v) for v in pose.pose],
             squeeze_force=pose.squeeze_force,
             replay_path=state.replay("initial"),
+            **grasp,
         )
         row["held_initial"] = bool(result.held)
         row["slip_initial"] = float(result.slip)
@@ -276,6 +274,8 @@ def initial_grasp(state: GraspState) -> None:
         else:
             state.initial = initial_grasp_from_trial(result, job.grasp_id, pose.pose)
             state.extra["initial_object_turn"] = _object_turn(result)
+    elif (given := state.hand.standin_contacts(state.grasp_object, pose)) is not None:
+        state.initial = InitialGrasp(job.grasp_id, *given, pose=pose.pose, source="kinematic")
     elif state.hand.squeeze_along_closing_lines:
         state.initial = _kinematic_radial_closing(state, pose, "kinematic")
     else:
@@ -411,9 +411,51 @@ def palm_pose_optimisation(state: GraspState) -> None:
     state.extra["palm_yaw"] = solution.yaw
 
 
+def pinch_optimisation(state: GraspState) -> None:
+    """Position optimisation of a pinch: the thumb against the other contact fingers as one
+    virtual finger (:func:`~drake_grasp.position.virtual_finger.pinch_candidates`; unit
+    frictionless equilibrium of three contacts on a box does not exist, the two-contact one
+    does); the regrasp targets are the centred pinch, the UFE pinch or the initial contacts,
+    whichever needs the least force (as for two fingers, ``choose_targets``)."""
+    from drake_grasp.position.virtual_finger import pinch_candidates
+
+    row, config, obj = state.row, state.config, state.grasp_object
+    start = time.perf_counter()
+    found = pinch_candidates(
+        obj.shape,
+        state.initial.positions,
+        up_O=obj.rest_rotation[2],
+        spread=state.hand.pinch_spread,
+        center_of_mass=obj.center_of_mass,
+        angle_tol_deg=float(np.degrees(np.arctan(obj.friction))),
+        controller=config.position_controller,
+        **config.position_options,
+    )
+    row["position_iterations"] = int(found.pair.iterations)
+    row["position_converged"] = bool(found.pair.converged)
+    row.update(contacts_columns("ufe", found.pair.positions, found.pair.normals))
+    initial = np.asarray(obj.shape.project(state.initial.positions), dtype=float)
+    candidates = [(name, *pinch) for name, pinch in found.pinches.items()]
+    if not config.centre_on_com:
+        candidates = [c for c in candidates if c[0] != "centred"]
+    candidates.append(("initial", initial, np.asarray(obj.shape.normal(initial), dtype=float)))
+    row["targets_source"], positions, normals = state.cheapest(candidates)
+    row["centred"] = row["targets_source"] == "centred"
+    row["time_position_opt_s"] = time.perf_counter() - start
+    state.record_optimized(positions, normals)
+    state.targets = positions
+
+
 def position_optimisation(state: GraspState) -> None:
-    if state.hand.squeeze_along_closing_lines:
-        return palm_pose_optimisation(state)
+    """The position search the hand names (``Hand.position_search``)."""
+    search = {"palm_pose": palm_pose_optimisation, "pinch": pinch_optimisation}
+    run = search.get(state.hand.position_search, contact_position_optimisation)
+    run(state)
+
+
+def contact_position_optimisation(state: GraspState) -> None:
+    """The switching controller on the measured contacts (two fingers), then the choice of
+    the regrasp targets (``choose_targets``)."""
     from drake_grasp.position.controllers import optimize_contact_positions
 
     row, config, shape = state.row, state.config, state.grasp_object.shape
@@ -488,7 +530,11 @@ def force_combined(state: GraspState) -> None:
     except InfeasibleGraspError as exc:
         # One soft finger per pad, at the pad's mean point and normal, can misread a pad that
         # straddles an edge; the per-pad model of its measured points then sizes the squeeze.
-        if points is None or state.hand.squeeze_along_closing_lines or state.hand.drive != "radial":
+        if (
+            points is None
+            or state.hand.squeeze_along_closing_lines
+            or state.hand.plans_fingertip_forces
+        ):
             raise
         state.combined = None
         state.row["combined_soft_finger_status"] = f"infeasible: {str(exc).splitlines()[0]}"[:200]
@@ -550,7 +596,53 @@ def _force_only_squeeze(state: GraspState) -> float | None:
     return None if forces is None else float(np.max(forces))
 
 
+def _validate_planned(state: GraspState, name: str, grasp: dict, optimum) -> None:
+    """A validation trial of a hand that plans its fingertip forces: the optimiser's forces
+    for the weight planned with mu / (1 + the hand's ``friction_margin``), so the command lies
+    inside the cones (for fingertips the margin goes on mu, not on the force: scaling a force
+    on the cone's boundary keeps it there), re-planned from the contacts the trial measures
+    when every finger touches."""
+    row = state.row
+    row[f"squeeze_{name}"] = float(np.max(optimum))
+    if state.simulation is None:
+        row[f"applied_force_{name}"] = float(np.mean(optimum))
+        return
+    try:
+        result = state.trial(
+            name,
+            force_mode="optimized",
+            safety_margin=state.hand.friction_margin,
+            force_objective=state.config.objective,
+            replay_path=state.replay(name),
+            **grasp,
+        )
+    except InfeasibleGraspError as exc:
+        if name != "force_only":
+            raise
+        # A result: these contacts hold the weight only on the cones' boundary, no force
+        # lies inside them by the margin (the trial is not run, as above a hand's limit).
+        row["force_only_trial"] = f"not run: {str(exc).splitlines()[0]}"[:200]
+        return
+    row[f"held_{name}"] = bool(result.held)
+    row[f"slip_{name}"] = float(result.slip)
+    row.update(per_finger(f"commanded_force_{name}", result.commanded_forces))
+    _check(result, name.replace("_", "-"))
+    # What the fingers were commanded (after the trial's re-plan) and what they applied.
+    row[f"squeeze_{name}"] = float(np.max(result.commanded_forces))
+    row[f"applied_force_{name}"] = float(np.mean(result.normal_forces))
+    row[f"real_time_rate_{name}"] = float(result.real_time_rate)
+
+
 def validation_force_only(state: GraspState) -> None:
+    if state.hand.plans_fingertip_forces:
+        if state.force_only is None:
+            return  # infeasible on the initial contacts: a result (force_only_status)
+        state.row["force_only_model"] = state.hand.contact_model.name.lower()
+        grasp = state.extra.get("initial_grasp")
+        if grasp is None:
+            return
+        _validate_planned(state, "force_only", grasp, state.force_only.normal_forces)
+        return
     margin = 1.0 + float(state.config.safety_margin)
     squeeze = _force_only_squeeze(state)
     if squeeze is not None:
@@ -573,6 +665,10 @@ def validation_force_only(state: GraspState) -> None:
 
 
 def validation_combined(state: GraspState) -> None:
+    if state.hand.plans_fingertip_forces:
+        grasp = target_grasp(state)
+        _validate_planned(state, "combined", grasp, state.combined.normal_forces)
+        return
     row = state.row
     required = state.extra.get("squeeze_combined")
     if required is not None:  # a radial hand's closing-line squeeze
@@ -627,20 +723,6 @@ STAGES = (
     ("validation (combined)", validation_combined),
 )
 
-#: The stages of a fingertip hand (:mod:`drake_grasp.pipeline.fingertip_stages`).
-FINGERTIP_STAGES = (
-    ("initial grasp", fingertip_initial_grasp),
-    ("residuals and quality (initial)", residuals_and_quality_initial),
-    ("force optimisation (force only)", force_only),
-    ("position optimisation", fingertip_position_optimisation),
-    ("regrasp", fingertip_regrasp),
-    ("force optimisation (combined)", force_combined),
-    ("validation (force only)", fingertip_validation_force_only),
-    ("validation (combined)", fingertip_validation_combined),
-)
-#: A hand's ``drive`` -> its stages.
-PIPELINES = {"radial": STAGES, "fingertips": FINGERTIP_STAGES}
-
 
 def process_grasp(job: GraspJob, config: PipelineConfig, replay_dir: str | None = None) -> dict:
     """Run every stage for one grasp and return its results row (plain numbers).
@@ -659,7 +741,7 @@ def process_grasp(job: GraspJob, config: PipelineConfig, replay_dir: str | None 
         state.hand = load_hand(config.hand)
         state.wrench = state.grasp_object.weight_wrench()
         state.row["object"] = state.grasp_object.name
-        for name, run in PIPELINES[state.hand.drive]:
+        for name, run in STAGES:
             stage = name
             run(state)
     except Exception as exc:  # a failing grasp becomes a row; the batch goes on
@@ -674,4 +756,4 @@ def process_grasp(job: GraspJob, config: PipelineConfig, replay_dir: str | None 
     return state.row
 
 
-__all__ = ["FINGERTIP_STAGES", "PIPELINES", "STAGES", "GraspState", "process_grasp"]
+__all__ = ["STAGES", "GraspState", "process_grasp"]

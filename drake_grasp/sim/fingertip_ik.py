@@ -1,8 +1,8 @@
 """Fingertip inverse kinematics for the Allegro hand on its free palm (Drake InverseKinematics).
 
 Given target positions p_WT_i for the fingertip sphere centres T_i of the contact fingers,
-:func:`solve_fingertip_ik` finds the palm joints (x, y, z, yaw, pitch, roll) and the 16 hand
-joints with
+:func:`solve_fingertip_ik` finds the palm carriage's joints (x, y, z, yaw, pitch, roll,
+:mod:`drake_grasp.sim.palm_carriage`) and the hand's joints (those of its model) with
 
     |p_WT_i(q) - p_WT_i,target|_inf <= tolerance / (2 sqrt 3)      (AddPositionConstraint)
     q_lower <= q <= q_upper                                (the SDF's joint limits)
@@ -22,7 +22,8 @@ SNOPT's 1e-6 feasibility tolerance lets reach 1 mm.)
 radius r touching the surface at p with outward normal n has its centre at p + r n (plus a
 ``clearance`` along n for a pre-grasp just outside the contacts). :func:`top_grasp_palm_guess`
 is the heuristic palm pose of a top grasp (palm down, the grip axis from the thumb's contact
-to the fingers' along the hand's z).
+to the fingers' along the hand's z), in the carriage's coordinates with the hand's top-down
+orientation at zero angles.
 """
 
 from __future__ import annotations
@@ -30,7 +31,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.solvers import Solve
 
@@ -44,7 +44,7 @@ NOMINAL_THUMB = (1.2, 0.5, 0.5, 0.4)
 
 @dataclass
 class FingertipIKResult:
-    """An IK solution: full plant positions ``q``, palm (6,) and hand (16,) joints, the
+    """An IK solution: full plant positions ``q``, palm (6,) and hand joints, the
     fingertip-centre errors |p_WT_i - target_i| [m] per contact finger, success (every error
     within the tolerance), the solver's name and its own status."""
 
@@ -68,7 +68,7 @@ def contact_sphere_targets(points_W, normals_W, radius: float, clearance: float 
 
 
 def nominal_hand_posture(hand) -> np.ndarray:
-    """The preferred posture q_nominal (16,) in ``hand.joint_names`` order."""
+    """The preferred posture q_nominal in ``hand.joint_names`` order."""
     posture = {}
     for finger in hand.fingers:
         values = NOMINAL_THUMB if finger.name == "thumb" else NOMINAL_FINGER
@@ -80,8 +80,8 @@ def top_grasp_palm_guess(center_W, grip_axis_W, height: float = 0.08, reach: flo
     """Palm joints [x, y, z, yaw, pitch, roll] of a top grasp: the palm faces down ``height``
     above ``center_W``, the hand's z (finger direction) along the horizontal part of
     ``grip_axis_W`` (thumb contact towards the fingers' contacts), the knuckles ``reach`` back
-    from the centre along it. With the carriage's hand_mount (R_MH = RotY(90 deg)) the mount
-    frame's x is z_H, so yaw = atan2(u_y, u_x)."""
+    from the centre along it. At zero carriage angles the hand is top-down (R_WH = RotY(90
+    deg): z_H along +W_x), so yaw = atan2(u_y, u_x)."""
     c = as_finite_array(center_W, "center_W", (3,))
     u = as_finite_array(grip_axis_W, "grip_axis_W", (3,)).copy()
     u[2] = 0.0
@@ -103,13 +103,16 @@ def solve_fingertip_ik(
     min_distance: float | None = None,
     palm_weight: float = 10.0,
 ) -> FingertipIKResult:
-    """IK for ``scene`` (an :class:`~drake_grasp.sim.allegro_scene.AllegroScene`): the contact
-    fingers' sphere centres at ``targets_W`` (n x 3, scene.fingers order). ``context`` is a
-    root context of ``scene.diagram`` (its object pose is kept; it is not modified).
+    """IK for ``scene`` (a :class:`~drake_grasp.sim.scene.Scene` of a fingertip hand, whose
+    driver is a :class:`~drake_grasp.sim.fingertip_driver.FingertipDriver`): the contact
+    fingers' sphere centres at ``targets_W`` (n x 3, the driver's ``fingers`` order).
+    ``context`` is a root context of ``scene.diagram`` (its object pose is kept; it is not
+    modified).
     ``q_guess`` is the full plant q to start from (default: the context's). The result says
     whether every tip is within ``tolerance`` (measured by forward kinematics; the solver's
     own status, which may report failure at a point within tolerance, is ``solver_success``)."""
-    plant, fingers = scene.plant, scene.fingers
+    plant, driver = scene.plant, scene.driver
+    fingers, palm_q, hand_q = driver.fingers, driver.palm_q, driver.hand_q
     targets = as_finite_array(targets_W, "targets_W", (len(fingers), 3))
     tol = as_positive_float(tolerance, "tolerance")
     work = context.Clone()
@@ -123,9 +126,8 @@ def solve_fingertip_ik(
     obj = plant.GetBodyByName(scene.grasp_object.body_name)
     obj_q = np.arange(obj.floating_positions_start(), obj.floating_positions_start() + 7)
     prog.AddBoundingBoxConstraint(q0[obj_q], q0[obj_q], q[obj_q])
-    palm_q = np.arange(6)  # the carriage is added before the hand: its joints come first
     for finger, target in zip(fingers, targets):
-        frame = plant.GetBodyByName(finger.body, scene.hand_instance).body_frame()
+        frame = plant.GetBodyByName(finger.body, scene.gripper).body_frame()
         box = 0.5 * tol / np.sqrt(3.0)  # |error| <= tol / 2 inside the box
         ik.AddPositionConstraint(
             frame, np.asarray(finger.p_BT), plant.world_frame(), target - box, target + box
@@ -137,8 +139,7 @@ def solve_fingertip_ik(
         guess[palm_q] = palm
     else:
         prog.AddQuadraticErrorCost(palm_weight * np.eye(6), guess[palm_q], q[palm_q])
-    hand_q = scene.hand_q_indices
-    prog.AddQuadraticErrorCost(np.eye(16), nominal_hand_posture(scene.hand), q[hand_q])
+    prog.AddQuadraticErrorCost(np.eye(len(hand_q)), nominal_hand_posture(scene.hand), q[hand_q])
     if min_distance is not None:
         ik.AddMinimumDistanceLowerBoundConstraint(float(min_distance), 0.01)
     result = Solve(prog, guess)
@@ -149,7 +150,7 @@ def solve_fingertip_ik(
             np.linalg.norm(
                 plant.CalcPointsPositions(
                     plant_context,
-                    plant.GetBodyByName(f.body, scene.hand_instance).body_frame(),
+                    plant.GetBodyByName(f.body, scene.gripper).body_frame(),
                     np.asarray(f.p_BT),
                     plant.world_frame(),
                 )[:, 0]
@@ -174,6 +175,8 @@ def _filter_object_table(scene, root) -> None:
     from pydrake.geometry import CollisionFilterDeclaration, GeometrySet
 
     plant = scene.plant
+    if not plant.HasBodyNamed("table"):
+        return
     sg_context = scene.scene_graph.GetMyMutableContextFromRoot(root)
     table = plant.GetBodyByName("table")
     declaration = CollisionFilterDeclaration().ExcludeBetween(
@@ -181,9 +184,3 @@ def _filter_object_table(scene, root) -> None:
         GeometrySet(plant.GetCollisionGeometriesForBody(table)),
     )
     scene.scene_graph.collision_filter_manager(sg_context).Apply(declaration)
-
-
-def palm_transform(q_palm) -> RigidTransform:
-    """X_WM of palm joints [x, y, z, yaw, pitch, roll]."""
-    q = as_finite_array(q_palm, "q_palm", (6,))
-    return RigidTransform(RotationMatrix(RollPitchYaw(q[5], q[4], q[3])), q[:3])

@@ -33,10 +33,10 @@ class FingertipTorqueController(LeafSystem):
         - torque_limit_binding
         - fingertip_positions
 
-    ``state`` is the plant's full state; ``posture`` q_d the hand's joint targets (16, in
-    :attr:`AllegroHand.joint_names` order); ``fingertip_forces`` f_i (3 per contact finger,
-    in W): the force finger i applies to the object at its contact point C_i, a point fixed
-    in the finger's distal body B_i (numeric parameter ``contact_points``, p_B_iC_i stacked;
+    ``state`` is the plant's full state; ``posture`` q_d the hand's joint targets (one per
+    joint of :attr:`AllegroHand.joint_names`, in that order); ``fingertip_forces`` f_i (3 per
+    contact finger, in W): the force finger i applies to the object at its contact point
+    C_i, a point fixed in the finger's distal body B_i (numeric parameter ``contact_points``, p_B_iC_i stacked;
     by default the fingertip sphere centres). For every contact finger, with J_i = dp_WC_i/dv
     restricted to its four joints (``CalcJacobianTranslationalVelocity``)::
 
@@ -51,7 +51,8 @@ class FingertipTorqueController(LeafSystem):
     makes no contact is a joint PD on q_d. Each torque is clipped to the hand's limit
     |tau_j| <= tau_max,j (the SDF's effort);
     ``torque_limit_binding`` is 1 for a joint whose unclipped torque exceeded its limit, else
-    0. ``actuation`` is in the plant's actuator order of the hand instance;
+    0. ``actuation`` is in the plant's actuator order of the hand instance (every actuator of
+    the instance: those of other joints, e.g. the palm carriage's, get 0);
     ``fingertip_positions`` is p_WC_i(q) stacked (3 per contact finger).
     """
 
@@ -77,6 +78,7 @@ class FingertipTorqueController(LeafSystem):
         actuators = [plant.get_joint_actuator(i) for i in plant.GetJointActuatorIndices(instance)]
         by_joint = {a.joint().name(): k for k, a in enumerate(actuators)}
         self._actuator_of = np.array([by_joint[n] for n in hand.joint_names])
+        self._num_actuators = len(actuators)
         self._limits = np.asarray(hand.torque_limits, dtype=float)
         names = list(hand.joint_names)
         self._finger_cols = [np.array([names.index(j) for j in f.joints]) for f in fingers]
@@ -92,7 +94,7 @@ class FingertipTorqueController(LeafSystem):
         self.DeclareVectorInputPort("fingertip_forces", 3 * n)
         default = np.concatenate([np.asarray(f.p_BT, dtype=float) for f in fingers])
         self._points_param = self.DeclareNumericParameter(BasicVector(default))
-        self.DeclareVectorOutputPort("actuation", len(names), self.CalcActuation)
+        self.DeclareVectorOutputPort("actuation", len(actuators), self.CalcActuation)
         self.DeclareVectorOutputPort("torque_limit_binding", len(names), self.CalcBinding)
         self.DeclareVectorOutputPort("fingertip_positions", 3 * n, self.CalcTipPositions)
 
@@ -144,7 +146,7 @@ class FingertipTorqueController(LeafSystem):
 
     def CalcActuation(self, context, output):
         tau = np.clip(self.unclipped_torques(context), -self._limits, self._limits)
-        u = np.zeros(len(tau))
+        u = np.zeros(self._num_actuators)
         u[self._actuator_of] = tau
         output.SetFromVector(u)
 

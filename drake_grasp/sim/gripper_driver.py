@@ -19,6 +19,8 @@ segment lives in the TrajectorySource.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from drake_grasp.errors import GraspInputError
@@ -162,6 +164,9 @@ class GripperDriver:
         else:
             raise GraspInputError(f"unknown finger mode {mode!r}")
 
+    def observe(self, root) -> None:
+        """Called at every log step (a driver that watches its commands records them)."""
+
     def commanded_forces(self, root) -> np.ndarray:
         """The squeeze per finger [N] the plant receives now (-u of the finger actuators)."""
         switch = self._system("finger_switch")
@@ -173,3 +178,89 @@ def _palm6(pose) -> np.ndarray:
     """Carriage coordinates from [x, y, z, yaw] (pitch = roll = 0) or the six of them."""
     pose = np.asarray(pose, dtype=float).reshape(-1)
     return pose if len(pose) == 6 else np.concatenate([pose, np.zeros(6 - len(pose))])
+
+
+@dataclass
+class DriverParts:
+    """What a hand's ``add_driver`` leaves in a scene: the rows of its fingers in the hand
+    instance's q and actuation (empty for a hand without prismatic fingers) and ``make``, the
+    driver of the built diagram."""
+
+    finger_positions: list
+    finger_actuators: list
+    make: object
+
+    def driver(self, diagram):
+        return self.make(diagram)
+
+
+def add_prismatic_driver(parts, hand) -> DriverParts:
+    """The finger side of a prismatic hand's scene (module docstring): ``gripper_command``,
+    ``squeeze`` and, with their factories, the force controller and the residual controller,
+    switched by ``finger_switch`` into the hand instance's actuation."""
+    from pydrake.systems.primitives import ConstantVectorSource, MatrixGain, PortSwitch
+
+    from drake_grasp.sim.gripper_command import GripperCommand
+    from drake_grasp.sim.scene import actuator_row, position_row
+
+    builder, plant, gripper, config = parts.builder, parts.plant, parts.gripper, parts.config
+    nu, palm_actuators = parts.num_actuators, parts.palm_actuators
+    finger_positions = [position_row(parts.position_names, j) for j in hand.finger_joints]
+    finger_actuators = [actuator_row(plant, gripper, joint) for joint in hand.finger_joints]
+    signs = hand.signs()
+    command = builder.AddNamedSystem(
+        "gripper_command",
+        GripperCommand(
+            config.finger_kp,
+            config.finger_kd,
+            hand.max_force,
+            finger_positions,
+            finger_actuators,
+            len(parts.position_names),
+            nu,
+            hand.finger_travel,
+            signs,
+        ),
+    )
+    builder.Connect(plant.get_state_output_port(gripper), command.state_input)
+    finger_switch = builder.AddNamedSystem("finger_switch", PortSwitch(nu))
+    builder.Connect(command.actuation_output, finger_switch.DeclareInputPort("position"))
+    squeeze = builder.AddNamedSystem("squeeze", ConstantVectorSource(np.zeros(nu)))
+    builder.Connect(squeeze.get_output_port(), finger_switch.DeclareInputPort("force"))
+    builder.Connect(finger_switch.get_output_port(0), plant.get_actuation_input_port(gripper))
+    object_pose = parts.sensor.GetOutputPort("object_pose")
+
+    if parts.force_controller_factory is not None:
+        force_controller = builder.AddNamedSystem(
+            "grasp_force_controller", parts.force_controller_factory()
+        )
+        builder.Connect(
+            parts.sensor.GetOutputPort("finger_contacts"),
+            force_controller.GetInputPort("finger_contacts"),
+        )
+        builder.Connect(object_pose, force_controller.GetInputPort("object_pose"))
+        gain = np.zeros((nu, hand.num_fingers))  # u = -f on the finger actuators
+        for finger, row in enumerate(finger_actuators):
+            gain[row, finger] = -signs[finger]
+        force_gain = builder.AddNamedSystem("finger_force_gain", MatrixGain(gain))
+        builder.Connect(force_controller.GetOutputPort("finger_force"), force_gain.get_input_port())
+        builder.Connect(force_gain.get_output_port(), finger_switch.DeclareInputPort("controller"))
+
+    if parts.residual_controller_factory is not None:
+        residual = builder.AddNamedSystem(
+            "residual_grasp_controller", parts.residual_controller_factory()
+        )
+        builder.Connect(object_pose, residual.GetInputPort("object_pose"))
+        # desired state (actuator order) = palm [x, y, z, yaw], the rest (ignored) and v = 0.
+        selector = np.zeros((2 * nu, 4))
+        for k, row in enumerate(palm_actuators[:4]):
+            selector[row, k] = 1.0
+        pose_gain = builder.AddNamedSystem("gripper_pose_gain", MatrixGain(selector))
+        builder.Connect(residual.GetOutputPort("gripper_pose"), pose_gain.get_input_port())
+        builder.Connect(pose_gain.get_output_port(), parts.palm_switch.DeclareInputPort("residual"))
+        builder.Connect(residual.GetOutputPort("finger_opening"), command.finger_opening_input)
+
+    def make(diagram):
+        return GripperDriver(diagram, hand, finger_actuators, nu, palm_actuators)
+
+    return DriverParts(finger_positions, finger_actuators, make)

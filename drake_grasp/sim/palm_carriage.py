@@ -49,9 +49,10 @@ _TRAVEL = 2.0
 HAND_MOUNT = "hand_mount"
 
 
-def add_palm_carriage(plant, instance, base_body) -> FixedOffsetFrame:
+def add_palm_carriage(plant, instance, base_body, R_WH0=None) -> FixedOffsetFrame:
     """Add the carriage (module docstring) to ``plant`` in model ``instance``, ending on
-    ``base_body`` (the hand's base H); return the frame C on H (pose X_HC a parameter)."""
+    ``base_body`` (the hand's base H); return the frame C on H (pose X_HC a parameter, by
+    default R_HC = ``R_WH0``^T: the hand's top-down orientation at zero carriage angles)."""
     links = [
         plant.AddRigidBody(
             f"{name}_stage",
@@ -60,7 +61,9 @@ def add_palm_carriage(plant, instance, base_body) -> FixedOffsetFrame:
         )
         for k, name in enumerate(PALM_JOINTS[:-1])
     ]
-    mount = plant.AddFrame(FixedOffsetFrame(HAND_MOUNT, base_body.body_frame(), RigidTransform()))
+    R_HC = RotationMatrix() if R_WH0 is None else RotationMatrix(np.asarray(R_WH0, float)).inverse()
+    X_HC = RigidTransform(R_HC, np.zeros(3))
+    mount = plant.AddFrame(FixedOffsetFrame(HAND_MOUNT, base_body.body_frame(), X_HC))
     frames = [plant.world_frame()] + [link.body_frame() for link in links] + [mount]
     for k, name in enumerate(PALM_JOINTS):
         if k < 3:

@@ -37,9 +37,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import (
-    ConstantVectorSource,
     LogVectorOutput,
-    MatrixGain,
     PortSwitch,
     TrajectorySource,
 )
@@ -160,9 +158,11 @@ class SceneConfig:
 
     def grasp_object(self):
         """The object description with this config's overrides."""
+        from drake_grasp.hands import load_hand
         from drake_grasp.objects import load_object
 
-        return load_object(self.object, mass=self.mass, friction=self.friction, scale=self.scale)
+        obj = load_object(self.object, mass=self.mass, friction=self.friction, scale=self.scale)
+        return obj.resting(load_hand(self.hand).stable_rest)
 
     def rest_pose(self) -> list[float]:
         """``object_pose`` or the object's rest pose."""
@@ -231,6 +231,26 @@ def set_contact_friction(plant: MultibodyPlant, scene_graph, bodies, mu: float) 
             scene_graph.AssignRole(
                 plant.get_source_id(), geometry_id, properties, RoleAssign.kReplace
             )
+
+
+@dataclass
+class SceneParts:
+    """A scene being built, as a hand's :meth:`~drake_grasp.hands.base.Hand.add_driver` sees
+    it: the plant is finalized, the palm's ``palm_switch`` (input ``scripted``) feeds the hand
+    instance's desired state, the contact sensor is connected; the hand adds its command
+    systems and connects the instance's actuation."""
+
+    builder: DiagramBuilder
+    plant: MultibodyPlant
+    config: SceneConfig
+    gripper: object
+    position_names: list
+    num_actuators: int
+    palm_actuators: list
+    palm_switch: object
+    sensor: object
+    force_controller_factory: object = None
+    residual_controller_factory: object = None
 
 
 @dataclass
@@ -330,43 +350,26 @@ def build_scene(
         model_directives(grasp_object, hand, config.object_pose, config.kind), parser
     )
     gripper = plant.GetModelInstanceByName("hand")
-    add_palm_carriage(plant, gripper, plant.GetBodyByName(hand.base_body, gripper))
+    add_palm_carriage(
+        plant, gripper, plant.GetBodyByName(hand.base_body, gripper), hand.top_down_rotation()
+    )
     object_instance = plant.GetModelInstanceByName("object")
     # The hand stands for a gravity-compensated arm: its own weight is not the question.
     plant.mutable_gravity_field().set_enabled(gripper, False)
     object_body = plant.GetBodyByName(grasp_object.body_name, object_instance)
     finger_bodies = [plant.GetBodyByName(name, gripper) for name in hand.finger_bodies]
-    set_contact_friction(plant, scene_graph, [object_body, *finger_bodies], grasp_object.friction)
+    friction_bodies = [plant.GetBodyByName(name, gripper) for name in hand.friction_bodies()]
+    set_contact_friction(plant, scene_graph, [object_body, *friction_bodies], grasp_object.friction)
+    if not hand.self_collisions:
+        _filter_self_collisions(plant, scene_graph, gripper)
     plant.Finalize()
 
     position_names = plant.GetPositionNames(gripper, add_model_instance_prefix=False)
     actuator_names = plant.GetActuatorNames(gripper, add_model_instance_prefix=False)
+    palm_positions = [position_row(position_names, joint) for joint in PALM_JOINTS]
+    palm_actuators = [actuator_row(plant, gripper, joint) for joint in PALM_JOINTS]
+    nu = len(actuator_names)
 
-    def position_of(joint):
-        return next(i for i, n in enumerate(position_names) if n.rsplit("_", 1)[0] == joint)
-
-    finger_positions = [position_of(joint) for joint in hand.finger_joints]
-    palm_positions = [position_of(joint) for joint in PALM_JOINTS]
-    finger_actuators = [_actuator_row(plant, gripper, joint) for joint in hand.finger_joints]
-    palm_actuators = [_actuator_row(plant, gripper, joint) for joint in PALM_JOINTS]
-    nq, nu = len(position_names), len(actuator_names)
-    signs = hand.signs()
-
-    command = builder.AddNamedSystem(
-        "gripper_command",
-        GripperCommand(
-            config.finger_kp,
-            config.finger_kd,
-            hand.max_force,
-            finger_positions,
-            finger_actuators,
-            nq,
-            nu,
-            hand.finger_travel,
-            signs,
-        ),
-    )
-    builder.Connect(plant.get_state_output_port(gripper), command.state_input)
     palm_trajectory = builder.AddNamedSystem(
         "palm_trajectory",
         TrajectorySource(
@@ -378,49 +381,29 @@ def build_scene(
     palm_switch = builder.AddNamedSystem("palm_switch", PortSwitch(2 * nu))
     builder.Connect(palm_trajectory.get_output_port(), palm_switch.DeclareInputPort("scripted"))
     builder.Connect(palm_switch.get_output_port(0), plant.get_desired_state_input_port(gripper))
-    finger_switch = builder.AddNamedSystem("finger_switch", PortSwitch(nu))
-    builder.Connect(command.actuation_output, finger_switch.DeclareInputPort("position"))
-    squeeze = builder.AddNamedSystem("squeeze", ConstantVectorSource(np.zeros(nu)))
-    builder.Connect(squeeze.get_output_port(), finger_switch.DeclareInputPort("force"))
-    builder.Connect(finger_switch.get_output_port(0), plant.get_actuation_input_port(gripper))
 
+    groups = [
+        [plant.GetBodyByName(n, gripper) for n in group] for group in hand.contact_body_groups()
+    ]
     sensor = builder.AddNamedSystem(
-        "finger_contact_sensor",
-        FingerContactSensor(plant, object_body, [[body] for body in finger_bodies]),
+        "finger_contact_sensor", FingerContactSensor(plant, object_body, groups)
     )
     builder.Connect(plant.get_contact_results_output_port(), sensor.GetInputPort("contact_results"))
     builder.Connect(plant.get_state_output_port(), sensor.GetInputPort("state"))
-    object_pose = sensor.GetOutputPort("object_pose")
-
-    if force_controller_factory is not None:
-        force_controller = builder.AddNamedSystem(
-            "grasp_force_controller", force_controller_factory()
-        )
-        builder.Connect(
-            sensor.GetOutputPort("finger_contacts"),
-            force_controller.GetInputPort("finger_contacts"),
-        )
-        builder.Connect(object_pose, force_controller.GetInputPort("object_pose"))
-        gain = np.zeros((nu, hand.num_fingers))  # u = -f on the finger actuators
-        for finger, row in enumerate(finger_actuators):
-            gain[row, finger] = -signs[finger]
-        force_gain = builder.AddNamedSystem("finger_force_gain", MatrixGain(gain))
-        builder.Connect(force_controller.GetOutputPort("finger_force"), force_gain.get_input_port())
-        builder.Connect(force_gain.get_output_port(), finger_switch.DeclareInputPort("controller"))
-
-    if residual_controller_factory is not None:
-        residual = builder.AddNamedSystem(
-            "residual_grasp_controller", residual_controller_factory()
-        )
-        builder.Connect(object_pose, residual.GetInputPort("object_pose"))
-        # desired state (actuator order) = palm [x, y, z, yaw], the rest (ignored) and v = 0.
-        selector = np.zeros((2 * nu, 4))
-        for k, row in enumerate(palm_actuators[:4]):
-            selector[row, k] = 1.0
-        pose_gain = builder.AddNamedSystem("gripper_pose_gain", MatrixGain(selector))
-        builder.Connect(residual.GetOutputPort("gripper_pose"), pose_gain.get_input_port())
-        builder.Connect(pose_gain.get_output_port(), palm_switch.DeclareInputPort("residual"))
-        builder.Connect(residual.GetOutputPort("finger_opening"), command.finger_opening_input)
+    parts = SceneParts(
+        builder=builder,
+        plant=plant,
+        config=config,
+        gripper=gripper,
+        position_names=position_names,
+        num_actuators=nu,
+        palm_actuators=palm_actuators,
+        palm_switch=palm_switch,
+        sensor=sensor,
+        force_controller_factory=force_controller_factory,
+        residual_controller_factory=residual_controller_factory,
+    )
+    driver_parts = hand.add_driver(parts)
 
     if config.object_wrench:
         wrench = builder.AddNamedSystem("object_wrench", ObjectWrench(object_body))
@@ -450,24 +433,41 @@ def build_scene(
         object_instance=object_instance,
         object_body=object_body,
         finger_bodies=finger_bodies,
-        finger_positions=finger_positions,
-        driver=GripperDriver(diagram, hand, finger_actuators, nu, palm_actuators),
+        finger_positions=list(driver_parts.finger_positions),
+        driver=driver_parts.driver(diagram),
         palm_positions=palm_positions,
         object_joint=_floating_joint(plant, object_body),
         palm_actuators=palm_actuators,
-        finger_actuators=finger_actuators,
+        finger_actuators=list(driver_parts.finger_actuators),
         meshcat=meshcat,
         visualizer=visualizer,
     )
 
 
-def _actuator_row(plant, instance, joint_name: str) -> int:
+def position_row(position_names, joint: str) -> int:
+    """The row of ``joint``'s (one-coordinate) position in an instance's q."""
+    return next(i for i, n in enumerate(position_names) if n.rsplit("_", 1)[0] == joint)
+
+
+def actuator_row(plant, instance, joint_name: str) -> int:
     """The row of ``joint_name``'s actuator in ``instance``'s actuation (actuator order)."""
     joint = plant.GetJointByName(joint_name, instance)
     joints = [
         plant.get_joint_actuator(i).joint().index() for i in plant.GetJointActuatorIndices(instance)
     ]
     return joints.index(joint.index())
+
+
+def _filter_self_collisions(plant, scene_graph, instance) -> None:
+    """Exclude every collision pair within ``instance``'s bodies."""
+    from pydrake.geometry import CollisionFilterDeclaration, GeometrySet
+
+    geometries = GeometrySet()
+    for index in plant.GetBodyIndices(instance):
+        geometries.Add(plant.GetCollisionGeometriesForBody(plant.get_body(index)))
+    scene_graph.collision_filter_manager().Apply(
+        CollisionFilterDeclaration().ExcludeWithin(geometries)
+    )
 
 
 def _floating_joint(plant, body):

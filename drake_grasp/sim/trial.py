@@ -12,8 +12,10 @@ Measured quantities (frames as in :mod:`drake_grasp.sim.scene`):
   ``|p_MO(t_end) - p_MO(t_start)|`` where M is the mean of the finger frames (the midpoint of
   the two pad faces of the parallel jaw) with the palm's orientation (p_MO expressed in M, so
   a rigid motion of hand + object is not slip).
-* ``held``: at the end of the trial every finger touches the object and the object rose by at
-  least ``lift_height - held_tolerance`` (it followed the palm).
+* ``held``, one rule for every hand: the trial ran to its end without a physics failure or a
+  drop, every finger presses on the object with more than ``HELD_FORCE`` = 0.5 N (the mean
+  over the last 0.2 s) and the object rose by at least ``lift_height - held_tolerance`` (it
+  followed the palm); docs/hands.md, "One held rule".
 * ``normal_forces``: the FingerContactSensor's per-finger compressive forces at the end of the
   trial (mean over the last ``0.2 s`` of the hold, or of the settle after a disturbance),
   ``commanded_forces`` the squeeze commands then.
@@ -33,18 +35,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from drake_grasp.errors import GraspInputError
 from drake_grasp.mechanics.wrenches import GRAVITY
-from drake_grasp.sim.grasp_pose import (
-    backed_off,
-    check_table_clearance,
-    closing_half_width,
-    expected_contacts,
-    grasp_pose,
-    hand_object_penetration,
-    palm_back_off,
-)
-from drake_grasp.sim.palm_carriage import set_hand_orientation
 from drake_grasp.sim.protocols import (
     ProtocolOutcome,
     disturb6,
@@ -53,19 +44,15 @@ from drake_grasp.sim.protocols import (
     shake,
 )
 from drake_grasp.sim.scene import (
-    FINGER_FORCE,
-    FINGER_FORCE_INPUT,
-    FINGER_POSITION,
     Scene,
     SceneConfig,
     build_scene,
     object_pose_transform,
 )
-from drake_grasp.sim.trial_runner import Dropped, PhysicsFailure, TrialRunner
+from drake_grasp.sim.trial_runner import HELD_FORCE, Dropped, PhysicsFailure, TrialRunner
 from drake_grasp.sim.trial_types import (
     Disturbance,
     GraspTrial,
-    RegraspResult,
     TrialResult,
 )
 
@@ -102,15 +89,17 @@ def clear_scene_cache() -> None:
 def run_grasp_trial(trial: GraspTrial) -> TrialResult:
     """Simulate one grasp trial; physics failures come back as ``status``, never raised.
 
-    Input errors (a bad ``trial``) raise GraspInputError before anything is simulated. A
-    fingertip hand (``hand="allegro"``) runs as :func:`_fingertip_trial` says.
+    Input errors (a bad ``trial``) raise GraspInputError before anything is simulated. The
+    hand's :meth:`~drake_grasp.hands.base.Hand.closing` puts the hand on the object and closes
+    it (the closing lines of a prismatic hand, :mod:`~drake_grasp.sim.prismatic_closing`; the
+    fingertip IK of a fingertip hand, :mod:`~drake_grasp.sim.fingertip_closing`); the release
+    of the free scene, the lift, the hold, the protocols, the replay and the verdict are the
+    same for every hand.
     """
     from drake_grasp.hands import load_hand
 
-    hand = load_hand(trial.hand)
-    if hand.drive == "fingertips":
-        return _fingertip_trial(trial)
     trial = trial.validated()
+    hand = load_hand(trial.hand)
     wall_start = time.perf_counter()
     grasp_object = trial.grasp_object()
     scene_config = SceneConfig(
@@ -127,45 +116,10 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
         object_wrench=trial.disturbance is not None or trial.protocol == "disturb6",
         gravity=0.0 if trial.protocol == "disturb6" else GRAVITY,
     )
-    force_factory = None
-    if trial.use_force_controller:
-        from drake_grasp.sim.force_controller import GraspForceController
-
-        def force_factory():
-            return GraspForceController(
-                num_fingers=hand.num_fingers,
-                object_mass=grasp_object.mass,
-                friction=grasp_object.friction,
-                torsional_friction=grasp_object.torsional_friction,
-                margin=trial.safety_margin,
-                max_force=hand.max_force,
-                initial_force=trial.squeeze_force,
-                center_of_mass=grasp_object.center_of_mass,
-                model=hand.contact_model,
-            )
-
     X_WO = object_pose_transform(scene_config.rest_pose())
-    grasp = grasp_pose(trial, X_WO, grasp_object, hand)
-    p_WF, yaw, target_residual = grasp.p_WF, grasp.yaw, grasp.target_residual
-    half_width = closing_half_width(grasp_object, X_WO, p_WF, hand.closing_directions(grasp.R_WH))
-    if half_width >= hand.finger_travel:
-        raise GraspInputError(
-            f"the {hand.name} cannot open for this grasp: the object is "
-            f"{half_width:.4f} m from the grasp centre along a closing line, the fingers "
-            f"open to {hand.finger_travel:.4f} m"
-        )
-    residual_factory = None
-    if trial.use_residual_controller:
-        from drake_grasp.sim.residual_controller import ParallelJawGeometry, ResidualGraspController
-
-        geometry = ParallelJawGeometry(p_PF=hand.p_PF, reference_yaw=yaw)
-        expected = expected_contacts(trial, X_WO, p_WF, yaw, half_width)
-
-        def residual_factory():
-            return ResidualGraspController(
-                grasp_object.shape, expected, period=0.01, geometry=geometry
-            )
-
+    closing = hand.closing(trial, grasp_object, X_WO)
+    force_factory = closing.force_controller_factory()
+    residual_factory = closing.residual_controller_factory()
     if trial.reuse_scene:
         scene = _scene_for(scene_config, force_factory, residual_factory)
     else:
@@ -175,39 +129,12 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
             residual_controller_factory=residual_factory,
         )
     runner = TrialRunner(trial, scene)
-    driver, root = scene.driver, runner.root
-    grasp_q = grasp.q_palm
-    above_q = grasp_q.copy()
-    above_q[:3] -= trial.approach_height * (grasp.R_WH @ hand.approach_direction_H())
-    open_q = min(half_width + trial.opening_clearance, hand.finger_travel)
-
-    plant, pctx = scene.plant, runner.plant_context
-    set_hand_orientation(plant, pctx, grasp.R_WH0)
-    q0 = plant.GetPositions(pctx, scene.gripper)
-    q0[scene.palm_positions] = above_q
-    q0[scene.finger_positions] = hand.signs() * open_q
-    plant.SetPositions(pctx, scene.gripper, q0)
-    if scene_config.kind == "table":
-        check_table_clearance(scene, pctx, grasp_q, q0)
-    approach_W = grasp.R_WH @ hand.approach_direction_H()
-    back_off = palm_back_off(scene, pctx, grasp_q, q0, approach_W, trial.max_back_off)
-    grasp_q = backed_off(grasp_q, approach_W, back_off)
-    penetration = hand_object_penetration(scene, pctx, grasp_q, q0)
-    above_q = backed_off(above_q, approach_W, back_off)
-    q0[scene.palm_positions] = above_q
-    plant.SetPositions(pctx, scene.gripper, q0)
-    if penetration > trial.max_initial_penetration:
-        return _not_simulated(
-            trial,
-            hand,
-            f"deep penetration at the start: the open hand is {penetration * 1e3:.1f} mm inside "
-            f"the object at the grasp pose (at most {trial.max_initial_penetration * 1e3:g} mm)",
-            penetration,
-            wall_start,
-        )
+    pctx = runner.plant_context
+    refused = closing.place(runner)
+    if refused is not None:
+        return _not_simulated(trial, hand, refused, closing, wall_start)
     if scene_config.kind == "free" and scene.object_joint is not None:
         scene.object_joint.Lock(pctx)
-    driver.hold(root, above_q, open_q)
     if scene.visualizer is not None:
         scene.visualizer.StartRecording()
 
@@ -219,20 +146,14 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
     try:
         runner.simulator.Initialize()
         runner.record()
-        runner.move_palm(grasp_q, trial.approach_duration)
-        runner.advance("approach", trial.approach_duration)
-        driver.set_fingers(root, FINGER_FORCE, (trial.squeeze_force,) * len(scene.finger_bodies))
-        runner.advance("close", close_time(trial, scene, hand.finger_joints, open_q))
+        closing.close(runner)
         if scene.object_joint is not None and scene.object_joint.is_locked(pctx):
             scene.object_joint.Unlock(pctx)
             runner.advance("release", RELEASE_SETTLE)
         contacts = list(runner.finger_contacts())
-        if trial.use_residual_controller:
-            regrasp = _regrasp(runner, contacts)
+        regrasp = closing.after_close(runner, contacts)
+        if regrasp is not None:
             contacts = list(runner.finger_contacts())
-        if trial.use_force_controller:
-            driver.set_fingers(root, FINGER_FORCE_INPUT)
-            runner.advance("force_control", trial.force_settle_duration)
         in_hand = object_in_hand(runner)
         if trial.protocol == "disturb6":
             runner.advance("squeeze", DISTURB_SETTLE)
@@ -248,7 +169,7 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
             if trial.hold_duration > 0.0:
                 hold_contacts = list(runner.finger_contacts())
             if trial.protocol == "shake":
-                outcome = shake(runner, trial.shake, grasp.R_WH)
+                outcome = shake(runner, trial.shake, closing.R_WH)
             if trial.disturbance is not None:
                 _apply_disturbance(runner, trial.disturbance)
     except PhysicsFailure as exc:
@@ -288,7 +209,7 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
         status == "ok"
         and not dropped
         and outcome.failed_at is None
-        and np.all(normal_forces > 0.5)
+        and np.all(normal_forces > HELD_FORCE)
         and lifted
     )
     sim_time = runner.root.get_time()
@@ -309,15 +230,24 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
         slip_angle=slip_angle,
         simulated_time_s=sim_time,
         cpu_real_time_rate=sim_time / runner.sim_cpu if runner.sim_cpu > 0 else float("nan"),
-        target_residual=float(target_residual),
+        target_residual=float(closing.target_residual),
         protocol=trial.protocol,
         outcome=outcome,
-        penetration_initial=float(penetration),
-        back_off=back_off,
+        penetration_initial=float(closing.penetration),
+        back_off=closing.back_off,
+        **_hand_report(closing, runner),
     )
 
 
-def _not_simulated(trial, hand, status: str, penetration: float, wall_start: float):
+def _hand_report(closing, runner) -> dict:
+    """The closing's own report (a fingertip hand's torque limits and IK errors)."""
+    finish = getattr(closing, "finish", None)
+    if finish is not None:
+        finish(runner)
+    return dict(closing.report)
+
+
+def _not_simulated(trial, hand, status: str, closing, wall_start: float):
     """The result of a grasp refused before simulation (``status`` says why)."""
     empty = np.full(hand.num_fingers, np.nan)
     return TrialResult(
@@ -332,42 +262,8 @@ def _not_simulated(trial, hand, status: str, penetration: float, wall_start: flo
         status=status,
         logs=pd.DataFrame(),
         protocol=trial.protocol,
-        penetration_initial=float(penetration),
-    )
-
-
-def _fingertip_trial(trial: GraspTrial):
-    """``GraspTrial(hand="allegro", contact_targets=..., squeeze_force=...)`` as an
-    :class:`~drake_grasp.sim.allegro_trial.AllegroTrial`: the fingertips (thumb first) reach
-    the targets by IK and squeeze with the internal-force pattern whose largest force is
-    ``squeeze_force``; lift and hold as given. The parallel jaw's palm pose, controllers,
-    disturbance and replay do not apply (GraspInputError naming them)."""
-    from drake_grasp.sim.allegro_trial import AllegroTrial, run_allegro_trial
-
-    defaults = GraspTrial()
-    options = ("initial_gripper_pose", "disturbance", "use_residual_controller")
-    options += ("use_force_controller", "meshcat", "replay_path")
-    unsupported = [n for n in options if getattr(trial, n) != getattr(defaults, n)]
-    if unsupported:
-        raise GraspInputError(f"the {trial.hand} hand's trial does not take {unsupported}")
-    if trial.contact_targets is None:
-        raise GraspInputError(f"the {trial.hand} hand's trial needs contact_targets (thumb first)")
-    return run_allegro_trial(
-        AllegroTrial(
-            object=trial.object,
-            scale=trial.scale,
-            mass=trial.mass,
-            friction=trial.friction,
-            contact_positions=[list(map(float, p)) for p in trial.contact_targets],
-            force_mode="squeeze",
-            squeeze_force=trial.squeeze_force,
-            lift_height=trial.lift_height,
-            lift_duration=trial.lift_duration,
-            hold_duration=trial.hold_duration,
-            held_tolerance=trial.held_tolerance,
-            time_step=trial.time_step,
-            log_period=trial.log_period,
-        )
+        penetration_initial=float(closing.penetration),
+        **closing.report,
     )
 
 
@@ -392,77 +288,6 @@ def frame_camera(meshcat, grasp_object, X_WO, lift_height: float) -> None:
 RELEASE_SETTLE = 0.1
 #: How long [s] the disturb6 protocol squeezes before the first push.
 DISTURB_SETTLE = 0.2
-
-#: Time left after a weak squeeze's fingers have arrived (the contact force settles in a few
-#: milliseconds: finger mass 0.05 kg on 4 pad spheres of 2e5 N/m).
-CLOSE_SETTLE = 0.1
-
-
-def close_time(trial: GraspTrial, scene: Scene, finger_joints, opening: float) -> float:
-    """How long the close phase lasts: ``close_duration``, or longer for a weak squeeze.
-
-    A finger joint with viscous damping b [N s/m] (the hand's SDF ``<dynamics><damping>``),
-    pushed by the constant squeeze f from rest, reaches the speed f / b within m / b (0.5 ms
-    for the 0.05 kg fingers at b = 100), so it needs b d / f to travel the opening d [m]. Below
-    ``f_min = b d / close_duration`` (the parallel jaw: 100 x 0.025 / 0.4 = 6.25 N for a 1.5 cm
-    half-width object and the 1 cm clearance) the fingers would still be on their way when the
-    lift starts (the 97 g gelatin box's optimum is 1.03 N: 1 cm/s, 2.4 s to close); the phase
-    is then b d / f + ``CLOSE_SETTLE``. Above f_min nothing changes."""
-    plant = scene.plant
-    damping = max(
-        float(plant.GetJointByName(name, scene.gripper).default_damping_vector()[0])
-        for name in finger_joints
-    )
-    travel = damping * float(opening) / float(trial.squeeze_force)
-    return max(float(trial.close_duration), travel + CLOSE_SETTLE)
-
-
-def _regrasp(runner: TrialRunner, contacts: list) -> RegraspResult:
-    """Open the fingers, let the ResidualGraspController move the palm (its targets start at
-    the measured contacts and take one controller step per period), close again on the
-    converged targets. The object rests on the table meanwhile."""
-    trial, scene = runner.trial, runner.scene
-    controller, driver, root = scene.residual_controller, scene.driver, runner.root
-    if not all(c.in_contact for c in contacts):
-        raise PhysicsFailure("regrasp: a finger is not in contact after closing")
-    measured = np.array([c.position for c in contacts])
-    ctx = controller.GetMyMutableContextFromRoot(runner.root)
-    fresh = controller.CreateDefaultContext()
-    targets = np.asarray(controller.controller.project(measured), dtype=float).reshape(-1)
-    for group in range(ctx.num_discrete_state_groups()):
-        ctx.get_mutable_discrete_state(group).SetFromVector(
-            fresh.get_discrete_state(group).CopyToVector()
-        )
-    ctx.get_mutable_discrete_state(0).SetFromVector(targets)
-    q = runner.palm_q()
-    clearance = trial.opening_clearance
-    signs = scene.hand.signs()
-    openings = [s * q[i] + clearance for i, s in zip(scene.finger_positions, signs)]
-    driver.set_fingers(root, FINGER_POSITION, openings)
-    runner.advance("regrasp_open", 0.15)
-    driver.set_fingers(root, FINGER_POSITION, (clearance,) * len(openings), follow_opening=True)
-    driver.set_palm_residual(root)
-    start = runner.root.get_time()
-    converged_port = controller.GetOutputPort("converged")
-    converged = runner.advance(
-        "regrasp_move",
-        trial.regrasp_timeout,
-        until=lambda: converged_port.Eval(ctx)[0] > 0.5,
-    )
-    runner.advance("regrasp_settle", 0.2)
-    reference = runner.palm_reference()
-    driver.set_palm_segment(root, reference, reference, 0.0, 1.0)
-    driver.set_fingers(root, FINGER_FORCE, (trial.squeeze_force,) * len(scene.finger_bodies))
-    hand = scene.hand
-    runner.advance(
-        "regrasp_close", close_time(trial, scene, hand.finger_joints, hand.finger_travel)
-    )
-    return RegraspResult(
-        converged=bool(converged),
-        duration_s=runner.root.get_time() - start,
-        initial_targets=measured,
-        final_targets=controller.targets(ctx),
-    )
 
 
 def _apply_disturbance(runner: TrialRunner, disturbance: Disturbance) -> None:

@@ -13,6 +13,9 @@ import numpy as np
 
 #: How far [m] the object may sink relative to the fingers during the lift and hold.
 DROP_DISTANCE = 0.02
+#: A finger holds the object when it presses with more than this [N] (the held rule and
+#: the drop check, every hand alike; docs/hands.md).
+HELD_FORCE = 0.5
 
 
 class PhysicsFailure(Exception):
@@ -96,6 +99,7 @@ class TrialRunner:
                 f"at t={ctx.get_time():.3f} s"
             )
         q = self.palm_q()
+        self.scene.driver.observe(self.root)
         forces = self.normal_forces()
         cmd = self.commanded()
         p_MO, _ = self.p_MO_and_R()
@@ -161,7 +165,7 @@ class TrialRunner:
         started (along W_z, whatever the hand's orientation), or every finger has lost
         contact."""
         sank = self.drop_reference - self.object_height_above_fingers() > DROP_DISTANCE
-        return sank or not np.any(self.normal_forces() > 0.5)
+        return sank or not np.any(self.normal_forces() > HELD_FORCE)
 
     def palm_reference(self) -> np.ndarray:
         return self.scene.driver.palm_reference(self.root)
@@ -171,4 +175,4 @@ class TrialRunner:
         self.scene.driver.set_palm_segment(self.root, self.palm_reference(), end, t, t + duration)
 
 
-__all__ = ["DROP_DISTANCE", "Dropped", "PhysicsFailure", "TrialRunner"]
+__all__ = ["DROP_DISTANCE", "HELD_FORCE", "Dropped", "PhysicsFailure", "TrialRunner"]

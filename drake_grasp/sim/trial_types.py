@@ -88,6 +88,18 @@ class GraspTrial:
     #: grasped at its centre (docs/hands.md).
     max_back_off: float = 0.0
     squeeze_force: float = 40.0
+    #: How the fingers' forces are chosen: ``"squeeze"`` (every prismatic finger squeezes with
+    #: ``squeeze_force``; a fingertip hand's fingers in the internal-force pattern of a thumb
+    #: against the others, the largest ``squeeze_force``) or ``"optimized"`` (a fingertip
+    #: hand: the force optimiser's fingertip forces for the weight, planned with
+    #: mu / (1 + ``safety_margin``), :mod:`drake_grasp.sim.fingertip_plan`).
+    force_mode: str = "squeeze"
+    #: The force optimiser's objective for ``force_mode="optimized"``.
+    force_objective: str = "l2"
+    #: Multiplies a fingertip hand's planned forces (the bracket: too little force drops).
+    force_scale: float = 1.0
+    #: Re-plan the optimised forces with the contacts measured when the fingers have closed.
+    replan: bool = True
     lift_height: float = 0.10
     lift_duration: float = 2.0
     hold_duration: float = 2.0
@@ -126,6 +138,10 @@ class GraspTrial:
         self.grasp_object()
         hand = load_hand(self.hand)
         hand.check_squeeze(self.squeeze_force)
+        choose(self.force_mode, "force_mode", {"squeeze", "optimized"})
+        choose(self.force_objective, "force_objective", {"seed", "l2", "normal_sum"})
+        as_nonnegative_float(self.force_scale, "force_scale")
+        hand.check_trial(self)
         given = [
             name
             for name in ("initial_gripper_pose", "contact_targets", "hand_pose")
@@ -226,9 +242,11 @@ class GraspTrial:
 
     def grasp_object(self):
         """The object description with this trial's overrides."""
+        from drake_grasp.hands import load_hand
         from drake_grasp.objects import load_object
 
-        return load_object(self.object, mass=self.mass, friction=self.friction, scale=self.scale)
+        obj = load_object(self.object, mass=self.mass, friction=self.friction, scale=self.scale)
+        return obj.resting(load_hand(self.hand).stable_rest)
 
 
 @dataclass
@@ -283,6 +301,15 @@ class TrialResult:
     #: the hand was backed off by ``back_off`` [m] along its approach (``max_back_off``).
     penetration_initial: float = 0.0
     back_off: float = 0.0
+    #: A torque-limited hand (the Allegro): whether any joint torque was clipped at its limit
+    #: from the squeeze on, and which joints.
+    torque_limit_binding: bool = False
+    binding_joints: list = field(default_factory=list)
+    #: A fingertip hand: the IK's fingertip-centre errors [m] of the pre-grasp and contact
+    #: configurations, and whether the optimised forces were re-planned from the measured
+    #: contacts.
+    ik_errors: dict = field(default_factory=dict)
+    replanned: bool = False
 
     def summary(self) -> dict:
         """Plain-number summary (JSON-serialisable)."""
