@@ -36,9 +36,9 @@ class FingertipTorqueController(LeafSystem):
     ``state`` is the plant's full state; ``posture`` q_d the hand's joint targets (one per
     joint of :attr:`AllegroHand.joint_names`, in that order); ``fingertip_forces`` f_i (3 per
     contact finger, in W): the force finger i applies to the object at its contact point
-    C_i, a point fixed in the finger's distal body B_i (numeric parameter ``contact_points``, p_B_iC_i stacked;
-    by default the fingertip sphere centres). For every contact finger, with J_i = dp_WC_i/dv
-    restricted to its four joints (``CalcJacobianTranslationalVelocity``)::
+    C_i, a point fixed in the finger's distal body B_i (numeric parameter ``contact_points``,
+    p_B_iC_i stacked; by default the fingertip sphere centres). For every contact finger, with
+    J_i = dp_WC_i/dv restricted to its joints (``CalcJacobianTranslationalVelocity``)::
 
         F_i   = f_i + P_i K_c (p_WC_i(q_d) - p_WC_i(q)) - D_c J_i v_i    (fingertip impedance)
         tau_i = J_i^T F_i + N_i (K_q (q_d,i - q_i) - D_q v_i),  N_i = I - J_i^T (J_i^T)^+
