@@ -1,4 +1,5 @@
-"""The Allegro hand: limits from the SDF, fingertip IK, the J^T f torque system, grasp trials."""
+"""The Allegro hand on the common path: limits from the SDF, fingertip IK, the J^T f torque
+system, grasp trials through ``run_grasp_trial`` (the one trial, the one held rule)."""
 
 from __future__ import annotations
 
@@ -25,18 +26,31 @@ def hand():
     return AllegroHand.from_model()
 
 
+#: The batch's short trial (the pipeline's: a 3 ms step, a 1 s lift and a 1 s hold).
+SHORT = {"time_step": 3e-3, "lift_duration": 1.0, "hold_duration": 1.0, "log_period": 0.1}
+
+
 @pytest.fixture(scope="module")
 def cube_scene(hand):
-    from drake_grasp.objects import load_object
-    from drake_grasp.sim.allegro_scene import build_allegro_scene
+    from drake_grasp.sim.scene import SceneConfig, build_scene
 
-    return build_allegro_scene(load_object("cube", mass=0.3), hand)
+    return build_scene(SceneConfig(object="cube", mass=0.3, hand="allegro"))
+
+
+def _trial(**fields):
+    from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
+
+    return run_grasp_trial(GraspTrial(hand="allegro", reuse_scene=True, **{**SHORT, **fields}))
 
 
 def test_limits_and_tips_come_from_the_sdf(hand):
     # The SDF: <effort>0.7</effort> on all 16 joints, 12 mm tip spheres 26.7 mm (fingers) and
     # 42.3 mm (thumb) along the distal link's z, joint_12 limited to [0.263, 1.396].
+    # Four chains of four revolute joints from hand_root to a tip sphere, in file order.
     assert len(hand.joint_names) == 16
+    assert hand.finger("index").joints == ("joint_0", "joint_1", "joint_2", "joint_3")
+    assert hand.finger("thumb").links == ("link_12", "link_13", "link_14", "link_15")
+    assert hand.finger_bodies == ("link_15", "link_3", "link_7")  # thumb, index, middle
     assert np.all(hand.torque_limits == 0.7)
     assert {f.tip_radius for f in hand.fingers} == {0.012}
     assert hand.finger("index").p_BT == (0.0, 0.0, 0.0267)
@@ -57,7 +71,7 @@ def _tip_positions(scene, plant_context):
                 np.asarray(f.p_BT),
                 plant.world_frame(),
             )[:, 0]
-            for f in scene.fingers
+            for f in scene.driver.fingers
         ]
     )
 
@@ -66,19 +80,20 @@ def test_fingertip_ik_reaches_a_reachable_configuration_within_1_mm(cube_scene):
     from drake_grasp.sim.fingertip_ik import nominal_hand_posture, solve_fingertip_ik
 
     scene = cube_scene
+    palm, joints = scene.driver.palm_q, scene.driver.hand_q
     root = scene.diagram.CreateDefaultContext()
     ctx = scene.plant.GetMyMutableContextFromRoot(root)
     q_true = scene.plant.GetPositions(ctx)
-    q_true[:6] = [0.0, -0.14, 0.13, 1.5, 0.1, -0.05]
+    q_true[palm] = [0.0, -0.14, 0.13, 1.5, 0.1, -0.05]
     rng = np.random.default_rng(3)
     nominal = nominal_hand_posture(scene.hand)
     q_hand = np.clip(nominal + rng.uniform(-0.2, 0.2, 16), scene.hand.lower, scene.hand.upper)
-    q_true[scene.hand_q_indices] = q_hand
+    q_true[joints] = q_hand
     scene.plant.SetPositions(ctx, q_true)
     targets = _tip_positions(scene, ctx)
     guess = q_true.copy()
-    guess[:6] += [0.02, -0.02, 0.02, 0.1, 0.0, 0.0]
-    guess[scene.hand_q_indices] = nominal
+    guess[palm] += [0.02, -0.02, 0.02, 0.1, 0.0, 0.0]
+    guess[joints] = nominal
     result = solve_fingertip_ik(scene, root, targets, q_guess=guess, tolerance=1e-3)
     assert result.success
     check = scene.plant.CreateDefaultContext()
@@ -91,15 +106,15 @@ def test_fingertip_ik_reaches_a_reachable_configuration_within_1_mm(cube_scene):
 
 def _controller_torques(scene, q, forces):
     """(tau in hand joint order, binding) of the controller alone at q, v = 0, posture = q."""
-    controller = scene.controller
+    controller = scene.driver.controller
     context = controller.CreateDefaultContext()
     x = np.concatenate([q, np.zeros(scene.plant.num_velocities())])
     controller.GetInputPort("state").FixValue(context, x)
-    controller.GetInputPort("posture").FixValue(context, q[scene.hand_q_indices])
+    controller.GetInputPort("posture").FixValue(context, q[scene.driver.hand_q])
     controller.GetInputPort("fingertip_forces").FixValue(context, np.asarray(forces).reshape(-1))
     u = controller.GetOutputPort("actuation").Eval(context)
     binding = controller.GetOutputPort("torque_limit_binding").Eval(context)
-    plant, instance = scene.plant, scene.hand_instance
+    plant, instance = scene.plant, scene.gripper
     actuated = [
         plant.get_joint_actuator(i).joint().name() for i in plant.GetJointActuatorIndices(instance)
     ]
@@ -112,7 +127,7 @@ def _numerical_jacobian_torques(scene, q, forces, h=1e-6):
     plant = scene.plant
     ctx = plant.CreateDefaultContext()
     tau = np.zeros(16)
-    for k, index in enumerate(scene.hand_q_indices):
+    for k, index in enumerate(scene.driver.hand_q):
         tips = []
         for sign in (1.0, -1.0):
             qk = q.copy()
@@ -127,9 +142,9 @@ def _numerical_jacobian_torques(scene, q, forces, h=1e-6):
 def test_torque_system_alone_is_j_transpose_f_and_clips_at_the_limit(cube_scene):
     scene = cube_scene
     q = scene.plant.GetPositions(scene.plant.CreateDefaultContext())
-    q[:6] = [0.01, -0.12, 0.13, 1.4, 0.05, 0.1]
+    q[scene.driver.palm_q] = [0.01, -0.12, 0.13, 1.4, 0.05, 0.1]
     rng = np.random.default_rng(7)
-    q[scene.hand_q_indices] = rng.uniform(scene.hand.lower, scene.hand.upper)
+    q[scene.driver.hand_q] = rng.uniform(scene.hand.lower, scene.hand.upper)
     forces = np.array([[0.5, -1.0, 0.8], [-0.7, 0.4, 1.1], [0.3, 0.9, -0.6]])  # W, N
     tau, binding = _controller_torques(scene, q, forces)
     expected = _numerical_jacobian_torques(scene, q, forces)
@@ -150,13 +165,11 @@ def test_torque_system_alone_is_j_transpose_f_and_clips_at_the_limit(cube_scene)
 
 
 def test_allegro_holds_the_cube_with_optimised_forces_and_drops_below_the_bound(hand):
-    from drake_grasp.sim.allegro_trial import AllegroTrial, run_allegro_trial
-
     # Thumb against two fingers on parallel faces, weight through the centre: the thumb's
     # friction carries m g / 2, so f_thumb >= m g / (2 mu) = 4.459 N (fingers half each).
     bound = 0.3 * GRAVITY / (2 * 0.33)
-    trial = dict(object="cube", mass=0.3, contact_positions=CUBE_PINCH, margin=0.15)
-    optimised = run_allegro_trial(AllegroTrial(**trial))
+    trial = dict(object="cube", mass=0.3, contact_targets=CUBE_PINCH, safety_margin=0.15)
+    optimised = _trial(**trial, force_mode="optimized")
     assert optimised.status == "ok"
     np.testing.assert_allclose(
         optimised.commanded_forces, 1.15 * bound * np.array([1.0, 0.5, 0.5]), rtol=1e-3
@@ -165,26 +178,22 @@ def test_allegro_holds_the_cube_with_optimised_forces_and_drops_below_the_bound(
     assert not optimised.torque_limit_binding
     np.testing.assert_allclose(optimised.normal_forces, optimised.commanded_forces, rtol=0.1)
 
-    squeeze = run_allegro_trial(AllegroTrial(**{**trial, "force_mode": "squeeze"}))
+    squeeze = _trial(**trial, squeeze_force=8.0)  # force_mode "squeeze": the pattern 1, 1/2, 1/2
     np.testing.assert_allclose(squeeze.commanded_forces, [8.0, 4.0, 4.0], rtol=1e-9)
     assert squeeze.held
     assert optimised.commanded_forces.sum() <= squeeze.commanded_forces.sum()
 
     # 0.8 x (1.15 f*) = 0.92 of the bound: friction cannot carry the weight.
-    weak = run_allegro_trial(AllegroTrial(**trial, force_scale=0.8))
+    weak = _trial(**trial, force_mode="optimized", force_scale=0.8)
     assert weak.commanded_forces[0] < bound
-    assert not weak.held
+    assert weak.status == "ok" and not weak.held
 
 
 def test_allegro_holds_the_soup_can_standing_and_drops_it_below_the_bound(hand):
     """The Allegro's can stands (its stable rest pose: lying, it rolled away under the pinch);
     the thumb's friction carries half the weight, f_thumb >= m g / (2 mu) = 3.42 N."""
     from drake_grasp.objects import load_object
-    from drake_grasp.sim.allegro_trial import (
-        AllegroTrial,
-        pinch_contact_positions,
-        run_allegro_trial,
-    )
+    from drake_grasp.sim.fingertip_plan import pinch_targets
 
     lying = load_object(SOUP_CAN)
     can = lying.resting(hand.stable_rest)
@@ -194,39 +203,59 @@ def test_allegro_holds_the_soup_can_standing_and_drops_it_below_the_bound(hand):
     bound = can.mass * GRAVITY / (2 * can.friction)
     trial = dict(
         object=SOUP_CAN,
-        contact_positions=pinch_contact_positions(can).tolist(),
-        margin=hand.friction_margin,
+        contact_targets=pinch_targets(can).tolist(),
+        force_mode="optimized",
+        safety_margin=hand.friction_margin,
         replan=False,
     )
-    result = run_allegro_trial(AllegroTrial(**trial))
+    result = _trial(**trial)
     assert result.status == "ok"
     assert result.held and result.lift > 0.08, (result.lift, result.normal_forces)
     assert not result.torque_limit_binding
     assert result.commanded_forces[0] >= 1.1 * bound
-    weak = run_allegro_trial(AllegroTrial(**trial, force_scale=0.75))  # about 0.86 x the bound
+    weak = _trial(**trial, force_scale=0.75)  # about 0.86 x the bound
     assert weak.commanded_forces[0] < bound
-    assert not weak.held
+    assert weak.status == "ok" and not weak.held
 
 
 def test_bad_trial_input_is_a_typed_error_naming_the_value(hand):
-    from drake_grasp.sim.allegro_trial import AllegroTrial, run_allegro_trial
-
-    with pytest.raises(GraspInputError, match="contact_positions is required"):
-        run_allegro_trial(AllegroTrial())
-    with pytest.raises(GraspInputError, match="2 contact positions for 3 fingers"):
-        run_allegro_trial(AllegroTrial(contact_positions=CUBE_PINCH[:2]))
-    with pytest.raises(GraspInputError, match="force_mode"):
-        run_allegro_trial(AllegroTrial(contact_positions=CUBE_PINCH, force_mode="grip"))
-    with pytest.raises(GraspInputError, match="margin"):
-        run_allegro_trial(AllegroTrial(contact_positions=CUBE_PINCH, margin=-0.1))
-    with pytest.raises(GraspInputError, match="pinky"):
-        run_allegro_trial(
-            AllegroTrial(contact_positions=CUBE_PINCH, fingers=("thumb", "index", "pinky"))
-        )
     from drake_grasp.pipeline.config import PipelineConfig
+    from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
 
+    with pytest.raises(GraspInputError, match="needs contact_targets"):
+        _trial()
+    with pytest.raises(GraspInputError, match="contact_targets"):
+        _trial(contact_targets=CUBE_PINCH[:2])
+    with pytest.raises(GraspInputError, match="force_mode"):
+        _trial(contact_targets=CUBE_PINCH, force_mode="grip")
+    with pytest.raises(GraspInputError, match="safety_margin"):
+        _trial(contact_targets=CUBE_PINCH, force_mode="optimized", safety_margin=-0.1)
+    with pytest.raises(GraspInputError, match="initial_gripper_pose"):
+        run_grasp_trial(GraspTrial(hand="allegro", initial_gripper_pose=[0, 0, 0, 0]))
+    # A prismatic hand squeezes with squeeze_force: planned fingertip forces are refused.
+    with pytest.raises(GraspInputError, match="apply to fingertip hands"):
+        run_grasp_trial(GraspTrial(force_mode="optimized"))
     with pytest.raises(GraspInputError, match="parallel-jaw grasps; the allegro hand"):
         PipelineConfig(hand="allegro", contacts_file="contacts.csv")
+
+
+def test_the_allegro_trial_writes_its_replay(hand, tmp_path):
+    """``replay_path`` (``--meshcat``'s recording) works for the Allegro as for every hand: the
+    HTML holds the hand's links (the thumb's distal link_15) and the cube."""
+    html = tmp_path / "replay.html"
+    result = _trial(
+        object="cube",
+        mass=0.3,
+        contact_targets=CUBE_PINCH,
+        squeeze_force=8.0,
+        lift_height=0.02,
+        lift_duration=0.3,
+        hold_duration=0.1,
+        replay_path=str(html),
+    )
+    assert result.status == "ok" and result.held
+    text = html.read_text()
+    assert "link_15" in text and "cube" in text
 
 
 def test_a_pinch_is_optimised_through_its_virtual_finger():
@@ -281,17 +310,3 @@ def test_the_pipeline_runs_the_allegro_hand_and_holds_with_less_than_the_squeeze
     assert row["applied_force_combined"] <= row["squeeze_initial"]
     for prefix in ("initial_p2_x", "optimized_p2_x", "normal_force_combined_finger2"):
         assert np.isfinite(row[prefix])
-
-
-def test_grasp_trial_runs_the_allegro_from_contact_targets(hand):
-    from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
-
-    result = run_grasp_trial(
-        GraspTrial(
-            object="cube", mass=0.3, hand="allegro", contact_targets=CUBE_PINCH, squeeze_force=8.0
-        )
-    )
-    assert result.status == "ok" and result.held
-    np.testing.assert_allclose(result.commanded_forces, [8.0, 4.0, 4.0], rtol=1e-9)
-    with pytest.raises(GraspInputError, match="initial_gripper_pose"):
-        run_grasp_trial(GraspTrial(hand="allegro", initial_gripper_pose=[0, 0, 0, 0]))
