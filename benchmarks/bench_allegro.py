@@ -3,7 +3,7 @@ optimised forces through close / lift / hold, and a bracket below the optimum.
 
 Objects: the thesis cube at 0.3 kg (mu 0.33) and the YCB tomato soup can (0.349 kg, mu 0.5,
 lying on its side), both pinched by thumb + index + middle at the stand-in contacts of
-:func:`drake_grasp.sim.allegro_trial.pinch_contact_positions`. For each: the initial squeeze
+:func:`drake_grasp.sim.fingertip_plan.pinch_targets`. For each: the initial squeeze
 (normal forces only, largest ``--squeeze`` N), the optimised forces (point contact with
 friction, planned with mu / (1 + 0.15), re-planned from the contacts measured at the end of
 the closing), and the optimised forces scaled down (the
@@ -35,16 +35,17 @@ MARGIN = 0.15
 G = 9.81
 
 
-def timed(trial):
-    from drake_grasp.sim.allegro_trial import run_allegro_trial
+def timed(fields):
+    from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
 
     cpu = time.process_time()
-    result = run_allegro_trial(trial)
+    trial = GraspTrial(hand="allegro", lift_duration=1.5, hold_duration=1.0, **fields)
+    result = run_grasp_trial(trial)
     return result, time.process_time() - cpu
 
 
 def main() -> int:
-    from drake_grasp.sim.allegro_trial import AllegroTrial, pinch_contact_positions
+    from drake_grasp.sim.fingertip_plan import pinch_targets
     from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
 
     parser = argparse.ArgumentParser()
@@ -61,24 +62,24 @@ def main() -> int:
     rows = []
     for name, mass in OBJECTS:
         # at the rest pose the trial uses (the hand's stable one: the soup can standing)
-        grasp_object = AllegroTrial(object=name, mass=mass).grasp_object()
+        grasp_object = GraspTrial(object=name, mass=mass, hand="allegro").grasp_object()
         bound = grasp_object.mass * G / (2 * grasp_object.friction)
-        positions = pinch_contact_positions(grasp_object).tolist()
-        common = dict(object=name, mass=mass, contact_positions=positions, margin=MARGIN)
+        positions = pinch_targets(grasp_object).tolist()
+        common = dict(object=name, mass=mass, contact_targets=positions, safety_margin=MARGIN)
         squeeze = dict(force_mode="squeeze", squeeze_force=args.squeeze)
         results = [
-            ("initial squeeze", *timed(AllegroTrial(**common, **squeeze))),
-            ("optimised", *timed(AllegroTrial(**common))),
+            ("initial squeeze", *timed({**common, **squeeze})),
+            ("optimised", *timed({**common, "force_mode": "optimized"})),
         ]
         scale = 0.92 * bound / results[1][1].commanded_forces[0]
         results.append(
             (
                 f"optimised x {scale:.2f} (thumb 0.92 f*)",
-                *timed(AllegroTrial(**common, force_scale=scale)),
+                *timed({**common, "force_mode": "optimized", "force_scale": scale}),
             )
         )
         strong = dict(force_mode="squeeze", squeeze_force=args.strong)
-        results.append((f"squeeze {args.strong:g} N", *timed(AllegroTrial(**common, **strong))))
+        results.append((f"squeeze {args.strong:g} N", *timed({**common, **strong})))
         squeeze_sum = results[0][1].commanded_forces.sum()
         for label, result, seconds in results:
             total = result.commanded_forces.sum()
