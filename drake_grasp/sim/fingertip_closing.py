@@ -34,6 +34,7 @@ from drake_grasp.sim.fingertip_ik import (
     top_grasp_palm_guess,
 )
 from drake_grasp.sim.fingertip_plan import fingertip_contacts, optimized_forces, squeeze_forces
+from drake_grasp.sim.palm_carriage import carriage_rotation
 
 #: Collision margin of the pre-grasp IK [m]: every unfiltered pair at least this far apart.
 PREGRASP_MIN_DISTANCE = 0.001
@@ -112,6 +113,8 @@ class FingertipClosing:
             for f, p in zip(driver.fingers, p_W)
         ]
         driver.set_contact_points(root, points_B)
+        # The hand's orientation at the grasp (the shake protocol moves along its axes).
+        self.R_WH = carriage_rotation(pre.q_palm) @ self.hand.top_down_rotation()
         t_close = SETTLE_DURATION
         t_squeeze = t_close + self.trial.close_duration
         t_reach = t_close + 0.7 * self.trial.close_duration  # then 30 % of the closing to touch
