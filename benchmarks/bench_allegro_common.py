@@ -11,7 +11,9 @@ machine's load falls on both alike. CPU per grasp is the rows' ``cpu_time_s`` (t
 process time, the first grasp of a worker building its scene included), the Allegro's as a
 ratio to the parallel jaw of the same checkout.
 
-Usage: ``python benchmarks/bench_allegro_common.py --before DIR [--grasps 10] [--workers 2]``;
+Usage: ``python benchmarks/bench_allegro_common.py --before DIR [--after DIR] [--grasps 10]
+[--workers 2]`` (each DIR a checkout whose ``drake_grasp.models`` resolves to its own
+``models/``);
 writes the section ``## allegro on the common path`` of benchmarks/RESULTS.md.
 """
 
@@ -72,6 +74,7 @@ def run_case(tree: Path, case, grasps: int, workers: int) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--before", type=Path, required=True)
+    parser.add_argument("--after", type=Path, default=HERE.parent, help="default: this checkout")
     parser.add_argument("--grasps", type=int, default=10)
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
@@ -79,7 +82,7 @@ def main() -> None:
     from results_md import write_section
 
     started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
-    trees = {"before": args.before.resolve(), "after": HERE.parent}
+    trees = {"before": args.before.resolve(), "after": args.after.resolve()}
     results = {}
     for case in CASES:
         for label, tree in trees.items():
