@@ -286,11 +286,12 @@ def test_a_pinch_is_optimised_through_its_virtual_finger():
     [("cube", 0.3), ("package://drake_models/ycb/010_potted_meat_can.sdf", None)],
 )
 def test_the_pipeline_runs_the_allegro_hand_and_holds_with_less_than_the_squeeze(
-    hand, source, mass
+    hand, source, mass, tmp_path
 ):
     """``drake-grasp run --hand allegro`` on the 0.3 kg cube and the YCB potted meat can
     (0.37 kg, mu 0.5): the stand-in's pinch is squeezed too hard (6-10 N), the optimised pinch
-    is held with less; every finger has its columns."""
+    is held with less; every finger has its columns. On the cube the grasp records its
+    replays (``--meshcat``'s initial and combined trials) as every hand's does."""
     from drake_grasp.pipeline.config import PipelineConfig
     from drake_grasp.pipeline.run import build_jobs
     from drake_grasp.pipeline.stages import process_grasp
@@ -299,9 +300,13 @@ def test_the_pipeline_runs_the_allegro_hand_and_holds_with_less_than_the_squeeze
     obj = config.grasp_object()
     (job,) = build_jobs(config)
     assert 6.0 <= job.pose.squeeze_force <= 10.0
-    row = process_grasp(job, config)
+    replay = tmp_path if source == "cube" else None
+    row = process_grasp(job, config, None if replay is None else str(replay))
     assert row["status"] == "ok", row.get("traceback")
     assert row["held_initial"] and row["held_combined"]
+    if replay is not None:
+        for name in ("initial", "combined"):
+            assert "link_15" in (replay / f"{name}.html").read_text()
     assert row["moment_residual_optimized"] < row["moment_residual_initial"]
     # Thumb twice each finger, planned with mu / (1 + 0.15): 1.15 m g / (2 mu) on the thumb.
     bound = obj.mass * GRAVITY / (2 * obj.friction)

@@ -486,7 +486,7 @@ def _force_only_squeeze(state: GraspState) -> float | None:
     return None if forces is None else float(np.max(forces))
 
 
-def _validate_planned(state: GraspState, name: str, grasp: dict, optimum) -> None:
+def _validate_planned(state: GraspState, name: str, grasp: dict, optimum, replay=None) -> None:
     """A validation trial of a hand that plans its fingertip forces: the optimiser's forces
     for the weight planned with mu / (1 + the hand's ``friction_margin``), so the command lies
     inside the cones (for fingertips the margin goes on mu, not on the force: scaling a force
@@ -503,7 +503,7 @@ def _validate_planned(state: GraspState, name: str, grasp: dict, optimum) -> Non
             force_mode="optimized",
             safety_margin=state.hand.friction_margin,
             force_objective=state.config.objective,
-            replay_path=state.replay(name),
+            replay_path=replay,
             **grasp,
         )
     except InfeasibleGraspError as exc:
@@ -557,7 +557,8 @@ def validation_force_only(state: GraspState) -> None:
 def validation_combined(state: GraspState) -> None:
     if state.hand.plans_fingertip_forces:
         grasp = target_grasp(state)
-        _validate_planned(state, "combined", grasp, state.combined.normal_forces)
+        optimum = state.combined.normal_forces
+        _validate_planned(state, "combined", grasp, optimum, state.replay("combined"))
         return
     row = state.row
     required = state.extra.get("squeeze_combined")
