@@ -11,12 +11,20 @@ friction coefficient, which :func:`set_contact_friction` writes on the object's 
 fingers' collision geometries, so Drake's combination 2 mu1 mu2 / (mu1 + mu2) of the pair is
 exactly the description's mu.
 
-The Diagram (every system named; :class:`~drake_grasp.sim.gripper_driver.GripperDriver` and
-callers reach them by name, :meth:`Scene.system`)::
+The hand's base is driven by the six-joint palm carriage (:mod:`~drake_grasp.sim.palm_carriage`)
+whatever the hand; its fingers by the systems its :meth:`~drake_grasp.hands.base.Hand.add_driver`
+adds (a prismatic hand's below, :func:`~drake_grasp.sim.gripper_driver.add_prismatic_driver`;
+a fingertip hand's J^T f torque controller,
+:func:`~drake_grasp.sim.fingertip_driver.add_fingertip_driver`), which also returns the scene's
+driver. A hand without self-collisions (``Hand.self_collisions``) has every pair within it
+filtered.
 
-    palm_trajectory (TrajectorySource) ─┐
+The Diagram (every system named; the drivers and callers reach them by name,
+:meth:`Scene.system`)::
+
+    palm_trajectory (TrajectorySource) ─┐                                      [every hand]
     residual_grasp_controller ─gripper_pose─▶ gripper_pose_gain ─┤ palm_switch ─▶ desired_state
-    gripper_command (finger position loop) ─┐
+    gripper_command (finger position loop) ─┐                          [a prismatic hand]
     squeeze (ConstantVectorSource) ─────────┤ finger_switch ─▶ plant actuation (finger forces)
     grasp_force_controller ─finger_force─▶ finger_force_gain ─┘
     plant ─contact_results, state─▶ finger_contact_sensor ─finger_contacts─▶ grasp_force_controller
