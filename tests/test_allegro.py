@@ -119,6 +119,8 @@ def _controller_torques(scene, q, forces):
         plant.get_joint_actuator(i).joint().name() for i in plant.GetJointActuatorIndices(instance)
     ]
     order = [actuated.index(n) for n in scene.hand.joint_names]
+    others = [k for k in range(len(actuated)) if k not in order]  # the palm carriage's six
+    assert len(others) == 6 and np.all(np.asarray(u)[others] == 0.0)
     return np.asarray(u)[order], np.asarray(binding)
 
 
