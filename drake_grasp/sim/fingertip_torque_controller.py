@@ -2,20 +2,11 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, LeafSystem
-
-_EYE3 = np.eye(3)
-
-
-def _across(f) -> np.ndarray:
-    """I - u u^T with u = f / |f| (the identity for f = 0)."""
-    norm = float(np.sqrt(f @ f))
-    if norm < 1e-9:
-        return _EYE3
-    u = f / norm
-    return _EYE3 - np.outer(u, u)
 
 
 class FingertipTorqueController(LeafSystem):
@@ -82,7 +73,14 @@ class FingertipTorqueController(LeafSystem):
         self._limits = np.asarray(hand.torque_limits, dtype=float)
         names = list(hand.joint_names)
         self._finger_cols = [np.array([names.index(j) for j in f.joints]) for f in fingers]
-        self._eyes = [np.eye(len(cols)) for cols in self._finger_cols]
+        #: The contact fingers' joints (hand joint order), and per finger its rows (3) and
+        #: its columns in the block-diagonal Jacobian ``_J`` (3 n x their joints).
+        self._contact_cols = np.concatenate(self._finger_cols)
+        sizes = np.cumsum([0, *(len(cols) for cols in self._finger_cols)])
+        self._rows = [slice(3 * i, 3 * i + 3) for i in range(len(fingers))]
+        self._blocks = [slice(a, b) for a, b in itertools.pairwise(sizes)]
+        self._J = np.zeros((3 * len(fingers), sizes[-1]))
+        self._regulariser = 1e-12 * np.eye(3 * len(fingers))
         used = set(np.concatenate(self._finger_cols).tolist())
         self._free_cols = np.array([k for k in range(len(names)) if k not in used], dtype=int)
         self._frames = [plant.GetBodyByName(f.body, instance).body_frame() for f in fingers]
@@ -129,19 +127,31 @@ class FingertipTorqueController(LeafSystem):
         return x[:nq][self._q_idx], v, q_d, per_finger
 
     def unclipped_torques(self, context) -> np.ndarray:
-        """tau before clipping (hand joint order)."""
+        """tau before clipping (hand joint order). Every contact finger at once: the
+        fingers' Jacobians as one block-diagonal J (3 n x their joints), so that the null-space
+        projection is one solve with the block-diagonal J J^T."""
         kq, dq, kc, dc = self._gains
         q, v, q_d, per_finger = self._kinematics(context)
-        forces = self.get_input_port(2).Eval(context).reshape(-1, 3)
+        f = self.get_input_port(2).Eval(context).reshape(-1, 3)
         tau = np.zeros(len(q))
         posture = kq * (q_d - q) - dq * v
         tau[self._free_cols] = posture[self._free_cols]
-        for cols, eye, (J, p, p_d), f in zip(self._finger_cols, self._eyes, per_finger, forces):
-            F = f + _across(f) @ (kc * (p_d - p)) - dc * (J @ v[cols])
-            # (J^T)^+ = (J J^T)^-1 J for J of full row rank (a 1e-12 regulariser near
-            # singular configurations); a 3 x 3 solve, not an SVD.
-            N = eye - J.T @ np.linalg.solve(J @ J.T + 1e-12 * _EYE3, J)
-            tau[cols] = J.T @ F + N @ posture[cols]
+        J = self._J
+        for rows, block, (J_i, _, _) in zip(self._rows, self._blocks, per_finger):
+            J[rows, block] = J_i
+        p = np.array([p_i for _, p_i, _ in per_finger])
+        p_d = np.array([p_d_i for _, _, p_d_i in per_finger])
+        cols = self._contact_cols
+        # P_i e_i = e_i - u_i (u_i . e_i), u_i = f_i / |f_i| (u_i = 0, P_i = I, for f_i = 0).
+        norm = np.sqrt(np.einsum("ij,ij->i", f, f))[:, None]
+        u = np.where(norm > 1e-9, f / np.maximum(norm, 1e-300), 0.0)
+        e = kc * (p_d - p)
+        F = (f + e - u * np.einsum("ij,ij->i", u, e)[:, None]).reshape(-1) - dc * (J @ v[cols])
+        # N b = b - J^T (J J^T)^-1 J b ((J^T)^+ = (J J^T)^-1 J for J of full row rank; a
+        # 1e-12 regulariser near singular configurations): one solve, not an SVD.
+        b = posture[cols]
+        y = np.linalg.solve(J @ J.T + self._regulariser, J @ b)
+        tau[cols] = J.T @ (F - y) + b
         return tau
 
     def CalcActuation(self, context, output):
