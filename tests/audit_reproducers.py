@@ -1,6 +1,6 @@
 """The audit's reproducers of models and inputs that must be refused (issue "Closed to
 strangers, honest at the edges", items 2-8): shared by tests/test_audit_inputs.py and
-benchmarks/bench_audit_inputs.py.
+benchmarks/studies/input_audit.py.
 
 :func:`reproducers` writes the files they need into a folder and returns ``(item, what,
 thunk)`` triples; :func:`outcome` runs one: ``"typed"`` (GraspInputError, what every one must
@@ -108,7 +108,7 @@ def reproducers(folder: Path) -> list[tuple[int, str, object]]:
     """(audit item, what, thunk) for every reproducer; files go into ``folder``."""
     from drake_grasp import Contact, Grasp, load_object
     from drake_grasp.initial.policy import policy_initial_poses
-    from drake_grasp.model_files import read_sdf
+    from drake_grasp.model_io.sdf import read_sdf
     from drake_grasp.sim.trial import GraspTrial
     from drake_grasp.typed_config import load_yaml
 

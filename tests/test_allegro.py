@@ -166,6 +166,7 @@ def test_torque_system_alone_is_j_transpose_f_and_clips_at_the_limit(cube_scene)
     np.testing.assert_allclose(tau[~over], expected[~over], atol=1e-6)
 
 
+@pytest.mark.slow
 def test_allegro_holds_the_cube_with_optimised_forces_and_drops_below_the_bound(hand):
     # Thumb against two fingers on parallel faces, weight through the centre: the thumb's
     # friction carries m g / 2, so f_thumb >= m g / (2 mu) = 4.459 N (fingers half each).
@@ -191,13 +192,15 @@ def test_allegro_holds_the_cube_with_optimised_forces_and_drops_below_the_bound(
     assert weak.status == "ok" and not weak.held
 
 
+@pytest.mark.slow
 def test_allegro_holds_the_soup_can_standing_and_drops_it_below_the_bound(hand):
     """The Allegro's can stands (its stable rest pose: lying, it rolled away under the pinch);
     the thumb's friction carries half the weight, f_thumb >= m g / (2 mu) = 3.42 N."""
-    from drake_grasp.objects import load_object
+    from drake_grasp.hands import load_hand
+    from drake_grasp.objects.load import load_object
     from drake_grasp.sim.fingertip_plan import pinch_targets
 
-    lying = load_object(SOUP_CAN)
+    lying = load_object(SOUP_CAN, hand=load_hand("parallel_jaw"))
     can = lying.resting(hand.stable_rest)
     # The SDF's collision cylinder: radius 0.03185 m, length 0.0999 m (posed at -1.57 rad).
     assert lying.rest_pose[2] == pytest.approx(0.03185, abs=1e-9)  # the parallel jaw's
@@ -241,6 +244,7 @@ def test_bad_trial_input_is_a_typed_error_naming_the_value(hand):
         PipelineConfig(hand="allegro", contacts_file="contacts.csv")
 
 
+@pytest.mark.slow
 def test_the_allegro_trial_writes_its_replay(hand, tmp_path):
     """``replay_path`` (``--meshcat``'s recording) works for the Allegro as for every hand: the
     HTML holds the hand's links (the thumb's distal link_15) and the cube."""
@@ -264,7 +268,7 @@ def test_a_pinch_is_optimised_through_its_virtual_finger():
     """Thumb against index and middle on the cube (no simulation): the pair thumb / virtual
     finger reaches UFE and is centred on the centre of mass, so the thumb sits at the -y face
     centre and the fingers 12 mm either side of the +y face centre (a = z x d = -x)."""
-    from drake_grasp.objects import load_object
+    from drake_grasp.objects.load import load_object
     from drake_grasp.position.centring import unit_residuals
     from drake_grasp.position.virtual_finger import pinch_candidates
 

@@ -30,7 +30,8 @@ from drake_grasp import Contact, Grasp, load_object
 from drake_grasp._validation import MAX_FRICTION
 from drake_grasp.cli import main
 from drake_grasp.errors import GraspInputError
-from drake_grasp.model_files import read_sdf, resolve_url
+from drake_grasp.model_io.packages import resolve_url
+from drake_grasp.model_io.sdf import read_sdf
 
 
 def write(tmp_path, text: str, name: str = "box.sdf"):
@@ -47,8 +48,9 @@ def run_exit(capsys, object_path, *extra) -> tuple[int, list[str]]:
     return code, capsys.readouterr().err.strip().splitlines()
 
 
+@pytest.mark.slow
 def test_every_reproducer_is_a_typed_error(tmp_path):
-    """The list benchmarks/bench_audit_inputs.py reports: all GraspInputError."""
+    """The list benchmarks/studies/input_audit.py reports: all GraspInputError."""
     cases = reproducers(tmp_path)
     outcomes = {what: outcome(thunk) for _, what, thunk in cases}
     assert len(cases) >= 30 and set(outcomes.values()) == {"typed"}, outcomes
@@ -187,7 +189,7 @@ def test_physics_that_cannot_exist_is_refused_before_any_grasp(tmp_path, capsys,
 def test_triangle_inequality_matches_drake_and_a_hand_check():
     """Inertias of a solid box (b^2 + c^2) m / 12 obey it; the audit's (1e-3, 1e-4, 1e-4)
     does not, by hand: 1e-4 + 1e-4 < 1e-3."""
-    from drake_grasp.model_facts import check_inertia
+    from drake_grasp.model_io.facts import check_inertia
 
     m, (a, b, c) = 0.5, (0.05, 0.1, 0.2)
     box = np.diag([(b * b + c * c), (a * a + c * c), (a * a + b * b)]) * m / 12
@@ -226,6 +228,7 @@ def test_broken_policy_outputs_are_errors_naming_the_policy(tmp_path, bias, dtyp
     assert str(path) in str(error.value)
 
 
+@pytest.mark.slow
 def test_clipped_policy_actions_are_counted_per_row(tmp_path):
     from drake_grasp.initial.policy import policy_initial_poses
     from drake_grasp.pipeline.config import PipelineConfig
@@ -295,7 +298,7 @@ def test_the_number_of_simulated_steps_is_capped(tmp_path, capsys):
 def test_meshes_over_the_triangle_cap_are_refused(tmp_path, monkeypatch):
     import trimesh
 
-    from drake_grasp.geometry.mesh import MAX_TRIANGLES, read_mesh_file
+    from drake_grasp.geometry.mesh_files import MAX_TRIANGLES, read_mesh_file
 
     path = binary_stl(tmp_path / "big.stl", MAX_TRIANGLES + 1)
     # Refused from the STL header, before any mesh is loaded (1.3 M triangles took 97 s).
@@ -343,6 +346,7 @@ def test_two_finger_bound_is_finite_or_a_typed_error():
 # ------------------------------------------------------------- Drake's model package online
 
 
+@pytest.mark.slow
 def test_without_drake_models_path_drake_is_asked_and_its_failure_explained(tmp_path):
     """DRAKE_MODELS_PATH unset, an empty cache: Drake's remote drake_models entry is consulted
     (its downloader's report is in the message: this machine is offline); one line, exit 2.
@@ -372,7 +376,7 @@ def test_without_drake_models_path_the_package_resolves_through_drake(tmp_path, 
     it fetches the real one over the network) and the URL resolves inside what it fetched."""
     from pydrake.multibody.parsing import PackageMap
 
-    import drake_grasp.model_files as model_files
+    import drake_grasp.model_io.packages as packages
 
     source = tmp_path / "drake_models"
     source.mkdir()
@@ -394,7 +398,7 @@ def test_without_drake_models_path_the_package_resolves_through_drake(tmp_path, 
     monkeypatch.delenv("DRAKE_MODELS_PATH", raising=False)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     (tmp_path / "cache").mkdir()
-    monkeypatch.setattr(model_files, "drake_package_map", package_map)
+    monkeypatch.setattr(packages, "drake_package_map", package_map)
     path = resolve_url("package://drake_models/thing.sdf")
     assert path.is_relative_to(tmp_path / "cache" / "drake" / "package_map")
     assert path.read_text() == (source / "thing.sdf").read_text()

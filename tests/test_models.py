@@ -17,15 +17,15 @@ from pydrake.multibody.tree import CalcSpatialInertia
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_grasp.geometry.shapes import ConvexPolyhedron
+from drake_grasp.geometry.polyhedron import ConvexPolyhedron
 from drake_grasp.hands import load_hand
-from drake_grasp.objects import REGISTERED, load_object
+from drake_grasp.model_io.packages import configure_parser, models_directory
+from drake_grasp.objects.load import load_object
+from drake_grasp.objects.registry import REGISTERED
 from drake_grasp.sim.scene import (
     TABLE_URL,
     SceneConfig,
     build_scene,
-    configure_parser,
-    models_directory,
 )
 
 REPO = Path(__file__).resolve().parents[1]
@@ -155,6 +155,7 @@ def test_gripper_actuators_limits_and_pads():
     assert plant.GetCollisionGeometriesForBody(plant.GetBodyByName("palm")) == []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(OBJECT_URLS))
 def test_smoke_every_model_simulates_half_a_second_at_rest(name, caplog):
     with caplog.at_level(logging.WARNING):
@@ -205,7 +206,7 @@ def test_models_ship_in_the_wheel_and_load_from_an_install(tmp_path):
         assert f"drake_grasp/models/{model}" in names
     zipfile.ZipFile(wheel).extractall(target)
     code = (
-        "import drake_grasp, drake_grasp.sim.scene as s\n"
+        "import drake_grasp, drake_grasp.model_io.packages as s\n"
         "from pydrake.multibody.parsing import Parser\n"
         "from pydrake.multibody.plant import MultibodyPlant\n"
         "plant = MultibodyPlant(0.001)\n"

@@ -118,6 +118,7 @@ def _expected_positions_O(X_WO):
 # ---------------------------------------------------------------------------- FingerContactSensor
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("box_first", [True, False])
 def test_sensor_static_box_tilted_gravity(box_first):
     """A box at rest on four spheres under a tilted gravity g = (gx, 0, -G): the fingers'
@@ -173,6 +174,7 @@ def test_sensor_static_box_tilted_gravity(box_first):
     np.testing.assert_allclose(RollPitchYaw(X_WO.rotation()).vector(), [0, 0, yaw], atol=2e-3)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("box_first", [True, False])
 def test_sensor_hydroelastic_contacts(box_first):
     """The same scene with compliant hydroelastic spheres: the readings come from
@@ -589,7 +591,7 @@ def test_force_controller_rejects_bad_input(kwargs, match):
 
 
 def _residual_controller(targets, **kwargs):
-    from drake_grasp.geometry.shapes import Box
+    from drake_grasp.geometry.box import Box
     from drake_grasp.sim.residual_controller import ResidualGraspController
 
     return ResidualGraspController(Box([2 * HALF] * 3), targets, **kwargs)
@@ -637,7 +639,7 @@ def test_residual_controller_one_step_per_period():
 def test_residual_controller_converges_to_antipodal_and_holds():
     """From adjacent faces (force residual |n1 + n2|^2 / 2 = 1) to an antipodal grasp:
     opposite normals (eps_f = 0) on the line through both contacts (eps_tau = 0)."""
-    from drake_grasp.geometry.shapes import Box
+    from drake_grasp.geometry.box import Box
 
     controller = _residual_controller(ADJACENT)
     context = controller.CreateDefaultContext()
@@ -667,7 +669,7 @@ def test_residual_controller_projects_and_validates():
     controller = _residual_controller(off_surface)
     context = controller.CreateDefaultContext()
     x = controller.targets(context)
-    from drake_grasp.geometry.shapes import Box
+    from drake_grasp.geometry.box import Box
 
     np.testing.assert_allclose(Box([2 * HALF] * 3).signed_distance(x), 0.0, atol=1e-12)
     with pytest.raises(GraspInputError, match="initial_targets"):
@@ -757,6 +759,7 @@ def _pinch(controller_friction):
     )
 
 
+@pytest.mark.slow
 def test_closed_loop_force_controller_holds_with_minimal_force():
     """The controller raises the squeeze from 25 N (too little) to 1.08 f* within one period
     and the cube is held: no slip over the last 0.25 s, measured forces = command within 5 %."""
@@ -773,6 +776,7 @@ def test_closed_loop_force_controller_holds_with_minimal_force():
     assert controller_output("solve_ok")[0] == 1.0
 
 
+@pytest.mark.slow
 def test_closed_loop_force_controller_too_little_force_drops():
     """A controller that believes mu is 0.33 / 0.85 commands 0.85 x 1.08 f* = 0.918 f*: the
     cube slides out of the grasp (falls more than 2 cm in 0.4 s)."""

@@ -43,7 +43,8 @@ import numpy as np
 
 from drake_grasp._validation import as_finite_array
 from drake_grasp.errors import GraspInputError
-from drake_grasp.hands.base import Hand, rotation_z
+from drake_grasp.geometry.transforms import rotation_z
+from drake_grasp.hands.base import Hand
 from drake_grasp.mechanics.contact import ContactModel
 
 THREE_FINGER_URL = "package://drake_grasp/three_finger_gripper.sdf"
@@ -103,7 +104,7 @@ class RadialHand(Hand):
     def from_model(cls, model_url: str = THREE_FINGER_URL, name: str = "three_finger"):
         """Read the fingers (joints ``finger_<i>_joint``, bodies ``finger_<i>``), their axes,
         length, travel, force limit and fingertip radius from the model file."""
-        from drake_grasp.model_files import read_sdf
+        from drake_grasp.model_io.sdf import read_sdf
 
         facts = read_sdf(model_url)
         indices = sorted(

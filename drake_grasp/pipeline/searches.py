@@ -86,7 +86,7 @@ def pinch_optimisation(state) -> None:
 def contact_position_optimisation(state) -> None:
     """The switching controller on the measured contacts (two fingers), then the choice of
     the regrasp targets (``choose_targets``)."""
-    from drake_grasp.position.controllers import optimize_contact_positions
+    from drake_grasp.position.optimize import optimize_contact_positions
 
     row, config, shape = state.row, state.config, state.grasp_object.shape
     start = time.perf_counter()
