@@ -97,8 +97,8 @@ def main() -> None:
         "the Allegro on the common scene, trial and stage list (the batch's 3 ms step, the "
         "scene reused across a worker's trials, the regrasp without a lift as every hand's). "
         "The pipeline as in `end_to_end/every_hand.py` (stand-in grasps, seed 0); `held` = "
-        "the combined trial held (after position and force optimisation); CPU per grasp = the rows' "
-        "`cpu_time_s`, the Allegro's as a ratio to the parallel jaw on the 2 kg cube of the "
+        "the combined trial held (after position and force optimisation); CPU per grasp = "
+        "the rows' `cpu_time_s`, the Allegro's as a ratio to the parallel jaw on the 2 kg cube of the "
         "same checkout, measured interleaved in this run.",
         "",
         "| hand | object | ok before / after | held initial before / after "
