@@ -98,8 +98,8 @@ def main() -> None:
         "scene reused across a worker's trials, the regrasp without a lift as every hand's). "
         "The pipeline as in `end_to_end/every_hand.py` (stand-in grasps, seed 0); `held` = "
         "the combined trial held (after position and force optimisation); CPU per grasp = "
-        "the rows' `cpu_time_s`, the Allegro's as a ratio to the parallel jaw on the 2 kg cube of the "
-        "same checkout, measured interleaved in this run.",
+        "the rows' `cpu_time_s`, the Allegro's as a ratio to the parallel jaw on the 2 kg "
+        "cube of the same checkout, measured interleaved in this run.",
         "",
         "| hand | object | ok before / after | held initial before / after "
         "| held after optimisation before / after | squeeze after [N] before / after "
