@@ -118,7 +118,7 @@ def main() -> None:
             f"| {b['cpu_s']:.2f} / {a['cpu_s']:.2f} "
             f"| {b['cpu_s'] / base['before']:.2f} / {a['cpu_s'] / base['after']:.2f} |"
         )
-    failures = {f"{label} {case[1].rsplit('/', 1)[-1]}": r["failures"]
+    failures = {f"{label} {case[0]} {case[1].rsplit('/', 1)[-1]}": r["failures"]
                 for (label, case), r in results.items() if r["failures"]}  # fmt: skip
     if failures:
         lines += ["", "Failed rows: " + "; ".join(f"{k}: {v}" for k, v in failures.items())]
