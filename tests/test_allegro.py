@@ -241,7 +241,9 @@ def test_bad_trial_input_is_a_typed_error_naming_the_value(hand):
     with pytest.raises(GraspInputError, match="apply to fingertip hands"):
         run_grasp_trial(GraspTrial(force_mode="optimized"))
     with pytest.raises(GraspInputError, match="parallel-jaw grasps; the allegro hand"):
-        PipelineConfig(hand="allegro", contacts_file="contacts.csv")
+        PipelineConfig.from_mapping(
+            {"run": {"hand": "allegro"}, "source": {"contacts_file": "contacts.csv"}}
+        )
 
 
 @pytest.mark.slow
@@ -302,7 +304,8 @@ def test_the_pipeline_runs_the_allegro_hand_and_holds_with_less_than_the_squeeze
     from drake_grasp.pipeline.run import build_jobs
     from drake_grasp.pipeline.stages import process_grasp
 
-    config = PipelineConfig(hand="allegro", object=source, mass=mass, grasps=1, seed=0)
+    run = {"hand": "allegro", "object": source, "mass": mass, "grasps": 1, "seed": 0}
+    config = PipelineConfig.from_mapping({"run": run})
     obj = config.grasp_object()
     (job,) = build_jobs(config)
     assert 6.0 <= job.pose.squeeze_force <= 10.0

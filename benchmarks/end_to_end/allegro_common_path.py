@@ -42,11 +42,17 @@ CASES = (
 #: Run in the child: one pipeline run, its summary as one JSON line.
 CHILD = """
 import json, sys, tempfile
-from drake_grasp import PipelineConfig, run_pipeline
+from drake_grasp.pipeline.config import PipelineConfig
+from drake_grasp.pipeline.run import run_pipeline
 hand, name, mass, grasps, workers = json.loads(sys.argv[1])
 with tempfile.TemporaryDirectory() as out:
-    frame = run_pipeline(PipelineConfig(grasps=grasps, object=name, mass=mass, hand=hand,
-                                        out=out, workers=workers, policy="standin"))
+    run = {"grasps": grasps, "object": name, "mass": mass, "hand": hand, "out": out,
+           "workers": workers}
+    if hasattr(PipelineConfig, "from_mapping"):  # the nested config
+        config = PipelineConfig.from_mapping({"run": run, "source": {"policy": "standin"}})
+    else:  # a checkout from before it
+        config = PipelineConfig(**run, policy="standin")
+    frame = run_pipeline(config)
 ok = frame[frame["status"] == "ok"]
 count = lambda column: int(ok[column].fillna(False).astype(bool).sum()) if column in ok else 0
 print(json.dumps({

@@ -7,8 +7,13 @@ mesh's signed distance; the Clarke generalised gradient on a concave edge). This
 
 * :func:`incident_triangles`: the triangles within a tolerance of each point (one inside a
   face, two on an edge, the star at a vertex);
+* :func:`contact_features`: whether each point lies inside a face, on an edge or at a vertex
+  (by the distinct planes of its incident triangles);
 * :func:`cone_angle`: the angle between a direction and a cone (0 inside), by non-negative
   least squares;
+* :func:`surface_normals`: the normal a simulation sees at points of a shape: on a mesh the
+  face normal of the triangle each point is on (on an edge or at a vertex, that of the
+  closest-point query's triangle: a generator of the cone); the shape's normal elsewhere;
 * :func:`face_angles_deg`: per contact, the angle between its normal and the nearest face
   normal of the faces at the contact, or 0 when the normal lies inside their cone (the
   ``optimized_n{i}_face_angle_deg`` columns of a result row);
@@ -34,9 +39,11 @@ __all__ = [
     "FACE_ANGLE_DEG",
     "StrictCheck",
     "cone_angle",
+    "contact_features",
     "face_angles_deg",
     "incident_triangles",
     "strict_equilibrium_check",
+    "surface_normals",
 ]
 
 CONTACT_TOL = 1e-9  # a contact is on a triangle within this times L
@@ -65,6 +72,34 @@ def incident_triangles(mesh, points, tol: float | None = None) -> list[np.ndarra
         )
         out.append(tri[row_norm(q - point) <= tol])
     return out
+
+
+def contact_features(mesh, points, tol: float | None = None) -> tuple[str, ...]:
+    """Per point, ``"face"``, ``"edge"`` or ``"vertex"``: how many distinct planes (face
+    normals more than 1e-6 rad apart) its incident triangles (:func:`incident_triangles`) have,
+    1, 2 or more (``"off"`` for a point on no triangle). Coplanar triangles count as one face."""
+    out = []
+    for tri in incident_triangles(mesh, points, tol):
+        if tri.size == 0:
+            out.append("off")
+            continue
+        planes: list[np.ndarray] = []
+        for g in mesh.face_normals[tri]:
+            if all(float(g @ h) < 1.0 - 5e-13 for h in planes):
+                planes.append(g)
+        out.append(("face", "edge")[len(planes) - 1] if len(planes) <= 2 else "vertex")
+    return tuple(out)
+
+
+def surface_normals(shape, points) -> np.ndarray:
+    """(n, 3) outward normals at surface ``points`` (n, 3): on a triangle mesh (a shape with
+    ``face_normals`` and ``triangle_index``) the normal of the triangle each point is on,
+    inside the normal cone on an edge or at a vertex; ``shape.normal`` on any other shape."""
+    p = np.atleast_2d(np.asarray(points, dtype=float))
+    if getattr(shape, "face_normals", None) is None or not hasattr(shape, "triangle_index"):
+        return np.asarray(shape.normal(p), dtype=float)
+    tri = np.asarray(shape.triangle_index(p)).reshape(-1)
+    return np.asarray(shape.face_normals[tri], dtype=float)
 
 
 def cone_angle(direction, generators) -> float:

@@ -44,8 +44,8 @@ def palm_pose_optimisation(state) -> None:
     positions, normals = solution.positions, solution.normals
     state.record_optimized(positions, normals)
     state.targets = solution.line_targets
-    state.extra["optimized_positions"] = positions
-    state.extra["palm_yaw"] = solution.yaw
+    state.optimized_positions = positions
+    state.palm_yaw = solution.yaw
 
 
 def pinch_optimisation(state) -> None:
@@ -65,15 +65,15 @@ def pinch_optimisation(state) -> None:
         spread=state.hand.pinch_spread,
         center_of_mass=obj.center_of_mass,
         angle_tol_deg=float(np.degrees(np.arctan(obj.friction))),
-        controller=config.position_controller,
-        **config.position_options,
+        controller=config.position.controller,
+        **config.position.options.given(),
     )
     row["position_iterations"] = int(found.pair.iterations)
     row["position_converged"] = bool(found.pair.converged)
     row.update(contacts_columns("ufe", found.pair.positions, found.pair.normals))
     initial = np.asarray(obj.shape.project(state.initial.positions), dtype=float)
     candidates = [(name, *pinch) for name, pinch in found.pinches.items()]
-    if not config.centre_on_com:
+    if not config.position.centre_on_com:
         candidates = [c for c in candidates if c[0] != "centred"]
     candidates.append(("initial", initial, np.asarray(obj.shape.normal(initial), dtype=float)))
     row["targets_source"], positions, normals = state.cheapest(candidates)
@@ -96,12 +96,12 @@ def contact_position_optimisation(state) -> None:
         state.grasp_object.rest_rotation,
         top_down=state.job.hand_pose is None,
     )
-    state.extra["reach"] = reach
+    state.reach = reach
     solution = optimize_contact_positions(
         shape,
         state.initial.positions,
-        controller=config.position_controller,
-        **{**reach, **config.position_options},
+        controller=config.position.controller,
+        **{**reach, **config.position.options.given()},
     )
     row["position_iterations"] = int(solution.iterations)
     row["position_converged"] = bool(solution.converged)
@@ -109,15 +109,16 @@ def contact_position_optimisation(state) -> None:
     if solution.remedy:
         row["position_remedy"] = solution.remedy
     if solution.remedy == "none" and "max_separation" in reach:
+        limits = " and level, with the fingers' columns above free" if "clearance" in reach else ""
         row["position_note"] = (
             f"no equilibrium on the mesh's faces within the hand's opening "
-            f"({reach['max_separation']:.4f} m)"
+            f"({reach['max_separation']:.4f} m){limits}"
         )
     positions, normals = np.asarray(solution.positions), np.asarray(solution.normals)
     row.update(contacts_columns("ufe", positions, normals))
     row["centred"] = False
     row["targets_source"] = "ufe"
-    if config.centre_on_com:
+    if config.position.centre_on_com:
         positions, normals, row["targets_source"] = choose_targets(state, positions, normals)
         row["centred"] = row["targets_source"] == "centred"
     if solution.face_angles_deg:  # a mesh: the chosen targets' normals against its faces
