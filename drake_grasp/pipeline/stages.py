@@ -28,6 +28,14 @@ results row:
    optimum is the larger of the soft-finger and the per-pad one when the regrasp measured
    the pad points (``combined_model``).
 
+One list for every hand: where hands differ a stage asks the hand (``hands/base.py``): the
+trial fields of a stand-in pose (``hand.standin_grasp``: a prismatic hand's
+``initial_gripper_pose``, a fingertip hand's pinch ``contact_targets``), the position search
+(``hand.position_search``: the contacts, a radial hand's palm pose or a pinch through its
+virtual finger), and whether the trial plans the fingertip forces itself
+(``hand.plans_fingertip_forces``: the validations then ask for the optimiser's forces planned
+with mu / (1 + ``friction_margin``) instead of a squeeze; docs/allegro.md).
+
 The object's weight is taken in its rest orientation (the grasp is slow; inertial forces are
 left to the safety margin). Mass, friction and shape all come from the run's object
 description (:meth:`PipelineConfig.grasp_object`). A failure in any stage ends that grasp
@@ -67,23 +75,14 @@ from drake_grasp.mechanics.grasp import Grasp
 from drake_grasp.pipeline.columns import (
     contacts_columns,
     edge_sweep_columns,
-    face_angle_columns,
     per_finger,
     quality_columns,
 )
 from drake_grasp.pipeline.config import GraspJob, PipelineConfig
-from drake_grasp.pipeline.fingertip_stages import (
-    fingertip_initial_grasp,
-    fingertip_position_optimisation,
-    fingertip_regrasp,
-    fingertip_validation_combined,
-    fingertip_validation_force_only,
-)
 from drake_grasp.pipeline.journal import is_out_of_space, out_of_space_message
+from drake_grasp.pipeline.searches import SEARCHES, contact_position_optimisation
 from drake_grasp.pipeline.targets import (
-    choose_targets,
     protocol_squeeze,
-    reach_limits,
     target_grasp,
 )
 from drake_grasp.position.centring import unit_residuals
@@ -127,8 +126,9 @@ class GraspState:
     protocol_squeeze: float | None = None
     squeeze_combined: float | None = None
     combined_pad: np.ndarray | None = None
-    #: A fingertip hand's initial targets (:mod:`drake_grasp.pipeline.fingertip_stages`).
-    initial_targets: np.ndarray | None = None
+    #: The trial fields of the initial grasp's pose (``Hand.standin_grasp``): the force-only
+    #: validation of a hand that plans its fingertip forces runs there.
+    initial_grasp_fields: dict | None = None
 
     def grasp(self, positions, normals) -> Grasp:
         """Contacts of the hand's model (the parallel jaw's soft finger, the three-finger
@@ -209,6 +209,9 @@ class GraspState:
         start = time.perf_counter()
         result = simulation.run_grasp_trial(simulation.GraspTrial(**options))
         self.row[f"time_trial_{name}_s"] = time.perf_counter() - start
+        if self.hand.plans_fingertip_forces:  # the joints' torque limits bind or not
+            self.row[f"torque_limit_binding_{name}"] = bool(result.torque_limit_binding)
+            self.row[f"binding_joints_{name}"] = " ".join(result.binding_joints)
         return result
 
     def replay(self, name: str) -> str | None:
@@ -278,11 +281,13 @@ def initial_grasp(state: GraspState) -> None:
     elif job.hand_pose is not None:
         _initial_grasp_6dof(state)
     elif state.simulation is not None:
+        grasp = state.hand.standin_grasp(state.grasp_object, pose)
+        state.initial_grasp_fields = grasp
         result = state.trial(
             "initial",
-            initial_gripper_pose=[float(v) for v in pose.pose],
             squeeze_force=pose.squeeze_force,
             replay_path=state.replay("initial"),
+            **grasp,
         )
         row["held_initial"] = bool(result.held)
         row["slip_initial"] = float(result.slip)
@@ -297,6 +302,8 @@ def initial_grasp(state: GraspState) -> None:
         else:
             state.initial = initial_grasp_from_trial(result, job.grasp_id, pose.pose)
             state.initial_object_turn = _object_turn(result)
+    elif (given := state.hand.standin_contacts(state.grasp_object, pose)) is not None:
+        state.initial = InitialGrasp(job.grasp_id, *given, pose=pose.pose, source="kinematic")
     elif state.hand.squeeze_along_closing_lines:
         state.initial = _kinematic_radial_closing(state, pose, "kinematic")
     else:
@@ -399,84 +406,9 @@ def force_only(state: GraspState) -> None:
     row.update(edge_sweep_columns(sweep))
 
 
-def palm_pose_optimisation(state: GraspState) -> None:
-    """Position optimisation of a radial hand: the palm pose whose fingertip contacts need
-    the least squeeze along the closing lines
-    (:func:`~drake_grasp.position.palm_pose.optimise_palm_pose`, docs/objects_and_hands.md)."""
-    from drake_grasp.position.palm_pose import optimise_palm_pose
-
-    row, obj, hand = state.row, state.grasp_object, state.hand
-    start = time.perf_counter()
-    pose = state.job.pose
-    reference = obj.grasp_yaw + (float(pose.pose[3]) if pose is not None else 0.0)
-    solution = optimise_palm_pose(
-        obj.shape,
-        hand.opening_axes_P(),
-        obj.rest_rotation,
-        state.wrench,
-        obj.friction,
-        obj.center_of_mass,
-        radius=hand.fingertip_radius,
-        yaw_period=hand.yaw_period,
-        reference_yaw=reference,
-    )
-    row["time_position_opt_s"] = time.perf_counter() - start
-    row["position_iterations"] = int(solution.evaluations)
-    row["position_converged"] = bool(solution.converged)
-    row["palm_yaw_optimized"] = solution.yaw
-    row["squeeze_required_optimized"] = solution.squeeze
-    positions, normals = solution.positions, solution.normals
-    state.record_optimized(positions, normals)
-    state.targets = solution.line_targets
-    state.optimized_positions = positions
-    state.palm_yaw = solution.yaw
-
-
 def position_optimisation(state: GraspState) -> None:
-    if state.hand.squeeze_along_closing_lines:
-        return palm_pose_optimisation(state)
-    from drake_grasp.position.optimize import optimize_contact_positions
-
-    row, config, shape = state.row, state.config, state.grasp_object.shape
-    start = time.perf_counter()
-    reach = reach_limits(
-        state.hand,
-        len(state.initial.positions),
-        state.grasp_object.rest_rotation,
-        top_down=state.job.hand_pose is None,
-    )
-    state.reach = reach
-    solution = optimize_contact_positions(
-        shape,
-        state.initial.positions,
-        controller=config.position.controller,
-        **{**reach, **config.position.options.given()},
-    )
-    row["position_iterations"] = int(solution.iterations)
-    row["position_converged"] = bool(solution.converged)
-    row["position_normals"] = solution.normal_model
-    if solution.remedy:
-        row["position_remedy"] = solution.remedy
-    if solution.remedy == "none" and "max_separation" in reach:
-        limits = " and level, with the fingers' columns above free" if "clearance" in reach else ""
-        row["position_note"] = (
-            f"no equilibrium on the mesh's faces within the hand's opening "
-            f"({reach['max_separation']:.4f} m){limits}"
-        )
-    positions, normals = np.asarray(solution.positions), np.asarray(solution.normals)
-    row.update(contacts_columns("ufe", positions, normals))
-    row["centred"] = False
-    row["targets_source"] = "ufe"
-    if config.position.centre_on_com:
-        positions, normals, row["targets_source"] = choose_targets(state, positions, normals)
-        row["centred"] = row["targets_source"] == "centred"
-    if solution.face_angles_deg:  # a mesh: the chosen targets' normals against its faces
-        from drake_grasp.geometry.normal_cones import face_angles_deg
-
-        row.update(face_angle_columns("optimized", face_angles_deg(shape, positions, normals)))
-    row["time_position_opt_s"] = time.perf_counter() - start
-    state.record_optimized(positions, normals)
-    state.targets = positions
+    """The position search the hand names (``Hand.position_search``)."""
+    SEARCHES.get(state.hand.position_search, contact_position_optimisation)(state)
 
 
 def regrasp(state: GraspState) -> None:
@@ -513,7 +445,11 @@ def force_combined(state: GraspState) -> None:
     except InfeasibleGraspError as exc:
         # One soft finger per pad, at the pad's mean point and normal, can misread a pad that
         # straddles an edge; the per-pad model of its measured points then sizes the squeeze.
-        if points is None or state.hand.squeeze_along_closing_lines or state.hand.drive != "radial":
+        if (
+            points is None
+            or state.hand.squeeze_along_closing_lines
+            or state.hand.plans_fingertip_forces
+        ):
             raise
         state.combined = None
         state.row["combined_soft_finger_status"] = f"infeasible: {str(exc).splitlines()[0]}"[:200]
@@ -575,7 +511,52 @@ def _force_only_squeeze(state: GraspState) -> float | None:
     return None if forces is None else float(np.max(forces))
 
 
+def _validate_planned(state: GraspState, name: str, grasp: dict, optimum, replay=None) -> None:
+    """A validation trial of a hand that plans its fingertip forces: the optimiser's forces
+    for the weight planned with mu / (1 + the hand's ``friction_margin``), so the command lies
+    inside the cones (for fingertips the margin goes on mu, not on the force: scaling a force
+    on the cone's boundary keeps it there), re-planned from the contacts the trial measures
+    when every finger touches."""
+    row = state.row
+    row[f"squeeze_{name}"] = float(np.max(optimum))
+    if state.simulation is None:
+        row[f"applied_force_{name}"] = float(np.mean(optimum))
+        return
+    try:
+        result = state.trial(
+            name,
+            force_mode="optimized",
+            safety_margin=state.hand.friction_margin,
+            force_objective=state.config.force.objective,
+            replay_path=replay,
+            **grasp,
+        )
+    except InfeasibleGraspError as exc:
+        if name != "force_only":
+            raise
+        # A result: these contacts hold the weight only on the cones' boundary, no force
+        # lies inside them by the margin (the trial is not run, as above a hand's limit).
+        row["force_only_trial"] = f"not run: {str(exc).splitlines()[0]}"[:200]
+        return
+    row[f"held_{name}"] = bool(result.held)
+    row[f"slip_{name}"] = float(result.slip)
+    row.update(per_finger(f"commanded_force_{name}", result.commanded_forces))
+    _check(result, name.replace("_", "-"))
+    # What the fingers were commanded (after the trial's re-plan) and what they applied.
+    row[f"squeeze_{name}"] = float(np.max(result.commanded_forces))
+    row[f"applied_force_{name}"] = float(np.mean(result.normal_forces))
+    row[f"real_time_rate_{name}"] = float(result.real_time_rate)
+
+
 def validation_force_only(state: GraspState) -> None:
+    if state.hand.plans_fingertip_forces:
+        if state.force_only is None:
+            return  # infeasible on the initial contacts: a result (force_only_status)
+        state.row["force_only_model"] = state.hand.contact_model.name.lower()
+        if state.initial_grasp_fields is not None:
+            optimum = state.force_only.normal_forces
+            _validate_planned(state, "force_only", state.initial_grasp_fields, optimum)
+        return
     margin = 1.0 + float(state.config.force.safety_margin)
     squeeze = _force_only_squeeze(state)
     if squeeze is not None:
@@ -598,6 +579,11 @@ def validation_force_only(state: GraspState) -> None:
 
 
 def validation_combined(state: GraspState) -> None:
+    if state.hand.plans_fingertip_forces:
+        optimum = state.combined.normal_forces
+        grasp = target_grasp(state)
+        _validate_planned(state, "combined", grasp, optimum, state.replay("combined"))
+        return
     row = state.row
     required = state.squeeze_combined
     if required is not None:  # a radial hand's closing-line squeeze
@@ -652,20 +638,6 @@ STAGES = (
     ("validation (combined)", validation_combined),
 )
 
-#: The stages of a fingertip hand (:mod:`drake_grasp.pipeline.fingertip_stages`).
-FINGERTIP_STAGES = (
-    ("initial grasp", fingertip_initial_grasp),
-    ("residuals and quality (initial)", residuals_and_quality_initial),
-    ("force optimisation (force only)", force_only),
-    ("position optimisation", fingertip_position_optimisation),
-    ("regrasp", fingertip_regrasp),
-    ("force optimisation (combined)", force_combined),
-    ("validation (force only)", fingertip_validation_force_only),
-    ("validation (combined)", fingertip_validation_combined),
-)
-#: A hand's ``drive`` -> its stages.
-PIPELINES = {"radial": STAGES, "fingertips": FINGERTIP_STAGES}
-
 
 def process_grasp(job: GraspJob, config: PipelineConfig, replay_dir: str | None = None) -> dict:
     """Run every stage for one grasp and return its results row (plain numbers).
@@ -684,7 +656,7 @@ def process_grasp(job: GraspJob, config: PipelineConfig, replay_dir: str | None 
         state.hand = load_hand(config.run.hand)
         state.wrench = state.grasp_object.weight_wrench()
         state.row["object"] = state.grasp_object.name
-        for name, run in PIPELINES[state.hand.drive]:
+        for name, run in STAGES:
             stage = name
             run(state)
     except Exception as exc:  # a failing grasp becomes a row; the batch goes on
@@ -699,4 +671,4 @@ def process_grasp(job: GraspJob, config: PipelineConfig, replay_dir: str | None 
     return state.row
 
 
-__all__ = ["FINGERTIP_STAGES", "PIPELINES", "STAGES", "GraspState", "process_grasp"]
+__all__ = ["STAGES", "GraspState", "process_grasp"]

@@ -1,7 +1,7 @@
 """ObjectSpec: the object and hand fields of every config that grasps something, defined once.
 
 :class:`~drake_grasp.sim.scene.SceneConfig`, :class:`~drake_grasp.sim.trial_types.GraspTrial`,
-:class:`~drake_grasp.sim.allegro_trial.AllegroTrial` and the pipeline's ``run`` section
+and the pipeline's ``run`` section
 (:class:`~drake_grasp.pipeline.config.RunSection`) extend it, so that their YAML keys and
 keyword arguments (``object``, ``hand``, ``scale``, ``mass``, ``friction``,
 ``torsional_friction``) and the way they turn into a :class:`GraspObject` are one definition.
