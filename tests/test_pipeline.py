@@ -104,6 +104,48 @@ def test_force_against_edges_centred_and_rotated_pyramid_by_hand():
     assert np.all(np.diff(means[:-1]) <= 1e-9) and means[-1] <= means[-2] + 1e-9
 
 
+def test_force_against_edges_keeps_the_rows_it_can_give(monkeypatch):
+    """A row the optimiser cannot give accurately is NaN with its reason; the others stand."""
+    from drake_grasp.errors import InaccurateSolutionError
+    from drake_grasp.force import edge_sweep
+    from drake_grasp.pipeline.columns import edge_sweep_columns
+
+    solve = edge_sweep.optimize_grasp_forces
+
+    def coarse_pyramid_inaccurate(grasp, wrench, **kwargs):
+        if kwargs.get("edges") in (4, 8):
+            raise InaccurateSolutionError("Clarabel reported success but ...")
+        return solve(grasp, wrench, **kwargs)
+
+    monkeypatch.setattr(edge_sweep, "optimize_grasp_forces", coarse_pyramid_inaccurate)
+    centred = Grasp.from_arrays([[0, H, 0], [0, -H, 0]], [[0, 1, 0], [0, -1, 0]], MU, 0.2)
+    table = force_against_edges(centred, gravity_wrench(2.0))
+    assert list(table["status"]) == ["inaccurate"] * 2 + ["ok"] * 4
+    assert table["finger_0"].iloc[:2].isna().all()
+    np.testing.assert_allclose(table["finger_0"].iloc[2:], BOUND, rtol=1e-6)
+    columns = edge_sweep_columns(table)
+    assert columns["edge_sweep_status"] == "inaccurate: s=4, s=8"
+    assert columns["normal_force_exact_finger0"] == pytest.approx(BOUND, rel=1e-6)
+
+
+def test_force_against_edges_on_measured_off_centre_contacts():
+    """Contacts a stand-in grasp measured 1.6 cm off the cube's centre (a 9.5 kN optimum at
+    s = 4): every row is a number or says why not, the numbers are non-increasing in s and
+    bounded below by the exact cone's, and the exact row exists."""
+    grasp = Grasp.from_arrays(
+        [[0.00578635, 0.02475718, 0.00099778], [-0.01050066, -0.0247573, 0.00099761]],
+        [[-2.60864254e-05, 1.0, -1.58089474e-09], [2.60864254e-05, -1.0, 1.58089474e-09]],
+        MU,
+        0.2,
+    )
+    table = force_against_edges(grasp, gravity_wrench(2.0))
+    assert set(table["status"]) <= {"ok", "inaccurate"}
+    assert (table["status"] == "ok").to_numpy().tolist() == table["mean"].notna().tolist()
+    assert table["status"].iloc[-1] == "ok"
+    means = table["mean"].dropna().to_numpy()
+    assert np.all(np.diff(means) <= 1e-6 * means[:-1])
+
+
 def test_demo_tables_text():
     text = demo_tables()
     assert "m g / (2 mu) = 29.727 N" in text

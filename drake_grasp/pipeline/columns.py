@@ -52,12 +52,21 @@ def per_finger(prefix: str, forces) -> dict:
 
 def edge_sweep_columns(sweep) -> dict:
     """The Table 4.1 sweep (:func:`~drake_grasp.force.edge_sweep.force_against_edges`) as
-    ``normal_force_pyramid_s<k>`` and ``normal_force_exact`` with their ``_finger<i>`` columns."""
+    ``normal_force_pyramid_s<k>`` and ``normal_force_exact`` with their ``_finger<i>`` columns,
+    and ``edge_sweep_status``: ``ok``, or the rows that hold NaN and why (e.g.
+    ``inaccurate: s=4, 8``)."""
     row = {}
     fingers = [c for c in sweep.columns if c.startswith("finger_")]
+    missing: dict[str, list[str]] = {}
     for _, entry in sweep.iterrows():
         name = "exact" if entry["cone"] == "exact" else f"pyramid_s{int(entry['edges'])}"
         row.update(per_finger(f"normal_force_{name}", [entry[c] for c in fingers]))
+        if entry["status"] != "ok":
+            label = "exact" if entry["cone"] == "exact" else f"s={int(entry['edges'])}"
+            missing.setdefault(entry["status"], []).append(label)
+    row["edge_sweep_status"] = (
+        "; ".join(f"{why}: {', '.join(labels)}" for why, labels in missing.items()) or "ok"
+    )
     return row
 
 
