@@ -62,6 +62,7 @@ def _tip_positions(scene, plant_context):
     )
 
 
+@pytest.mark.slow
 def test_fingertip_ik_reaches_a_reachable_configuration_within_1_mm(cube_scene):
     from drake_grasp.sim.fingertip_ik import nominal_hand_posture, solve_fingertip_ik
 

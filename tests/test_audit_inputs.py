@@ -210,6 +210,7 @@ def test_a_5_micrometre_mesh_is_refused(tmp_path):
 # ----------------------------------------------------------------------------- 5: policies
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "bias, dtype, match",
     [

@@ -13,6 +13,7 @@ import pytest
 from drake_grasp.cli import build_parser, main
 
 
+@pytest.mark.slow
 def test_help_is_instant_and_lists_the_subcommands():
     start = time.perf_counter()
     out = subprocess.run(

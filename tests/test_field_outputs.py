@@ -34,6 +34,7 @@ def test_agreement_degenerate_cases():
         outputs.agreement([1, 0], [1])
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None, derandomize=True)
 @given(st.lists(st.tuples(st.booleans(), st.booleans()), min_size=2, max_size=40))
 def test_kappa_matches_the_closed_form(pairs):
@@ -82,6 +83,7 @@ def test_results_frame_orders_columns_and_rows(tmp_path):
     assert (tmp_path / "results.csv").exists()
 
 
+@pytest.mark.slow
 def test_summary_and_figure(tmp_path):
     frame = outputs.results_frame(_rows(), "lift")
     result = outputs.frame_agreement(frame, "lift")

@@ -164,6 +164,7 @@ def test_split_forces_rejects_the_wrong_length():
         grasp.split_forces(np.zeros(3))
 
 
+@pytest.mark.slow
 @settings(max_examples=50, deadline=None)
 @given(
     data=st.lists(

@@ -228,6 +228,7 @@ def _onnx_with_shapes(path, n_in: int, n_out: int):
     return path
 
 
+@pytest.mark.slow
 def test_onnx_policy_with_wrong_shapes_is_refused_naming_them(tmp_path):
     with pytest.raises(GraspInputError, match=r"obs \['N', 7\].*act \['N', 4\]") as info:
         OnnxPolicy(_onnx_with_shapes(tmp_path / "in.onnx", 7, 4))

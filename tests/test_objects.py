@@ -381,6 +381,7 @@ def test_support_margin_by_hand():
     assert support_margin(lying, np.array([0.0, 0.0, 0.03])) == 0.0
 
 
+@pytest.mark.slow
 @pytest.mark.usefixtures("drake_models_path")
 def test_a_rest_pose_is_for_the_hand_given():
     """A file's object rests with its side across the closing inside the given hand's

@@ -135,6 +135,7 @@ def test_thesis_equation_6_3():
     np.testing.assert_allclose(force_residual_vector([right, n[1]]), 0.0, atol=1e-15)
 
 
+@pytest.mark.slow
 @FAST
 @given(st.integers(0, 2**31 - 1), st.integers(2, 4))
 def test_jacobians_match_finite_differences_on_curved_shapes(seed, count):
