@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import trimesh
 
+from drake_grasp.errors import GraspInputError
 from drake_grasp.geometry.mesh import MeshShape
 from drake_grasp.geometry.normal_cones import (
     cone_angle,
@@ -265,3 +266,19 @@ def test_contact_features_by_hand(cube):
     # a face's interior, its diagonal (two coplanar triangles: one face), an edge, a corner
     assert contact_features(cube, points) == ("face", "face", "edge", "vertex")
     assert contact_features(cube, [[0.03, 0.0, 0.0]]) == ("off",)
+
+
+def test_clearance_excludes_a_contact_under_the_object(cube):
+    # top and bottom faces: a UFE at the start, but a finger on the bottom face would sit
+    # under the cube; with the columns above the contacts required free, the search moves on
+    from drake_grasp.position.faceted import columns_free
+
+    start = np.array([[0.004, 0.003, 0.025], [0.004, 0.003, -0.025]])
+    assert optimize_contact_positions(cube, start).remedy == "at_start"
+    up = np.array([0.0, 0.0, 1.0])
+    sol = optimize_contact_positions(cube, start, clearance=up)
+    assert sol.converged and sol.remedy != "at_start"
+    assert strict_equilibrium_check(cube, sol.positions, sol.normals).ufe
+    assert columns_free(cube, sol.positions, sol.normals, up).all()
+    with pytest.raises(GraspInputError, match="clearance"):
+        optimize_contact_positions(cube, start, clearance=[0.0, 0.0, 0.0])
