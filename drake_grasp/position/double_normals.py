@@ -32,15 +32,22 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import nnls
 
-from drake_grasp.geometry.normal_cones import INSIDE_DEG, mesh_features
+from drake_grasp.geometry.normal_cones import mesh_features
 from drake_grasp.geometry.shapes import row_norm
+from drake_grasp.position.feature_cones import (
+    FeatureSide,
+    barycentric,
+    cap_test,
+    clip_polygon,
+    in_vertex_cone,
+    in_wedge,
+    unit,
+    vertex_project,
+)
 
 __all__ = ["DoubleNormal", "double_normals_near"]
 
-_INSIDE = np.radians(INSIDE_DEG)
-_WEDGE_TOL = 1e-12
 _PER_KIND = 4  # solutions kept per pair type that is solved pair by pair
 _MAX_TRIES = 300  # pairs tried per such type
 
@@ -54,115 +61,6 @@ class DoubleNormal:
     normal: np.ndarray
     kind: np.ndarray
     sign: np.ndarray
-
-
-def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.maximum(row_norm(v), 1e-300)[..., None]
-
-
-def _barycentric(p, a, b, c) -> np.ndarray:
-    """Barycentric coordinates (m, 3) of points p in the planes of triangles (a, b, c)."""
-    v0, v1, v2 = b - a, c - a, p - a
-    d00 = np.einsum("ij,ij->i", v0, v0)
-    d01 = np.einsum("ij,ij->i", v0, v1)
-    d11 = np.einsum("ij,ij->i", v1, v1)
-    d20 = np.einsum("ij,ij->i", v2, v0)
-    d21 = np.einsum("ij,ij->i", v2, v1)
-    den = d00 * d11 - d01 * d01
-    v = (d11 * d20 - d01 * d21) / den
-    w = (d00 * d21 - d01 * d20) / den
-    return np.stack([1.0 - v - w, v, w], axis=1)
-
-
-class _Side:
-    """The faces, edges and vertices near one contact."""
-
-    def __init__(self, mesh, feats, tris: np.ndarray):
-        self.faces = tris
-        self.edges = np.unique(feats.triangle_edges[tris].reshape(-1))
-        self.vertices = np.unique(mesh.faces[tris].reshape(-1))
-        ef = feats.edge_faces[self.edges]
-        interior = (ef[:, 1] >= 0) & (ef[:, 0] >= 0)
-        self.edges = self.edges[interior]
-        ef = ef[interior]
-        g1, g2 = mesh.face_normals[ef[:, 0]], mesh.face_normals[ef[:, 1]]
-        sharp = row_norm(np.cross(g1, g2)) > 1e-9  # a flat edge's cone is its faces' normal
-        self.edges, self.g1, self.g2 = self.edges[sharp], g1[sharp], g2[sharp]
-        ends = feats.edges[self.edges]
-        self.ea, self.eb = mesh.vertices[ends[:, 0]], mesh.vertices[ends[:, 1]]
-
-
-def _in_wedge(d, g1, g2, slack) -> np.ndarray:
-    """d (m, 3) in the edge cone spanned by g1, g2 (m, 3), or within ``slack`` of one."""
-    a11 = np.einsum("ij,ij->i", g1, g1)
-    a12 = np.einsum("ij,ij->i", g1, g2)
-    a22 = np.einsum("ij,ij->i", g2, g2)
-    b1 = np.einsum("ij,ij->i", g1, d)
-    b2 = np.einsum("ij,ij->i", g2, d)
-    den = a11 * a22 - a12 * a12
-    alpha = (a22 * b1 - a12 * b2) / den
-    beta = (a11 * b2 - a12 * b1) / den
-    rest = d - alpha[:, None] * g1 - beta[:, None] * g2
-    inside = (alpha >= -_WEDGE_TOL) & (beta >= -_WEDGE_TOL) & (row_norm(rest) <= _INSIDE)
-    near = np.maximum(b1, b2) >= np.cos(slack)
-    return inside | near
-
-
-def _angle(a: np.ndarray, b: np.ndarray) -> float:
-    """The angle [rad] between two unit 3-vectors (atan2: exact near 0)."""
-    c0 = a[1] * b[2] - a[2] * b[1]
-    c1 = a[2] * b[0] - a[0] * b[2]
-    c2 = a[0] * b[1] - a[1] * b[0]
-    return float(np.arctan2(np.sqrt(c0 * c0 + c1 * c1 + c2 * c2), float(a @ b)))
-
-
-def _vertex_project(mesh, feats, v: int, d: np.ndarray) -> tuple[np.ndarray, float]:
-    """The unit direction of cone(v) nearest d and its angle to d [rad]."""
-    g = feats.vertex_generators(mesh, v)
-    weights, _ = nnls(g.T, d)
-    proj = g.T @ weights
-    norm = float(np.linalg.norm(proj))
-    if norm <= 1e-15:
-        return d, np.pi
-    proj = proj / norm
-    return proj, _angle(d, proj)
-
-
-def _in_vertex_cone(mesh, feats, v: int, d: np.ndarray, slack: float) -> bool:
-    g = feats.vertex_generators(mesh, v)
-    if float((g @ d).max()) >= np.cos(slack):
-        return True
-    return _vertex_project(mesh, feats, v, d)[1] <= _INSIDE
-
-
-def _cap(feats, vertices, d, slack) -> np.ndarray:
-    """(m,) d could lie in the vertices' cones (the cap test, a necessary condition)."""
-    cos = np.einsum("ij,ij->i", feats.vertex_axis[vertices], d)
-    return np.arccos(np.clip(cos, -1.0, 1.0)) <= feats.vertex_radius[vertices] + slack + 1e-9
-
-
-def _clip(subject: np.ndarray, clip: np.ndarray) -> np.ndarray:
-    """Sutherland-Hodgman: the convex polygon ``subject`` (k, 2) clipped by the triangle
-    ``clip`` (3, 2) (either winding)."""
-    e1, e2 = clip[1] - clip[0], clip[2] - clip[0]
-    orient = 1.0 if e1[0] * e2[1] - e1[1] * e2[0] > 0.0 else -1.0
-    out = subject
-    for i in range(3):
-        a, b = clip[i], clip[(i + 1) % 3]
-        if len(out) == 0:
-            break
-        ab, rel = b - a, out - a
-        side = orient * (ab[0] * rel[:, 1] - ab[1] * rel[:, 0])
-        kept = []
-        for j in range(len(out)):
-            cur, nxt = out[j], out[(j + 1) % len(out)]
-            sc, sn = side[j], side[(j + 1) % len(out)]
-            if sc >= 0.0:
-                kept.append(cur)
-            if (sc >= 0.0) != (sn >= 0.0):
-                kept.append(cur + (nxt - cur) * (sc / (sc - sn)))
-        out = np.array(kept).reshape(-1, 2)
-    return out
 
 
 def _solutions(rows: list) -> DoubleNormal:
@@ -189,8 +87,8 @@ def double_normals_near(
     their distance to ``reference`` (2, 3) (the caller takes the nearest)."""
     feats = mesh_features(mesh)
     slack = np.radians(float(slack_deg))
-    s1 = _Side(mesh, feats, np.asarray(tris1, dtype=np.int64))
-    s2 = _Side(mesh, feats, np.asarray(tris2, dtype=np.int64))
+    s1 = FeatureSide(mesh, feats, np.asarray(tris1, dtype=np.int64))
+    s2 = FeatureSide(mesh, feats, np.asarray(tris2, dtype=np.int64))
     ref = np.asarray(reference, dtype=float)
     rows: list = []
     _face_face(mesh, s1, s2, slack, ref, rows)
@@ -229,7 +127,7 @@ def _face_face(mesh, s1, s2, slack, ref, rows):
     ca, cb = mesh._centroids[a_idx], mesh._centroids[b_idx]
     # the projections along n can overlap only if the centroids' offset across n is at most
     # the sum of the circumradii
-    n = _unit(mesh.face_normals[a_idx] - mesh.face_normals[b_idx])
+    n = unit(mesh.face_normals[a_idx] - mesh.face_normals[b_idx])
     gap = ca - cb
     across = row_norm(gap - np.einsum("ij,ij->i", gap, n)[:, None] * n)
     reach = _radius(mesh, a_idx) + _radius(mesh, b_idx)
@@ -246,7 +144,7 @@ def _face_face(mesh, s1, s2, slack, ref, rows):
         basis = np.stack([e1, e2], axis=1)
         ta = mesh.vertices[mesh.faces[a]]
         tb = mesh.vertices[mesh.faces[b]]
-        poly = _clip(ta @ basis, tb @ basis)
+        poly = clip_polygon(ta @ basis, tb @ basis)
         if len(poly) < 3:
             continue
         ring = np.roll(poly, -1, axis=0)
@@ -275,14 +173,14 @@ def _face_edge(mesh, side_f, side_e, slack, first, rows):
     if side_e.edges.size == 0:
         return
     nf = mesh.face_normals[side_f.faces]
-    axis = _unit(side_e.eb - side_e.ea)
+    axis = unit(side_e.eb - side_e.ea)
     # -n_f with its component along the edge removed: the wedge's nearest direction
     i, j = np.nonzero(np.abs(nf @ axis.T) <= np.sin(slack))
     if i.size == 0:
         return
     f, e = nf[i], axis[j]
-    m = _unit(-(f - np.einsum("ij,ij->i", f, e)[:, None] * e))
-    ok = _in_wedge(m, side_e.g1[j], side_e.g2[j], 0.0)
+    m = unit(-(f - np.einsum("ij,ij->i", f, e)[:, None] * e))
+    ok = in_wedge(m, side_e.g1[j], side_e.g2[j], 0.0)
     i, j, m = i[ok], j[ok], m[ok]
     if i.size == 0:
         return
@@ -294,7 +192,7 @@ def _face_edge(mesh, side_f, side_e, slack, first, rows):
     for lam in (0.0, 1.0):
         p2 = side_e.ea[j] + lam * (side_e.eb[j] - side_e.ea[j])
         t = np.einsum("ij,ij->i", a - p2, fn) / np.einsum("ij,ij->i", n1, fn)
-        ends.append(_barycentric(p2 + t[:, None] * n1, a, b, c))
+        ends.append(barycentric(p2 + t[:, None] * n1, a, b, c))
     w0, w1 = ends
     lo, hi = np.zeros(len(i)), np.ones(len(i))
     slope = w1 - w0
@@ -323,7 +221,7 @@ def _face_vertex(mesh, feats, side_f, side_v, slack, first, ref, rows):
     fi, vi = np.meshgrid(np.arange(len(faces)), np.arange(len(verts)), indexing="ij")
     fi, vi = fi.reshape(-1), vi.reshape(-1)
     nf = mesh.face_normals[faces[fi]]
-    keep = _cap(feats, verts[vi], -nf, slack)
+    keep = cap_test(feats, verts[vi], -nf, slack)
     fi, vi, nf = fi[keep], vi[keep], nf[keep]
     if fi.size == 0:
         return
@@ -340,13 +238,13 @@ def _face_vertex(mesh, feats, side_f, side_v, slack, first, ref, rows):
     cost = row_norm(landing[idx] - ref[0]) + row_norm(pv[idx] - ref[1])
     found = 0
     for k in idx[np.argsort(cost, kind="stable")][:_MAX_TRIES]:
-        m, angle = _vertex_project(mesh, feats, int(verts[vi[k]]), -nf[k])
+        m, angle = vertex_project(mesh, feats, int(verts[vi[k]]), -nf[k])
         if angle > slack:
             continue
         n1 = -m
         t1 = float((a[k] - pv[k]) @ nf[k]) / float(n1 @ nf[k])
         p1 = pv[k] + t1 * n1
-        w = _barycentric(p1[None], a[k : k + 1], b[k : k + 1], c[k : k + 1])[0]
+        w = barycentric(p1[None], a[k : k + 1], b[k : k + 1], c[k : k + 1])[0]
         if w.min() >= 0.0:
             _add(rows, [p1], [pv[k]], [n1], "FV", first)
             found += 1
@@ -368,16 +266,16 @@ def _edge_vertex(mesh, feats, side_e, side_v, slack, first, ref, rows):
     foot = side_e.ea[ei] + lam[vi, ei][:, None] * d[ei]
     u = foot - pv[vi]
     far = row_norm(u) > 1e-9 * mesh.characteristic_length
-    vi, ei, foot, u = vi[far], ei[far], foot[far], _unit(u[far])
+    vi, ei, foot, u = vi[far], ei[far], foot[far], unit(u[far])
     for sign in (1.0, -1.0):
         n1 = sign * u
-        ok = _in_wedge(n1, side_e.g1[ei], side_e.g2[ei], slack)
-        ok &= _cap(feats, verts[vi], -n1, slack)
+        ok = in_wedge(n1, side_e.g1[ei], side_e.g2[ei], slack)
+        ok &= cap_test(feats, verts[vi], -n1, slack)
         idx = np.flatnonzero(ok)
         cost = row_norm(foot[idx] - ref[0]) + row_norm(pv[vi[idx]] - ref[1])
         found = 0
         for k in idx[np.argsort(cost, kind="stable")][:_MAX_TRIES]:
-            if _in_vertex_cone(mesh, feats, int(verts[vi[k]]), -n1[k], slack):
+            if in_vertex_cone(mesh, feats, int(verts[vi[k]]), -n1[k], slack):
                 _add(rows, [foot[k]], [pv[vi[k]]], [n1[k]], "EV", first)
                 found += 1
                 if found >= _PER_KIND:
@@ -407,10 +305,10 @@ def _edge_edge(s1, s2, slack, rows):
     p2 = s2.ea[j] + lam2[i, j][:, None] * (s2.eb - s2.ea)[j]
     w = p1 - p2
     far = row_norm(w) > 0.0
-    i, j, p1, p2, u = i[far], j[far], p1[far], p2[far], _unit(w[far])
+    i, j, p1, p2, u = i[far], j[far], p1[far], p2[far], unit(w[far])
     for sign in (1.0, -1.0):
         n1 = sign * u
-        good = _in_wedge(n1, s1.g1[i], s1.g2[i], slack) & _in_wedge(-n1, s2.g1[j], s2.g2[j], slack)
+        good = in_wedge(n1, s1.g1[i], s1.g2[i], slack) & in_wedge(-n1, s2.g1[j], s2.g2[j], slack)
         _add(rows, p1[good], p2[good], n1[good], "EE", True)
 
 
@@ -420,10 +318,10 @@ def _vertex_vertex(mesh, feats, s1, s2, slack, ref, rows):
     i, j = i.reshape(-1), j.reshape(-1)
     w = mesh.vertices[v1[i]] - mesh.vertices[v2[j]]
     far = row_norm(w) > 1e-9 * mesh.characteristic_length
-    i, j, u = i[far], j[far], _unit(w[far])
+    i, j, u = i[far], j[far], unit(w[far])
     for sign in (1.0, -1.0):
         n1 = sign * u
-        ok = _cap(feats, v1[i], n1, slack) & _cap(feats, v2[j], -n1, slack)
+        ok = cap_test(feats, v1[i], n1, slack) & cap_test(feats, v2[j], -n1, slack)
         idx = np.flatnonzero(ok)
         cost = row_norm(mesh.vertices[v1[i[idx]]] - ref[0]) + row_norm(
             mesh.vertices[v2[j[idx]]] - ref[1]
@@ -431,7 +329,7 @@ def _vertex_vertex(mesh, feats, s1, s2, slack, ref, rows):
         found = 0
         for k in idx[np.argsort(cost, kind="stable")][:_MAX_TRIES]:
             a, b = int(v1[i[k]]), int(v2[j[k]])
-            if _in_vertex_cone(mesh, feats, a, n1[k], slack) and _in_vertex_cone(
+            if in_vertex_cone(mesh, feats, a, n1[k], slack) and in_vertex_cone(
                 mesh, feats, b, -n1[k], slack
             ):
                 _add(rows, [mesh.vertices[a]], [mesh.vertices[b]], [n1[k]], "VV", True)
