@@ -221,6 +221,8 @@ def test_the_controllers_step_on_the_faces_by_default(cube):
     default = optimize_contact_positions(cube, start)
     smoothed = optimize_contact_positions(cube, start, smoothing=True)
     assert (default.normal_model, smoothed.normal_model) == ("faces", "faces_smoothed")
+    with pytest.raises(GraspInputError, match="smoothing"):
+        optimize_contact_positions(cube, start, smoothing="yes")
     for sol in (default, smoothed):
         assert strict_equilibrium_check(cube, sol.positions, sol.normals).ufe
 
