@@ -379,6 +379,36 @@ def test_support_margin_by_hand():
     ring = np.column_stack([np.zeros(64), 0.03 * np.cos(angles), 0.03 * np.sin(angles)])
     lying = np.vstack([ring + np.array([x, 0.0, 0.03]) for x in (-0.05, 0.05)])
     assert support_margin(lying, np.array([0.0, 0.0, 0.03])) == 0.0
+    assert support_margin(lying, np.array([0.0, 0.01, 0.03])) == pytest.approx(-0.01)
+
+
+def _bowl_rings():
+    """A bowl's outline as two rings about O's z (the centre of mass at O): the rim, 32 mm in
+    radius, 16 mm above, and the foot, 23 mm in radius, 11 mm below."""
+    angles = np.linspace(0.0, 2 * np.pi, 48, endpoint=False)
+    ring = np.column_stack([np.cos(angles), np.sin(angles), np.zeros(48)])
+    return np.vstack([0.032 * ring + [0, 0, 0.016], 0.023 * ring + [0, 0, -0.011]])
+
+
+def test_a_bowl_on_its_side_rests_on_its_rim_and_tips_over():
+    """On its side the bowl touches the table only at its rim: its centre of mass lies 16 mm
+    from that support (by hand: the rim 16 mm from O along the axis), so it tips over before
+    a hand arrives; the rest pose is the bowl on its foot (23 mm inside the foot ring less the
+    polygon's sag, 27 mm tall), not the taller side pose."""
+    from pydrake.math import RollPitchYaw
+
+    from drake_grasp.objects.rest_pose import standing_rest_pose, support_margin
+
+    points = _bowl_rings()
+    side = points[:, [2, 0, 1]]  # O's z (the bowl's axis) along W's x: lying on its side
+    assert support_margin(side, np.zeros(3)) == pytest.approx(-0.016)
+    pose, _ = standing_rest_pose(points, max_width=0.07)
+    R_WO = RollPitchYaw(pose[3:]).ToRotationMatrix().matrix()
+    np.testing.assert_allclose(R_WO[:, 2], [0, 0, 1], atol=1e-12)  # the axis stands up
+    assert pose[2] == pytest.approx(0.011)
+    upright = points @ R_WO.T
+    margin = support_margin(upright, R_WO @ np.zeros(3))
+    assert margin == pytest.approx(0.023 * np.cos(np.pi / 48))
 
 
 @pytest.mark.usefixtures("drake_models_path")

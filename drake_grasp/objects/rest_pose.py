@@ -3,10 +3,11 @@
 The registered objects carry their own rest pose (:mod:`drake_grasp.objects.registry`). A
 file's object rests on a face of its bounding box (:func:`standing_rest_pose`): the side across
 the closing axis must fit the hand's opening (:func:`hand_opening`: its fingers' travel less
-5 mm of clearance per finger), then the lowest pose that stands at least 4 cm tall (two pad
-heights) is taken; :func:`rest_poses` gives that pose and the stable one (the centre of mass
-inside the support polygon, for a hand whose grasp pushes the object sideways). The hand is an
-argument: nothing here knows which hand is the default.
+5 mm of clearance per finger), a pose whose centre of mass lies outside its support (the
+object would tip over by itself) only when no other fits, then the lowest pose that stands at
+least 4 cm tall (two pad heights) is taken; :func:`rest_poses` gives that pose and the stable
+one (the centre of mass inside the support polygon, for a hand whose grasp pushes the object
+sideways). The hand is an argument: nothing here knows which hand is the default.
 """
 
 from __future__ import annotations
@@ -29,16 +30,36 @@ _SUPPORT_TOLERANCE = 1e-4
 
 def support_margin(points_W: np.ndarray, com_W: np.ndarray) -> float:
     """How far [m] the centre of mass ``com_W`` lies inside the support polygon of an object
-    bounded by ``points_W`` resting on its lowest points (negative outside, 0 on a line)."""
+    bounded by ``points_W`` resting on its lowest points: positive inside, 0 on a support line
+    (a cylinder lying on its side), negative outside (minus the distance to the support: the
+    object tips over by itself, as a bowl lying on its rim does)."""
     from scipy.spatial import ConvexHull, QhullError
 
     low = points_W[points_W[:, 2] <= points_W[:, 2].min() + _SUPPORT_TOLERANCE][:, :2]
+    c = np.asarray(com_W, dtype=float)[:2]
     try:
         hull = ConvexHull(low)
     except (QhullError, ValueError):  # fewer than 3 points or all on a line
-        return 0.0
+        return -_distance_to_segment(low, c)
     # hull.equations: n . x + d <= 0 inside, n unit: the margin is the least -(n . c + d)
-    return float(np.min(-(hull.equations[:, :2] @ com_W[:2] + hull.equations[:, 2])))
+    return float(np.min(-(hull.equations[:, :2] @ c + hull.equations[:, 2])))
+
+
+def _distance_to_segment(points: np.ndarray, c: np.ndarray) -> float:
+    """The distance of ``c`` from the segment spanned by collinear 2-D ``points`` (a point
+    when they coincide); 0 on it, below :data:`_SUPPORT_TOLERANCE` rounded to 0."""
+    start = points[0]
+    spread = points - start
+    direction = spread[np.argmax(np.linalg.norm(spread, axis=1))]
+    length = float(np.linalg.norm(direction))
+    if length <= _SUPPORT_TOLERANCE:
+        distance = float(np.linalg.norm(c - start))
+    else:
+        u = direction / length
+        s = spread @ u
+        along = float(np.clip((c - start) @ u, s.min(), s.max()))
+        distance = float(np.linalg.norm(c - (start + along * u)))
+    return 0.0 if distance <= _SUPPORT_TOLERANCE else distance
 
 
 def standing_rest_pose(
@@ -49,10 +70,12 @@ def standing_rest_pose(
 
     The object rests on a face of its bounding box: among the three choices of vertical axis,
     those whose thinner horizontal side fits in ``max_width`` (the hand's opening, inf: any);
-    of these (with ``stable``) the stable ones first (the centre of mass at least 5 mm inside
-    the support polygon: a can stands rather than lying on its side), then the lowest that
-    stands at least 4 cm (two pad heights) tall, else the lowest. The thinner horizontal side
-    lies along W's y, the closing axis. GraspInputError when no side fits."""
+    of these the ones whose centre of mass lies over the support first (an object whose
+    centre of mass lies outside, such as a bowl on its side resting on its rim, tips over
+    before a hand arrives), then (with ``stable``) the stable ones (the centre of mass at
+    least 5 mm inside the support polygon: a can stands rather than lying on its side), then
+    the lowest that stands at least 4 cm (two pad heights) tall, else the lowest. The thinner
+    horizontal side lies along W's y, the closing axis. GraspInputError when no side fits."""
     from pydrake.math import RollPitchYaw, RotationMatrix
 
     extent = np.ptp(points, axis=0)
@@ -64,14 +87,15 @@ def standing_rest_pose(
             continue
         R_WO = _rest_rotation(up, across, along)
         margin = support_margin(points @ R_WO.T, R_WO @ com)
+        falls = margin < 0.0  # the centre of mass outside the support: it tips by itself
         unstable = bool(stable) and margin < _MIN_SUPPORT_MARGIN
-        choices.append((unstable, extent[up] < _MIN_HEIGHT, extent[up], up, R_WO))
+        choices.append((falls, unstable, extent[up] < _MIN_HEIGHT, extent[up], up, R_WO))
     if not choices:
         raise GraspInputError(
             f"the object ({extent[0]:.3f} x {extent[1]:.3f} x {extent[2]:.3f} m) is wider than "
             f"the hand opens ({max_width:.3f} m) on every side"
         )
-    R_WO = min(choices, key=lambda c: c[:4])[4]
+    R_WO = min(choices, key=lambda c: c[:5])[5]
     z = -float((points @ R_WO.T)[:, 2].min())
     rpy = RollPitchYaw(RotationMatrix(R_WO)).vector()
     return (0.0, 0.0, z, *(float(a) for a in rpy)), 0.0

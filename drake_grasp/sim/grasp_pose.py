@@ -58,15 +58,14 @@ def grasp_pose(trial, X_WO, grasp_object, hand) -> GraspPose:
     return GraspPose(q_palm, R_td, R_WH, np.asarray(p_WF, dtype=float), float(yaw), residual)
 
 
-def check_table_clearance(scene, plant_context, grasp_q, q0) -> None:
-    """GraspInputError when the open hand at the grasp would be inside the table, naming the
-    clearance (the signed distance of the hand's nearest collision geometry to the table)."""
+def table_clearance(scene, plant_context, grasp_q, q0) -> float:
+    """The signed distance [m] of the open hand's nearest collision geometry to the table at
+    the grasp (carriage ``grasp_q``, fingers as in ``q0``); leaves the hand there."""
     plant = scene.plant
     q = np.array(q0, dtype=float)
     q[scene.palm_positions] = grasp_q
     plant.SetPositions(plant_context, scene.gripper, q)
     query = plant.get_geometry_query_input_port().Eval(plant_context)
-    inspector = query.inspector()
     table = plant.GetModelInstanceByName("table")
     table_ids = [
         g
@@ -78,7 +77,7 @@ def check_table_clearance(scene, plant_context, grasp_q, q0) -> None:
         for b in plant.GetBodyIndices(scene.gripper)
         for g in plant.GetCollisionGeometriesForBody(plant.get_body(b))
     ]
-    clearance = min(
+    return min(
         (
             query.ComputeSignedDistancePairClosestPoints(a, b).distance
             for a in hand_ids
@@ -86,13 +85,38 @@ def check_table_clearance(scene, plant_context, grasp_q, q0) -> None:
         ),
         default=float("inf"),
     )
-    del inspector
+
+
+def check_table_clearance(scene, plant_context, grasp_q, q0) -> None:
+    """GraspInputError when the open hand at the grasp would be inside the table, naming the
+    clearance (:func:`table_clearance`)."""
+    clearance = table_clearance(scene, plant_context, grasp_q, q0)
     if clearance < 0.0:
         raise GraspInputError(
             f"the {scene.hand.name} would be {-clearance * 1e3:.1f} mm inside the table at "
             f"this hand pose (clearance {clearance:.4f} m); approach from above the table or "
             "use scene='free'"
         )
+
+
+#: How far [m] above the table top a grasp raised off it leaves the hand's lowest geometry.
+TABLE_MARGIN = 2e-4
+
+
+def table_back_off(scene, plant_context, grasp_q, q0, approach_W, max_back_off: float) -> float:
+    """How far [m] the hand backs off along a downward approach ``approach_W`` so that the
+    open hand at the grasp clears the table top by :data:`TABLE_MARGIN`: 0 when it clears
+    already, when the approach does not descend, or when that is more than ``max_back_off``
+    (then :func:`check_table_clearance` refuses the pose). A grasp planned below the lowest
+    height the pads reach (an object lower than the pads, a height error of the initial grasp)
+    is taken at that height. The table top is level, so the clearance grows by the back-off
+    times the approach's downward component."""
+    descent = -float(np.asarray(approach_W, dtype=float)[2])
+    clearance = table_clearance(scene, plant_context, grasp_q, q0)
+    if clearance >= 0.0 or descent <= 1e-9:
+        return 0.0
+    distance = (TABLE_MARGIN - clearance) / descent
+    return distance if distance <= max_back_off else 0.0
 
 
 def initial_grasp_centre(trial, X_WO, grasp_object, hand):
@@ -199,4 +223,6 @@ __all__ = [
     "hand_object_penetration",
     "initial_grasp_centre",
     "initial_pad_pose",
+    "table_back_off",
+    "table_clearance",
 ]

@@ -43,6 +43,7 @@ from drake_grasp.sim.grasp_pose import (
     grasp_pose,
     hand_object_penetration,
     palm_back_off,
+    table_back_off,
 )
 from drake_grasp.sim.palm_carriage import set_hand_orientation
 from drake_grasp.sim.protocols import (
@@ -187,12 +188,16 @@ def run_grasp_trial(trial: GraspTrial) -> TrialResult:
     q0[scene.palm_positions] = above_q
     q0[scene.finger_positions] = hand.signs() * open_q
     plant.SetPositions(pctx, scene.gripper, q0)
-    if scene_config.kind == "table":
-        check_table_clearance(scene, pctx, grasp_q, q0)
     approach_W = grasp.R_WH @ hand.approach_direction_H()
-    back_off = palm_back_off(scene, pctx, grasp_q, q0, approach_W, trial.max_back_off)
+    raised = 0.0
+    if scene_config.kind == "table":
+        raised = table_back_off(scene, pctx, grasp_q, q0, approach_W, trial.max_back_off)
+        grasp_q = backed_off(grasp_q, approach_W, raised)
+        check_table_clearance(scene, pctx, grasp_q, q0)
+    back_off = palm_back_off(scene, pctx, grasp_q, q0, approach_W, trial.max_back_off - raised)
     grasp_q = backed_off(grasp_q, approach_W, back_off)
     penetration = hand_object_penetration(scene, pctx, grasp_q, q0)
+    back_off += raised
     above_q = backed_off(above_q, approach_W, back_off)
     q0[scene.palm_positions] = above_q
     plant.SetPositions(pctx, scene.gripper, q0)

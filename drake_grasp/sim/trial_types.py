@@ -76,9 +76,11 @@ class GraspTrial(ObjectSpec):
     #: grasp is not simulated (its ``status`` says so).
     max_initial_penetration: float = 0.005
     #: Back the hand off along its approach by up to this much [m] (0.5 mm steps) until the
-    #: open hand's palm clears the object at the grasp (0: take the pose as given, as a
+    #: open hand's palm clears the object at the grasp, and (in the table scene, approaching
+    #: downward) until the open hand clears the table top (0: take the pose as given, as a
     #: labeller must). The pipeline allows 2 cm: the Panda's palm would otherwise touch a 5 cm cube
-    #: grasped at its centre (docs/hands.md).
+    #: grasped at its centre, and a grasp planned below the pads' lowest height would be refused
+    #: (docs/hands.md).
     max_back_off: float = 0.0
     squeeze_force: float = 40.0
     lift_height: float = 0.10
