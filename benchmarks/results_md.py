@@ -21,9 +21,15 @@ RESULTS = HERE / "RESULTS.md"
 START_LOAD = os.getloadavg()[0]
 
 
+#: ``sys.argv[0]`` of a process whose code is not a file: ``python -`` (stdin), ``python -c``.
+STDIN_ARGV0 = {"-": "- (a script read from stdin)", "-c": "-c (inline code)", "": "(interactive)"}
+
+
 def command_line(argv: list[str] | None = None) -> str:
     """The command that ran this process, with the script as a path from the repository root."""
     argv = list(sys.argv if argv is None else argv)
+    if argv[0] in STDIN_ARGV0:  # no script file: say where the code came from
+        return f"python {STDIN_ARGV0[argv[0]]}"
     script = Path(argv[0]).resolve()
     try:
         argv[0] = str(script.relative_to(HERE.parent))
@@ -50,12 +56,15 @@ def run_line(
 def write_section(heading: str, text: str, path: Path = RESULTS, *, run: str | None = None) -> None:
     """Replace the section that starts with the line ``heading`` (up to the next ``## ``
     line) by ``text``, which starts with that heading, with the run line (``run``, default
-    :func:`run_line`) inserted after the heading; append it if there is none. The file is read
+    :func:`run_line`) inserted after the heading (run lines the text starts with, as a
+    section read back from the file does, are dropped); append it if there is none. The file is read
     right before writing, so sections other scripts wrote meanwhile are kept."""
     body = text.split("\n", 1)
     if body[0].rstrip() != heading:
         raise ValueError(f"section text must start with its heading {heading!r}")
     rest = body[1].lstrip("\n") if len(body) > 1 else ""
+    while rest.startswith("Run ") and " UTC: `" in rest.split("\n", 1)[0]:
+        rest = rest.split("\n", 1)[1].lstrip("\n") if "\n" in rest else ""  # one run line
     section = f"{heading}\n\n{run or run_line()}\n\n{rest}".rstrip("\n") + "\n"
     current = path.read_text() if path.exists() else "# Benchmark results\n"
     lines = current.splitlines(keepends=True)

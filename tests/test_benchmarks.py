@@ -46,6 +46,17 @@ def test_write_section_replaces_its_own_section_and_keeps_the_others(tmp_path):
     assert text.count("## a") == 1
 
 
+def test_a_run_from_stdin_is_named_so_and_a_section_keeps_one_run_line(tmp_path):
+    """``python - < script`` has ``sys.argv[0] == "-"``: no file named ``benchmarks/-``; a
+    section text read back from RESULTS.md (its old run line first) gets the new run line
+    only."""
+    assert results_md.command_line(["-", "--n", "2"]) == "python - (a script read from stdin)"
+    assert results_md.command_line(["-c"]) == "python -c (inline code)"
+    path = tmp_path / "RESULTS.md"
+    results_md.write_section("## a", f"## a\n\n{RUN}\n\nbody\n", path, run="Run new")
+    assert path.read_text() == "# Benchmark results\n\n## a\n\nRun new\n\nbody\n"
+
+
 def test_write_section_refuses_text_without_its_heading(tmp_path):
     with pytest.raises(ValueError, match="## a"):
         results_md.write_section("## a", "## b\n\ntext\n", tmp_path / "R.md", run=RUN)
