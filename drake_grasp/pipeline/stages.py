@@ -82,6 +82,7 @@ from drake_grasp.pipeline.fingertip_stages import (
 from drake_grasp.pipeline.journal import is_out_of_space, out_of_space_message
 from drake_grasp.pipeline.targets import (
     choose_targets,
+    predicted_combined,
     protocol_squeeze,
     reach_limits,
     target_grasp,
@@ -540,10 +541,13 @@ def force_combined(state: GraspState) -> None:
         except InfeasibleGraspError as exc:
             state.row["combined_pad_status"] = f"infeasible: {str(exc).splitlines()[0]}"[:200]
             if state.combined is None:
-                raise InfeasibleGraspError(
+                measured = InfeasibleGraspError(
                     "the regrasp's measured contacts admit no forces, as soft fingers or as "
                     f"pads: {str(exc).splitlines()[0]}"
-                ) from exc
+                )
+                state.combined, targets = predicted_combined(state, measured)
+                state.row.update(per_finger("normal_force_combined", state.combined.normal_forces))
+                state.protocol_squeeze = protocol_squeeze(state, targets)
         if state.combined is None and state.config.trial.protocol != "lift":
             raise InfeasibleGraspError(
                 "the regrasp's measured contacts admit no soft-finger forces to size the "
@@ -609,6 +613,8 @@ def validation_combined(state: GraspState) -> None:
         else:
             forces = state.combined.normal_forces
             row["combined_model"] = "soft_finger"
+            if row.get("combined_source") == "predicted":
+                row["combined_model"] = "soft_finger_targets"
         if (
             state.combined is not None
             and state.config.force.combined_model == "pad"

@@ -104,6 +104,28 @@ def within_reach(reach: dict, positions) -> bool:
     return True
 
 
+def predicted_combined(state, measured_error: Exception):
+    """The combined forces when the regrasp's measured contacts admit none (as soft fingers
+    and as pads): the soft-finger optimum on the regrasp targets with the shape's normals,
+    the grasp the position stage chose and the regrasp closed on (the simulation then says
+    whether it holds). Measured contacts can mislead there: a pad read while the object
+    still rests on the table, its upper spheres pressed on a rim's edge (normals 76 degrees
+    up, more than half the pad's force), pushes the object into the table, and that split
+    holds no weight once lifted. Recorded as ``combined_source = "predicted"``; raises the
+    measured contacts' error when the targets admit no forces either
+    (docs/pipeline.md, "Choosing the regrasp targets")."""
+    if state.targets is None or state.optimized_normals is None:
+        raise measured_error
+    grasp = state.grasp(state.targets, state.optimized_normals)
+    try:
+        solution = state.optimizer(grasp.num_contacts).solve(grasp, state.wrench)
+    except InfeasibleGraspError:
+        raise measured_error from None
+    state.row["combined_source"] = "predicted"
+    state.row["combined_measured_status"] = str(measured_error).splitlines()[0][:200]
+    return solution, grasp
+
+
 def protocol_squeeze(state, grasp) -> float | None:
     """The largest optimal normal force over the loads of a trial protocol other than lift
     (:func:`drake_grasp.sim.protocols.protocol_loads`, turned into O at rest), None for lift."""
@@ -126,6 +148,7 @@ def protocol_squeeze(state, grasp) -> float | None:
 __all__ = [
     "LEVEL_TILT_DEG",
     "choose_targets",
+    "predicted_combined",
     "protocol_squeeze",
     "reach_limits",
     "target_grasp",
