@@ -616,3 +616,36 @@ def test_regrasp_targets_are_the_candidate_with_the_lowest_optimal_force(drake_m
     assert row["targets_source"] == min(forces, key=forces.get) == "centred"
     assert forces["centred"] < 1.3 * bound
     assert row["centred"]
+
+
+def test_combined_forces_from_the_targets_when_the_measured_contacts_admit_none():
+    """A 0.2 kg object held across two opposite faces (mu = 0.5, weight along the faces):
+    the targets' soft-finger optimum is m g / (2 mu) = 1.962 N per finger, recorded as
+    predicted; targets that admit no forces either (both normals alike) re-raise the
+    measured contacts' error."""
+    from types import SimpleNamespace
+
+    from drake_grasp.errors import InfeasibleGraspError
+    from drake_grasp.force.reuse import shared_optimizer
+    from drake_grasp.mechanics.grasp import Grasp
+    from drake_grasp.pipeline.targets import predicted_combined
+
+    def grasp(p, n):
+        return Grasp.from_arrays(p, n, 0.5, 0.005)
+
+    state = SimpleNamespace(
+        targets=np.array([[0.02, 0.0, 0.0], [-0.02, 0.0, 0.0]]),
+        optimized_normals=np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]]),
+        wrench=np.array([0.0, 0.0, -0.2 * 9.81, 0.0, 0.0, 0.0]),
+        row={},
+        grasp=grasp,
+        optimizer=shared_optimizer,
+    )
+    measured = InfeasibleGraspError("measured: none")
+    solution, _ = predicted_combined(state, measured)
+    np.testing.assert_allclose(solution.normal_forces, 0.2 * 9.81 / (2 * 0.5), rtol=1e-5)
+    assert state.row["combined_source"] == "predicted"
+    assert state.row["combined_measured_status"] == "measured: none"
+    state.optimized_normals = np.array([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    with pytest.raises(InfeasibleGraspError, match="measured: none"):
+        predicted_combined(state, measured)
