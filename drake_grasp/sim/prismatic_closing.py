@@ -19,6 +19,7 @@ from drake_grasp.sim.grasp_pose import (
     grasp_pose,
     hand_object_penetration,
     palm_back_off,
+    table_back_off,
 )
 from drake_grasp.sim.gripper_driver import FINGER_FORCE, FINGER_FORCE_INPUT, FINGER_POSITION
 from drake_grasp.sim.palm_carriage import set_hand_orientation
@@ -91,8 +92,9 @@ class PrismaticClosing:
 
     # -- the trial's steps ------------------------------------------------------------------
     def place(self, runner) -> str | None:
-        """Put the open hand above its grasp pose (backed off until its palm clears the
-        object, up to ``max_back_off``); a status when the grasp is not simulated."""
+        """Put the open hand above its grasp pose (backed off until it clears the table top
+        and its palm the object, up to ``max_back_off`` in all); a status when the grasp is
+        not simulated."""
         trial, hand, scene = self.trial, self.hand, runner.scene
         grasp = self.grasp
         approach_W = grasp.R_WH @ hand.approach_direction_H()
@@ -105,10 +107,14 @@ class PrismaticClosing:
         q0[scene.palm_positions] = above_q
         q0[scene.finger_positions] = hand.signs() * self.open_q
         plant.SetPositions(pctx, scene.gripper, q0)
-        if scene.config.kind == "table":
+        raised = 0.0
+        if scene.config.kind == "table":  # a grasp below the pads' lowest height: raised
+            raised = table_back_off(scene, pctx, grasp_q, q0, approach_W, trial.max_back_off)
+            grasp_q = backed_off(grasp_q, approach_W, raised)
             check_table_clearance(scene, pctx, grasp_q, q0)
-        self.back_off = palm_back_off(scene, pctx, grasp_q, q0, approach_W, trial.max_back_off)
-        self.grasp_q = backed_off(grasp_q, approach_W, self.back_off)
+        palm = palm_back_off(scene, pctx, grasp_q, q0, approach_W, trial.max_back_off - raised)
+        self.back_off = raised + palm
+        self.grasp_q = backed_off(grasp_q, approach_W, palm)
         self.penetration = hand_object_penetration(scene, pctx, self.grasp_q, q0)
         above_q = backed_off(above_q, approach_W, self.back_off)
         q0[scene.palm_positions] = above_q
