@@ -109,8 +109,8 @@ class AllegroHand(Hand):
     #: 0.3 kg cube holds at m = 0.15 and drops with 0.8 x those forces).
     friction_margin: float = 0.15
 
-    #: How the pipeline drives this hand: jointed fingers, fingertip forces.
-    drive = "fingertips"
+    #: Jointed fingers driven by fingertip forces: no gripper pose places it (Hand).
+    takes_gripper_poses = False
     #: The object rests where it cannot roll (GraspObject.stable_rest_pose): the fingertips
     #: touch one after the other, and a can lying on its side rolled away (1 of 8 held).
     stable_rest = True

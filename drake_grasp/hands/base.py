@@ -32,8 +32,9 @@ class Hand(ABC):
     Data members each hand provides: ``name``, ``model_url``, ``base_body``, ``finger_joints``,
     ``finger_bodies``, ``finger_labels`` (log-column prefixes), ``max_force`` [N],
     ``finger_travel`` [m], ``contact_model`` (the force optimiser's model of one fingertip),
-    ``drive`` (``"radial"``: prismatic fingers; ``"fingertips"``: jointed fingers driven by
-    fingertip forces).
+    ``takes_gripper_poses`` (True: the hand is placed by a gripper pose and one squeeze, the
+    grasps that contacts files, poses files and policies describe; False: jointed fingers
+    driven by fingertip forces, which start from the stand-in's pinches).
 
     What the scene, the trial and the pipeline ask of every hand (each a method, so that no
     code outside ``hands/`` branches on the hand): :meth:`add_driver` (its systems in the scene

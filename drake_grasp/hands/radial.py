@@ -91,8 +91,8 @@ class RadialHand(Hand):
 
     #: The fingers push along fixed closing lines (see the module docstring).
     squeeze_along_closing_lines = True
-    #: How the pipeline drives this hand (:mod:`drake_grasp.pipeline.stages`).
-    drive = "radial"
+    #: A gripper pose and one squeeze place the hand (Hand: contacts/poses files, policies).
+    takes_gripper_poses = True
     #: The object rests as it comes (GraspObject.rest_pose), not at its stable rest pose.
     stable_rest = False
     #: The stand-in's squeeze per finger [N].

@@ -52,7 +52,7 @@ def policy_initial_poses(
     if seed < 0:
         raise GraspInputError(f"seed must be an integer >= 0, got {seed!r}")
     hand = load_hand(hand)
-    if hand.drive != "radial":
+    if not hand.takes_gripper_poses:
         raise GraspInputError(
             f"policies choose a gripper pose and squeeze for a radial hand, not the {hand.name}"
         )

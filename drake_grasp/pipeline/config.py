@@ -274,7 +274,7 @@ class PipelineConfig:
             raise GraspInputError("give either contacts_file or poses_file, not both")
         if source.policy and (source.contacts_file or source.poses_file):
             raise GraspInputError("give a policy or a contacts/poses file, not both")
-        if hand.drive != "radial" and (source.contacts_file or source.poses_file):
+        if not hand.takes_gripper_poses and (source.contacts_file or source.poses_file):
             raise GraspInputError(
                 f"contacts and poses files describe parallel-jaw grasps; the {run.hand} hand "
                 "starts from the stand-in's pinches"
