@@ -100,19 +100,19 @@ class AllegroHand(Hand):
     pinch_spread: float = 0.012
     #: The stand-in's spread of the pinch direction about the object's thinnest [deg].
     standin_max_yaw_deg: float = 20.0
-    #: The stand-in's squeeze [N, the largest fingertip force]: too large, as the learned
-    #: grasps' 75-160 N are for the parallel jaw, and above what the validation plans (1.15 x
-    #: the thumb's bound on the 0.3 kg cube: 5.1 N); the 0.7 N m joints bind from about 10 N
-    #: (reported, benchmarks/RESULTS.md "allegro").
+    #: The stand-in's squeeze [N, the largest fingertip force]: too large on purpose, as the
+    #: learned grasps' are for the parallel jaw, and above what the validation plans; where the
+    #: joints bind: docs/allegro.md, "In the pipeline", and benchmarks/RESULTS.md "allegro".
     standin_squeeze_range: tuple[float, float] = (6.0, 10.0)
-    #: m of the validation trials' forces, planned with mu / (1 + m) (docs/allegro.md; the
-    #: 0.3 kg cube holds at m = 0.15 and drops with 0.8 x those forces).
+    #: m of the validation trials' forces, planned with mu / (1 + m) (the bracket it was
+    #: chosen by: docs/allegro.md, "Trial").
     friction_margin: float = 0.15
 
     #: How the pipeline drives this hand: jointed fingers, fingertip forces.
     drive = "fingertips"
     #: The object rests where it cannot roll (GraspObject.stable_rest_pose): the fingertips
-    #: touch one after the other, and a can lying on its side rolled away (1 of 8 held).
+    #: touch one after the other and would roll a lying can away (docs/allegro.md, "In the
+    #: pipeline").
     stable_rest = True
     #: Fingertips push along the optimised forces, not along fixed closing lines.
     squeeze_along_closing_lines = False

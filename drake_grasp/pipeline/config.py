@@ -75,8 +75,9 @@ RESULT_COLUMNS = (
 DEFAULT_POLICY = "learned"
 STANDIN = "standin"
 
-#: Most grasps in one run: the job list is built up front (1e12 grasps took 1.4 GB before any
-#: work); at about 0.8 s CPU per simulated grasp 1e6 grasps are already ~9 CPU-days.
+#: Most grasps in one run: the job list is built up front (what a larger one costs:
+#: docs/pipeline.md, "Bring your own grasps"); at about 0.8 s CPU per simulated grasp 1e6 grasps
+#: are already ~9 CPU-days.
 MAX_GRASPS = 1_000_000
 
 

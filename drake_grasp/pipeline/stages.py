@@ -273,8 +273,8 @@ def initial_grasp(state: GraspState) -> None:
     job, row = state.job, state.row
     pose = job.pose
     if job.contacts is not None:
-        # Given contacts must lie on the object with outward normals (before: an inward
-        # normal or a contact off the surface got status "ok").
+        # Given contacts must lie on the object with outward normals: an inward normal or a
+        # contact off the surface is a failed row, not an "ok" one.
         check_contacts_on_surface(
             state.grasp_object.shape, job.contacts.positions, job.contacts.normals
         )

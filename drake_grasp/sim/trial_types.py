@@ -20,8 +20,9 @@ from drake_grasp.sim.object_spec import ObjectSpec
 from drake_grasp.sim.protocols import Disturb6, ProtocolOutcome, Shake, check_protocol
 from drake_grasp.sim.scene import SCENE_KINDS
 
-#: Default :attr:`GraspTrial.max_steps`: 1e7 steps are 2.8 simulated hours at 1 ms, about
-#: 3 CPU hours at the measured 1x real-time rate; a default trial takes 4,700.
+#: Default :attr:`GraspTrial.max_steps`: 1e7 steps are 2.8 simulated hours at 1 ms, a few CPU
+#: hours at the real-time rates of benchmarks/RESULTS.md "simulation"; a default trial takes
+#: 4,700.
 MAX_STEPS = 10_000_000
 
 
