@@ -251,7 +251,7 @@ def test_the_pipelines_squeeze_covers_the_protocol_loads():
     from drake_grasp.mechanics.grasp import Grasp
     from drake_grasp.objects.load import load_object
     from drake_grasp.pipeline.config import PipelineConfig
-    from drake_grasp.pipeline.stages import GraspState
+    from drake_grasp.pipeline.state import GraspState
     from drake_grasp.pipeline.targets import protocol_squeeze
 
     cube = load_object("cube")

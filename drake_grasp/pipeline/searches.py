@@ -2,7 +2,7 @@
 kind of hand, named by ``Hand.position_search``: ``"contacts"`` (the switching controller on
 the measured contacts, then the choice of the regrasp targets), ``"palm_pose"`` (a radial
 hand's palm pose along its closing lines) and ``"pinch"`` (a thumb against a virtual finger).
-Functions of a :class:`~drake_grasp.pipeline.stages.GraspState`.
+Functions of a :class:`~drake_grasp.pipeline.state.GraspState`.
 """
 
 from __future__ import annotations

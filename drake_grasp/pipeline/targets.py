@@ -1,7 +1,7 @@
 """Where the regrasp goes: the hand's reach, the choice of targets, the hand pose that closes on
 them, and the squeeze a trial protocol's loads need (docs/pipeline.md, "Choosing the regrasp
 targets"; docs/position_optimization.md, "The hand's reach"). Functions of a
-:class:`~drake_grasp.pipeline.stages.GraspState`.
+:class:`~drake_grasp.pipeline.state.GraspState`.
 """
 
 from __future__ import annotations
