@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/drake-grasp run
+	$(BIN)/drake-grasp run $(ARGS)
 
 test: $(STAMP)
 	$(BIN)/ruff check .
