@@ -58,6 +58,8 @@ def _hand_names() -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from drake_grasp.hands import DEFAULT_HAND
+
     parser = argparse.ArgumentParser(
         prog="drake-grasp",
         description="Turn a rough robotic grasp into a good one: residual position control, "
@@ -91,7 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="a local copy of Drake's drake_models package (sets DRAKE_MODELS_PATH)",
     )
-    run.add_argument("--hand", default="parallel_jaw", help=f"hand name ({_hand_names()})")
+    run.add_argument("--hand", default=DEFAULT_HAND, help=f"hand name ({_hand_names()})")
     run.add_argument(
         "--scene",
         choices=("table", "free"),

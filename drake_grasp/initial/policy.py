@@ -34,15 +34,16 @@ def policy_initial_poses(
     num_grasps: int,
     seed: int = 0,
     grasp_object="cube",
-    hand="parallel_jaw",
+    hand=None,
     perception_error=PERCEPTION_ERROR,
     first_id: int = 0,
 ) -> list[InitialPose]:
     """``num_grasps`` initial poses chosen by ``policy`` (``"learned"``, a path to an ONNX
     file, or a policy object: :func:`drake_grasp.learning.policy.load_policy`) for
     ``grasp_object`` (a name or :class:`~drake_grasp.objects.description.GraspObject`, with its
-    mass and shape as the policy's observation). The squeeze is scaled to ``hand``'s force limit."""
-    from drake_grasp.hands import load_hand, rest_pose_hand
+    mass and shape as the policy's observation). The squeeze is scaled to ``hand``'s force limit
+    (the default hand when None)."""
+    from drake_grasp.hands import DEFAULT_HAND, load_hand, rest_pose_hand
     from drake_grasp.objects.load import load_object
 
     if isinstance(num_grasps, bool) or not isinstance(num_grasps, int | np.integer):
@@ -51,7 +52,7 @@ def policy_initial_poses(
         raise GraspInputError(f"num_grasps and seed must be integers >= 0: {num_grasps}, {seed}")
     if seed < 0:
         raise GraspInputError(f"seed must be an integer >= 0, got {seed!r}")
-    hand = load_hand(hand)
+    hand = load_hand(DEFAULT_HAND if hand is None else hand)
     if not hand.takes_gripper_poses:
         raise GraspInputError(
             f"policies choose a gripper pose and squeeze for a radial hand, not the {hand.name}"
