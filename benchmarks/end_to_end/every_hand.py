@@ -20,6 +20,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
 HERE = Path(__file__).resolve().parents[1]  # benchmarks/
 sys.path.insert(0, str(HERE))
 from results_md import write_section  # noqa: E402
@@ -33,8 +35,20 @@ HAND_OBJECTS = {
         ("cube", 0.3),
         ("package://drake_models/ycb/010_potted_meat_can.sdf", None),
         ("package://drake_models/ycb/005_tomato_soup_can.sdf", None),
-    )
+    ),
+    # The Panda's 20 N fingers cannot hold the 2 kg cube (m g / (2 mu) = 29.7 N per finger);
+    # the prism (8.7 cm across its flats) does not fit its 8 cm opening: refused, named.
+    "panda": (
+        ("cube", 0.5),
+        ("hexagonal_prism", None),
+        ("package://drake_models/ycb/010_potted_meat_can.sdf", None),
+    ),
 }
+
+
+def _mean(frame, column) -> float:
+    """The column's mean, NaN when no row has it (e.g. no grasp reached that stage)."""
+    return float(frame[column].mean()) if column in frame and len(frame) else float("nan")
 
 
 def main() -> None:
@@ -76,8 +90,12 @@ def main() -> None:
                         int(ok["held_force_only"].notna().sum()),
                     ),
                     "before": float(frame["squeeze_initial"].mean()),
-                    "after": float(ok["squeeze_combined"].mean()),
-                    "ratio_max": float((ok["squeeze_combined"] / ok["squeeze_initial"]).max()),
+                    "after": _mean(ok, "squeeze_combined"),
+                    "ratio_max": float(
+                        (ok["squeeze_combined"] / ok["squeeze_initial"]).max()
+                        if "squeeze_combined" in ok
+                        else np.nan
+                    ),
                     "cpu_s": float(frame["cpu_time_s"].mean()),
                     "failures": "; ".join(
                         sorted(set(frame.loc[frame["status"] != "ok", "status"]))
@@ -98,8 +116,10 @@ def main() -> None:
         "with mu / 1.08, docs/allegro.md); force-only trials run when the force-only optimum "
         "exists and is within the hand's limit (three fingers: the closing-line squeeze at the "
         "stand-in's random yaw); CPU per grasp over the whole pipeline (4 simulated trials), "
-        "as a ratio to the parallel jaw on the same object in this run (the Allegro's: to the "
-        "parallel jaw on the 2 kg cube).",
+        "as a ratio to the parallel jaw on the same object in this run (a hand with objects of "
+        "its own, the Allegro and the Panda: to the parallel jaw on the 2 kg cube; the Panda's "
+        "20 N fingers cannot hold that cube, m g / (2 mu) = 29.7 N, and its 8 cm opening does not "
+        "fit around the hexagonal prism, 8.7 cm across its flats: those rows are refusals).",
         "",
         "| hand | object | ok | held initial | force-only trials held/run "
         "| held after optimisation | squeeze before [N] "
