@@ -201,7 +201,7 @@ def add_prismatic_driver(parts, hand) -> DriverParts:
     from pydrake.systems.primitives import ConstantVectorSource, MatrixGain, PortSwitch
 
     from drake_grasp.sim.gripper_command import GripperCommand
-    from drake_grasp.sim.scene import actuator_row, position_row
+    from drake_grasp.sim.plant_rows import actuator_row, position_row
 
     builder, plant, gripper, config = parts.builder, parts.plant, parts.gripper, parts.config
     nu, palm_actuators = parts.num_actuators, parts.palm_actuators

@@ -70,6 +70,7 @@ from drake_grasp.sim.gripper_driver import (
 from drake_grasp.sim.object_spec import ObjectSpec
 from drake_grasp.sim.object_wrench import ObjectWrench
 from drake_grasp.sim.palm_carriage import PALM_JOINTS, add_palm_carriage
+from drake_grasp.sim.plant_rows import actuator_row, position_row
 
 __all__ = [
     "FINGER_FORCE",
@@ -400,20 +401,6 @@ def build_scene(
         meshcat=meshcat,
         visualizer=visualizer,
     )
-
-
-def position_row(position_names, joint: str) -> int:
-    """The row of ``joint``'s (one-coordinate) position in an instance's q."""
-    return next(i for i, n in enumerate(position_names) if n.rsplit("_", 1)[0] == joint)
-
-
-def actuator_row(plant, instance, joint_name: str) -> int:
-    """The row of ``joint_name``'s actuator in ``instance``'s actuation (actuator order)."""
-    joint = plant.GetJointByName(joint_name, instance)
-    joints = [
-        plant.get_joint_actuator(i).joint().index() for i in plant.GetJointActuatorIndices(instance)
-    ]
-    return joints.index(joint.index())
 
 
 def _filter_self_collisions(plant, scene_graph, instance) -> None:
