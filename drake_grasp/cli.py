@@ -307,6 +307,7 @@ def _run_config(args, PipelineConfig):
 def _trial(args) -> int:
     from drake_grasp.errors import GraspInputError
     from drake_grasp.sim import trial as simulation
+    from drake_grasp.trials import run_trial_and_report
 
     if args.config:
         from drake_grasp.typed_config import load_yaml
@@ -334,7 +335,7 @@ def _trial(args) -> int:
     trial.use_residual_controller |= args.residual_controller
     trial.meshcat |= args.meshcat
     try:
-        result = simulation.run_trial_and_report(trial, args.out)
+        result = run_trial_and_report(trial, args.out)
     except GraspInputError as exc:
         print(f"drake-grasp trial: error: {exc}", file=sys.stderr)
         return 2

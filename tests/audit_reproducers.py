@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_grasp.errors import GraspInputError
+from drake_grasp.trials import validated
 
 INERTIA = "<ixx>2e-4</ixx><iyy>2e-4</iyy><izz>2e-4</izz><ixy>0</ixy><ixz>0</ixz><iyz>0</iyz>"
 
@@ -185,9 +186,9 @@ def reproducers(folder: Path) -> list[tuple[int, str, object]]:
         (
             6,
             "YAML hold_duration 1e9, time_step 1e-9",
-            lambda: load_yaml(long_trial, GraspTrial).validated(),
+            lambda: validated(load_yaml(long_trial, GraspTrial)),
         ),
-        (6, "GraspTrial(disturbance=5)", lambda: GraspTrial(disturbance=5).validated()),
+        (6, "GraspTrial(disturbance=5)", lambda: validated(GraspTrial(disturbance=5))),
     ]
     big = binary_stl(folder / "big.stl", 200_001)
     contacts = [Contact([0, 0.025, 0], [0, 1, 0]), Contact([0, -0.025, 0], [0, -1, 0])]

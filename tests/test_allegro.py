@@ -32,13 +32,14 @@ SHORT = {"time_step": 3e-3, "lift_duration": 1.0, "hold_duration": 1.0, "log_per
 
 @pytest.fixture(scope="module")
 def cube_scene(hand):
-    from drake_grasp.sim.scene import SceneConfig, build_scene
+    from drake_grasp.sim.scene import SceneConfig
+    from drake_grasp.trials import build_scene
 
     return build_scene(SceneConfig(object="cube", mass=0.3, hand="allegro"))
 
 
 def _trial(**fields):
-    from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
+    from drake_grasp import GraspTrial, run_grasp_trial
 
     return run_grasp_trial(GraspTrial(hand="allegro", reuse_scene=True, **{**SHORT, **fields}))
 
@@ -225,8 +226,8 @@ def test_allegro_holds_the_soup_can_standing_and_drops_it_below_the_bound(hand):
 
 
 def test_bad_trial_input_is_a_typed_error_naming_the_value(hand):
+    from drake_grasp import GraspTrial, run_grasp_trial
     from drake_grasp.pipeline.config import PipelineConfig
-    from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
 
     with pytest.raises(GraspInputError, match="needs contact_targets"):
         _trial()

@@ -118,7 +118,15 @@ SUBPACKAGES = {
         "build_scene",
         "gripper_command_from_targets",
         "run_grasp_trial",
+    ],
+    "trials": [
+        "build_scene",
+        "grasp_object",
+        "resolve",
+        "rest_opening",
+        "run_grasp_trial",
         "run_trial_and_report",
+        "validated",
     ],
     "pipeline": ["PipelineConfig", "demo_tables", "process_grasp", "run_pipeline"],
     "initial": [

@@ -32,6 +32,7 @@ from drake_grasp.cli import main
 from drake_grasp.errors import GraspInputError
 from drake_grasp.model_io.packages import resolve_url
 from drake_grasp.model_io.sdf import read_sdf
+from drake_grasp.trials import validated
 
 
 def write(tmp_path, text: str, name: str = "box.sdf"):
@@ -268,7 +269,7 @@ def test_python_values_of_the_wrong_type_are_typed_errors():
     from drake_grasp.sim.trial import GraspTrial
 
     with pytest.raises(GraspInputError, match="disturbance must be a Disturbance, got 5"):
-        GraspTrial(disturbance=5).validated()
+        validated(GraspTrial(disturbance=5))
 
 
 def test_the_number_of_simulated_steps_is_capped(tmp_path, capsys):
@@ -277,7 +278,7 @@ def test_the_number_of_simulated_steps_is_capped(tmp_path, capsys):
 
     trial = GraspTrial(hold_duration=1e9, time_step=1e-9)
     with pytest.raises(GraspInputError, match=r"hold_duration 1e\+09 s.*time_step 1e-09 s"):
-        trial.validated()
+        validated(trial)
     # (0.3 + 0.4 + 2 + 1e9) s / 1e-9 s = 1.0000000027e18 steps: allowed by a larger cap
     GraspTrial(hold_duration=1e9, time_step=1e-9, max_steps=2 * 10**18).check_step_budget()
     # the default trial: 4.7 s at 1 ms (and 20 ms logs): 4,700 steps, far below the cap

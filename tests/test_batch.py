@@ -376,21 +376,22 @@ def test_ray_rows_equal_process_rows(tmp_path):
 @pytest.mark.slow
 def test_a_reused_scene_gives_the_trial_a_fresh_build_gives():
     from drake_grasp.sim import trial as simulation
+    from drake_grasp.trials import run_grasp_trial
 
     short = {"lift_duration": 0.3, "hold_duration": 0.2, "squeeze_force": 35.0, "reuse_scene": True}
     simulation.clear_scene_cache()
-    fresh = simulation.run_grasp_trial(simulation.GraspTrial(**short))
+    fresh = run_grasp_trial(simulation.GraspTrial(**short))
     assert len(simulation._SCENES) == 1
     scene = next(iter(simulation._SCENES.values()))
     # Another trial in between leaves its commands and state in the cached scene's systems.
     other = simulation.GraspTrial(
         **{**short, "squeeze_force": 60.0}, initial_gripper_pose=[0.004, 0, 0.003, 0.2]
     )
-    simulation.run_grasp_trial(other)
-    reused = simulation.run_grasp_trial(simulation.GraspTrial(**short))
+    run_grasp_trial(other)
+    reused = run_grasp_trial(simulation.GraspTrial(**short))
     assert next(iter(simulation._SCENES.values())) is scene  # not rebuilt
     # Without reuse_scene a trial builds its own scene (and leaves the kept one alone).
-    simulation.run_grasp_trial(simulation.GraspTrial(**{**short, "reuse_scene": False}))
+    run_grasp_trial(simulation.GraspTrial(**{**short, "reuse_scene": False}))
     assert len(simulation._SCENES) == 1
     assert reused.status == fresh.status == "ok" and reused.held == fresh.held
     assert reused.slip == fresh.slip

@@ -35,6 +35,7 @@ from drake_grasp.sim.graded import (
     phase_load,
 )
 from drake_grasp.sim.protocols import Disturb6, Shake
+from drake_grasp.trials import validated
 
 G, MASS = 9.81, 0.5
 #: A short free-scene trial (the protocols' tests' step).
@@ -257,9 +258,9 @@ def test_closing_input_errors():
     from drake_grasp.errors import GraspInputError
 
     with pytest.raises(GraspInputError, match="object_during_closing"):
-        GraspTrial(scene="free", object_during_closing="glued").validated()
+        validated(GraspTrial(scene="free", object_during_closing="glued"))
     with pytest.raises(GraspInputError, match="close_timeout"):
-        GraspTrial(scene="free", close_timeout=0.0).validated()
+        validated(GraspTrial(scene="free", close_timeout=0.0))
 
 
 @pytest.mark.slow

@@ -15,7 +15,8 @@ from types import SimpleNamespace
 import pytest
 
 from drake_grasp.hands import HANDS, load_hand
-from drake_grasp.sim.contracts import Closing, Driver
+from drake_grasp.sim.contracts import Closing, Driver, Hand
+from drake_grasp.trials import rest_opening, validated
 from tests.hand_files import write_wide_jaw
 
 
@@ -67,6 +68,35 @@ def test_the_protocols_name_what_the_trial_calls():
         "observe",
         "commanded_forces",
     }
+
+
+#: The hand-agnostic modules of sim/, which take the resolved hand as a sim.contracts.Hand.
+HAND_AGNOSTIC = ("trial", "trial_types", "scene", "object_spec", "trial_runner", "protocols")
+
+
+def _hand_members_used(module: str) -> set[str]:
+    """The attributes ``module`` reads of a ``hand`` (``hand.x``, ``self.hand.x``,
+    ``scene.hand.x``), from its source."""
+    import ast
+    import pathlib
+
+    import drake_grasp.sim
+
+    path = pathlib.Path(drake_grasp.sim.__file__).parent / f"{module}.py"
+    used = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Attribute):
+            owner = node.value
+            named_hand = isinstance(owner, ast.Name) and owner.id == "hand"
+            if named_hand or (isinstance(owner, ast.Attribute) and owner.attr == "hand"):
+                used.add(node.attr)
+    return used
+
+
+def test_the_hand_protocol_names_what_the_hand_agnostic_code_reads():
+    used = set().union(*(_hand_members_used(m) for m in HAND_AGNOSTIC))
+    assert {"closing", "add_driver", "num_fingers", "stable_rest"} <= used  # the scan sees
+    assert used == set(_protocol_methods(Hand)) | set(Hand.__annotations__)
 
 
 def test_a_class_missing_a_member_or_taking_other_arguments_fails():
@@ -124,24 +154,31 @@ def test_every_registered_hand_and_the_description_file_are_covered(described_ha
     assert load_hand(described_hand).name == "wide_jaw"
 
 
+def test_hand_conforms(hand_name):
+    # What sim/ asks of the resolved hand it is given (sim.contracts.Hand).
+    _check(load_hand(hand_name), Hand)
+
+
 def test_closing_conforms(hand_name):
     from drake_grasp.sim.scene import SceneConfig, object_pose_transform
     from drake_grasp.sim.trial_types import GraspTrial
 
-    hand = load_hand(hand_name)
+    hand, opening = load_hand(hand_name), rest_opening()
     # The hand's own stand-in grasp at the cube's centre (a top-down pose, or the fingertip
     # hand's pinch targets): a trial every hand takes.
     centre = SimpleNamespace(pose=[0.0, 0.0, 0.0, 0.0])
-    fields = hand.standin_grasp(GraspTrial(hand=hand_name).grasp_object(), centre)
-    trial = GraspTrial(hand=hand_name, **fields).validated()
-    X_WO = object_pose_transform(SceneConfig(hand=hand_name).rest_pose())
-    _check(hand.closing(trial, trial.grasp_object(), X_WO), Closing)
+    fields = hand.standin_grasp(GraspTrial(hand=hand_name).grasp_object(hand, opening), centre)
+    trial = GraspTrial(hand=hand_name, **fields).validated(hand, opening)
+    X_WO = object_pose_transform(SceneConfig(hand=hand_name).rest_pose(hand, opening))
+    _check(hand.closing(trial, trial.grasp_object(hand, opening), X_WO), Closing)
 
 
 def test_driver_conforms(hand_name):
     from drake_grasp.sim.scene import SceneConfig, build_scene
 
-    _check(build_scene(SceneConfig(hand=hand_name)).driver, Driver)
+    hand = load_hand(hand_name)
+    scene = build_scene(SceneConfig(hand=hand_name), hand=hand, rest_opening=rest_opening())
+    _check(scene.driver, Driver)
 
 
 def test_a_resolved_hand_is_not_looked_up_again(monkeypatch):
@@ -155,14 +192,15 @@ def test_a_resolved_hand_is_not_looked_up_again(monkeypatch):
     calls = []
     factory = HANDS["panda"]
     monkeypatch.setitem(HANDS, "panda", lambda: calls.append(1) or factory())
-    hand = load_hand("panda")
+    hand, opening = load_hand("panda"), rest_opening()
     assert len(calls) == 1
-    trial = GraspTrial(hand="panda").validated(hand)
+    trial = GraspTrial(hand="panda").validated(hand, opening)
     config = SceneConfig(hand="panda")
-    scene = build_scene(config, hand=hand)
-    hand.closing(trial, trial.grasp_object(hand), object_pose_transform(config.rest_pose(hand)))
+    scene = build_scene(config, hand=hand, rest_opening=opening)
+    X_WO = object_pose_transform(config.rest_pose(hand, opening))
+    hand.closing(trial, trial.grasp_object(hand, opening), X_WO)
     assert len(calls) == 1
     assert scene.hand is hand
-    # Without the resolved hand, each of them looks it up by name.
-    GraspTrial(hand="panda").validated()
+    # A caller with the spec only resolves it above sim/ (drake_grasp.trials), once.
+    validated(GraspTrial(hand="panda"))
     assert len(calls) == 2

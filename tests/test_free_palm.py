@@ -17,6 +17,7 @@ import pytest
 from drake_grasp import GraspTrial, run_grasp_trial
 from drake_grasp.errors import GraspInputError
 from drake_grasp.hands import load_hand
+from drake_grasp.trials import validated
 
 pytestmark = pytest.mark.slow
 
@@ -112,6 +113,6 @@ def test_hand_pose_input_errors():
     ]
     for fields, message in cases:
         with pytest.raises(GraspInputError, match=message):
-            GraspTrial(hand="panda", mass=MASS, squeeze_force=10.0, **fields).validated()
+            validated(GraspTrial(hand="panda", mass=MASS, squeeze_force=10.0, **fields))
     with pytest.raises(GraspInputError, match="no pose convention 'acronym'"):
-        GraspTrial(hand_pose=good, pose_convention="acronym").validated()
+        validated(GraspTrial(hand_pose=good, pose_convention="acronym"))

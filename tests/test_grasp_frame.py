@@ -166,10 +166,10 @@ def test_one_grasp_frame_closes_every_hand_on_the_same_place(tmp_path):
     is the linkage's closing, not the frame (docs/hands.md, "Robotiq 2F-85")."""
     import trimesh
 
+    from drake_grasp import GraspTrial, run_grasp_trial
     from drake_grasp.field.grasp_set import ObjectReference
     from drake_grasp.field.label import LabelOptions, build_tasks
     from drake_grasp.field.protocols import LABEL_TRIAL
-    from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
 
     (tmp_path / "meshes").mkdir()
     trimesh.creation.box([0.04, 0.05, 0.06]).export(str(tmp_path / "meshes" / "box.obj"))

@@ -119,10 +119,6 @@ def test_graph_sees_function_level_imports_and_package_inits():
     assert "drake_grasp.sim" in edges["drake_grasp.hands.radial"]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="issue 26 item 6: sim/ still resolves hands by name (sim -> hands edges remain)",
-)
 def test_no_import_cycle():
     found = cycles(import_graph(_modules()))
     assert not found, "import cycles: " + "; ".join(
@@ -167,19 +163,11 @@ LAYERS = (
     ("descriptions", ("model_io", "objects")),
     ("Drake systems", ("sim",)),
     ("hands", ("hands",)),
+    ("trials by hand spec", ("trials",)),
     ("sources", ("initial", "learning")),
     ("jobs", ("pipeline", "field")),
     ("entry", ("cli", "cli_args", "cli_label")),
 )
-#: The upward edges left (issue 26 item 6): sim/ modules that still resolve a hand by name
-#: when their caller gives none (docs/architecture.md, "The sim/hands boundary"). The list
-#: may only shrink.
-SIM_NAMES_HANDS = {
-    "drake_grasp.sim.object_spec",
-    "drake_grasp.sim.scene",
-    "drake_grasp.sim.trial",
-    "drake_grasp.sim.trial_types",
-}
 
 
 def _layer_of(module: str) -> int | None:
@@ -198,12 +186,54 @@ def test_each_layer_imports_only_the_layers_below_it():
         f"{m} -> {d}"
         for m, deps in edges.items()
         for d in deps
-        if _layer_of(m) is not None
-        and _layer_of(d) is not None
-        and _layer_of(d) > _layer_of(m)
-        and not (m in SIM_NAMES_HANDS and d == "drake_grasp.hands")
+        if _layer_of(m) is not None and _layer_of(d) is not None and _layer_of(d) > _layer_of(m)
     )
     assert not upward, upward
-    # The exception list is exact: a module that stops naming hands leaves it.
-    still = {m for m in SIM_NAMES_HANDS if "drake_grasp.hands" in edges[m]}
-    assert still == SIM_NAMES_HANDS
+
+
+#: The names that turn a hand spec into a hand (drake_grasp.hands and drake_grasp.trials).
+HAND_LOOKUPS = ("load_hand", "rest_pose_hand", "resolve_hand_spec", "plugin_hands")
+
+
+def hand_lookups(source: str) -> list[str]:
+    """Where ``source`` names a hand lookup (a name or an attribute, however it got there:
+    ``load_hand(...)``, ``hands.load_hand``, ``getattr(m, "load_hand")``)."""
+    found = []
+    for node in ast.walk(ast.parse(source)):
+        name = None
+        if isinstance(node, ast.Name):
+            name = node.id
+        elif isinstance(node, ast.Attribute):
+            name = node.attr
+        elif isinstance(node, ast.Constant) and isinstance(node.value, str):
+            name = node.value
+        if name in HAND_LOOKUPS:
+            found.append(f"line {node.lineno}: {name}")
+    return found
+
+
+def test_the_lookup_finder_sees_each_spelling():
+    assert hand_lookups("import x\nx.hands.load_hand('panda')") == ["line 2: load_hand"]
+    assert hand_lookups("f = getattr(m, 'rest_pose_hand')") == ["line 1: rest_pose_hand"]
+    assert hand_lookups("def f(hand):\n    return hand.closing(1, 2, 3)") == []
+
+
+def test_sim_receives_its_hand_and_never_looks_one_up():
+    # sim/ imports neither hands/ nor the layer above it that resolves specs
+    # (drake_grasp.trials), and names no lookup: load_hand runs once per job, above sim/.
+    mods = _modules()
+    edges = import_graph(mods)
+    sim = {
+        m: f for m, f in mods.items() if m == "drake_grasp.sim" or m.startswith("drake_grasp.sim.")
+    }
+    assert len(sim) > 20  # every module of sim/ is read
+    above = {"drake_grasp.hands", "drake_grasp.trials"}
+    imports = sorted(
+        f"{m} -> {d}"
+        for m in sim
+        for d in edges[m]
+        if any(d == a or d.startswith(a + ".") for a in above)
+    )
+    assert not imports, imports
+    lookups = {m: hand_lookups(f.read_text()) for m, f in sim.items()}
+    assert not {m: v for m, v in lookups.items() if v}, lookups

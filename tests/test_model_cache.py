@@ -20,6 +20,7 @@ from drake_grasp.model_io.packages import resolve_url
 from drake_grasp.model_io.sdf import read_sdf
 from drake_grasp.objects import model_cache
 from drake_grasp.objects.from_mesh import load_mesh_object, model_key, pieces_key
+from drake_grasp.trials import grasp_object
 
 BOX = (0.05, 0.06, 0.1)
 
@@ -316,8 +317,8 @@ def test_the_sdf_writer_escapes_every_name():
 
 
 def object_only_work(task, _options, _replay_dir) -> dict:
-    """The worker's object resolution of a label grasp (label_one's ``trial.grasp_object()``)
-    with CoACD counted, and no simulation."""
+    """The worker's object resolution of a label grasp (label_one's
+    ``trial.grasp_object(hand, rest_opening)``) with CoACD counted, and no simulation."""
     from drake_grasp.field.label_task import task_preset, trial_for
 
     calls = []
@@ -329,7 +330,7 @@ def object_only_work(task, _options, _replay_dir) -> dict:
 
     decomposition._coacd_pieces = counted
     try:
-        obj = trial_for(task, task_preset(task), task.squeeze).grasp_object()
+        obj = grasp_object(trial_for(task, task_preset(task), task.squeeze))
     finally:
         decomposition._coacd_pieces = original
     return {

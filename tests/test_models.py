@@ -25,8 +25,8 @@ from drake_grasp.objects.registry import REGISTERED
 from drake_grasp.sim.scene import (
     TABLE_URL,
     SceneConfig,
-    build_scene,
 )
+from drake_grasp.trials import build_scene
 
 REPO = Path(__file__).resolve().parents[1]
 HAND = load_hand("parallel_jaw")

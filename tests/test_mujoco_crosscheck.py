@@ -98,11 +98,12 @@ def _cube_grasp(folder: Path):
     from pydrake.math import RollPitchYaw
 
     from drake_grasp.sim.trial_types import GraspTrial
+    from drake_grasp.trials import grasp_object as object_of
 
     (folder / "meshes").mkdir(parents=True, exist_ok=True)
     mesh_path = folder / "meshes" / "cube.obj"
     trimesh.creation.box([0.04, 0.04, 0.04]).export(str(mesh_path))
-    grasp_object = GraspTrial(object=str(mesh_path), mass=MASS, friction=MU).grasp_object()
+    grasp_object = object_of(GraspTrial(object=str(mesh_path), mass=MASS, friction=MU))
     R_WO = RollPitchYaw(grasp_object.rest_pose[3:]).ToRotationMatrix().matrix()
     down = R_WO.T @ np.array([0.0, 0.0, -1.0])
     across = np.cross(down, [0.0, 0.0, 1.0]) if abs(down[2]) < 0.9 else np.array([1.0, 0, 0])
@@ -172,10 +173,11 @@ def test_the_finger_frame_drop_rule_drops_a_rigid_grasp_in_a_rotation_leg(tmp_pa
     from pydrake.math import RollPitchYaw
 
     from drake_grasp.sim.trial_types import GraspTrial
+    from drake_grasp.trials import grasp_object as object_of
 
     mesh = tmp_path / "cube.obj"
     trimesh.creation.box([0.04, 0.04, 0.04]).export(str(mesh))
-    cube = GraspTrial(object=str(mesh), mass=0.04, friction=1.0).grasp_object()
+    cube = object_of(GraspTrial(object=str(mesh), mass=0.04, friction=1.0))
     R_WO = RollPitchYaw(cube.rest_pose[3:]).ToRotationMatrix().matrix()
     down = R_WO.T @ np.array([0.0, 0.0, -1.0])
     closing = np.cross(down, [0.0, 0.0, 1.0]) if abs(down[2]) < 0.9 else np.array([1.0, 0, 0])

@@ -96,7 +96,8 @@ def test_scene_sets_the_descriptions_friction_and_mass():
     combines 2 mu1 mu2 / (mu1 + mu2)); the object's mass parameter is the description's."""
     from pydrake.geometry import Role
 
-    from drake_grasp.sim.scene import SceneConfig, build_scene
+    from drake_grasp.sim.scene import SceneConfig
+    from drake_grasp.trials import build_scene
 
     scene = build_scene(SceneConfig(friction=0.5, mass=1.25))
     inspector = scene.scene_graph.model_inspector()
@@ -121,7 +122,7 @@ def test_scene_sets_the_descriptions_friction_and_mass():
 def test_overrides_move_the_simulated_hold_drop_bracket(friction, mass):
     """m g / (2 mu): 21.2 N holds and 17.7 N drops at mu 0.5 (2 kg); 16.1 N holds and 13.4 N
     drops for a 1 kg cube at mu 0.33 (the bound is taken from the overridden description)."""
-    from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
+    from drake_grasp import GraspTrial, run_grasp_trial
 
     bound = load_object("cube", friction=friction, mass=mass).two_finger_bound()
     expected = {0.5: 2.0 * G / 1.0, None: 1.0 * G / 0.66}[friction]
@@ -232,7 +233,7 @@ def test_unknown_files_and_missing_packages_raise(tmp_path):
 def test_a_bare_mesh_holds_above_the_bound_and_drops_below(tmp_path):
     """The generated model (convex-hull collision, the description's mass and friction):
     0.3 kg at mu 0.5 needs m g / (2 mu) = 2.94 N per finger."""
-    from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
+    from drake_grasp import GraspTrial, run_grasp_trial
 
     path = str(_block(tmp_path))
     block = load_object(path, mass=0.3)
@@ -326,7 +327,7 @@ _URDF_BLOCK = """<?xml version="1.0"?>
 def test_a_urdf_object_carries_its_facts_and_holds_above_the_bound(tmp_path):
     """A URDF block (0.06 x 0.05 x 0.1 m, 0.3 kg, mu 0.6) whose inertia is given in a frame
     yawed 90 degrees: in the link frame I_xx and I_yy swap. Bound m g / (2 mu) = 2.4525 N."""
-    from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
+    from drake_grasp import GraspTrial, run_grasp_trial
 
     m = 0.3  # the yawed frame's x is the link's y (0.05 side), its y the link's -x (0.06)
     ixx, iyy = m * (0.06**2 + 0.1**2) / 12, m * (0.05**2 + 0.1**2) / 12
@@ -351,7 +352,7 @@ def test_the_light_gelatin_box_holds_above_the_bound_and_drops_below(drake_model
     0.4 s close phase used to end with them still about 1 cm away, and the trial dropped at
     any squeeze near the bound (held only from about 2.5 N). The close phase now lasts
     b d / f + 0.1 s for a weak squeeze (``sim.trial.close_time``). The batch's short trial."""
-    from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
+    from drake_grasp import GraspTrial, run_grasp_trial
 
     url = "package://drake_models/ycb/009_gelatin_box.sdf"
     box = load_object(url)

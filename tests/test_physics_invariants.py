@@ -25,6 +25,7 @@ import pytest
 from drake_grasp.field import read_grasps
 from drake_grasp.field.label import LabelOptions, label_grasps
 from drake_grasp.mechanics.wrenches import GRAVITY
+from drake_grasp.trials import grasp_object
 
 #: The pads' centre along the approach in the ACRONYM frame [m] (Franka's TCP).
 TCP_Z = 0.1034
@@ -45,7 +46,7 @@ def _gravity_in_object(mesh: Path, mass: float, friction: float) -> np.ndarray:
     from drake_grasp.sim.trial_types import GraspTrial
 
     rest = GraspTrial(object=str(mesh), mass=mass, friction=friction, hand="panda")
-    R_WO = RollPitchYaw(rest.grasp_object().rest_pose[3:]).ToRotationMatrix().matrix()
+    R_WO = RollPitchYaw(grasp_object(rest).rest_pose[3:]).ToRotationMatrix().matrix()
     return R_WO.T @ np.array([0.0, 0.0, -1.0])
 
 

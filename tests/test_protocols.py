@@ -20,6 +20,7 @@ import pytest
 from drake_grasp import GraspTrial, run_grasp_trial
 from drake_grasp.errors import GraspInputError
 from drake_grasp.hands import load_hand
+from drake_grasp.trials import validated
 
 pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("drake_models_path")]
 
@@ -63,9 +64,9 @@ def test_shake_runs_its_six_motions_and_keeps_the_cube():
 
 def test_protocol_input_errors():
     with pytest.raises(GraspInputError, match="unknown protocol 'wiggle'"):
-        _trial(protocol="wiggle", squeeze_force=10.0).validated()
+        validated(_trial(protocol="wiggle", squeeze_force=10.0))
     with pytest.raises(GraspInputError, match="needs scene='free'"):
-        GraspTrial(protocol="disturb6").validated()
+        validated(GraspTrial(protocol="disturb6"))
 
 
 def test_a_grasp_in_deep_penetration_is_a_status_not_a_crash():

@@ -80,7 +80,7 @@ def screenshot(html, png, tmp_path, attempts=3, wait=90.0):
 
 @pytest.mark.skipif(CHROMIUM is None, reason="Chromium is not installed (.ci/run installs it)")
 def test_replay_shows_the_object_and_the_fingers(tmp_path):
-    from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
+    from drake_grasp import GraspTrial, run_grasp_trial
 
     html = tmp_path / "replay.html"
     trial = GraspTrial(

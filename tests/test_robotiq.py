@@ -20,6 +20,7 @@ import pytest
 
 from drake_grasp.errors import GraspInputError
 from drake_grasp.hands import load_hand
+from drake_grasp.trials import grasp_object, validated
 
 CRANK = (0.0376, 0.043)
 OPEN_HALF = 0.0306011 + 0.0376 - 0.0220203446692936 - 0.00635 / 2
@@ -248,9 +249,9 @@ def test_trial_options_the_linkage_refuses():
     hand = load_hand("robotiq_2f_85")
     for fields in ({"use_force_controller": True}, {"use_residual_controller": True}):
         with pytest.raises(GraspInputError, match="one joint"):
-            GraspTrial(hand="robotiq_2f_85", **fields).validated()
+            validated(GraspTrial(hand="robotiq_2f_85", **fields))
     with pytest.raises(GraspInputError, match="exceeds"):
-        GraspTrial(hand="robotiq_2f_85", squeeze_force=1.01 * hand.max_force).validated()
+        validated(GraspTrial(hand="robotiq_2f_85", squeeze_force=1.01 * hand.max_force))
 
 
 def test_a_top_down_grasp_is_moved_back_by_the_pads_rise():
@@ -269,8 +270,8 @@ def test_a_top_down_grasp_is_moved_back_by_the_pads_rise():
         low, high = (mid, high) if _half(mid) > 0.025 else (low, mid)
     q = 0.5 * (low + high)
     rise = CRANK[0] * math.sin(q) + CRANK[1] * (math.cos(q) - 1.0)
-    trial = GraspTrial(hand="robotiq_2f_85", mass=MASS, squeeze_force=10.0).validated()
-    cube = trial.grasp_object()
+    trial = validated(GraspTrial(hand="robotiq_2f_85", mass=MASS, squeeze_force=10.0))
+    cube = grasp_object(trial)
     X_WO = object_pose_transform(cube.rest_pose)
     closing = LinkageClosing(hand, trial, cube, X_WO)
     assert closing.half_width == pytest.approx(0.025, abs=1e-9)
@@ -279,11 +280,13 @@ def test_a_top_down_grasp_is_moved_back_by_the_pads_rise():
     p_WH = np.asarray(closing.grasp.q_palm[:3])
     expected = X_WO.translation() + np.array([0.0, 0.0, CENTRE_Z + rise])
     np.testing.assert_allclose(p_WH, expected, atol=1e-9)
-    posed = GraspTrial(
-        hand="robotiq_2f_85",
-        scene="free",
-        mass=MASS,
-        squeeze_force=10.0,
-        hand_pose=centred_pose(hand, (1, 0, 0), (0, 1, 0)),
-    ).validated()
+    posed = validated(
+        GraspTrial(
+            hand="robotiq_2f_85",
+            scene="free",
+            mass=MASS,
+            squeeze_force=10.0,
+            hand_pose=centred_pose(hand, (1, 0, 0), (0, 1, 0)),
+        )
+    )
     assert LinkageClosing(hand, posed, cube, X_WO).rise == 0.0

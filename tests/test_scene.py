@@ -18,9 +18,9 @@ from drake_grasp.sim.scene import (
     FINGER_POSITION,
     GripperCommand,
     SceneConfig,
-    build_scene,
     min_jerk,
 )
+from drake_grasp.trials import build_scene, resolve, validated
 
 
 def test_configure_parser_registers_the_models_once():
@@ -252,8 +252,9 @@ def test_scene_config_reads_from_yaml_and_validates():
         data="object: hexagonal_prism\ntime_step: 0.0005\nobject_pose: [0, 0, 0.06, 0, 0, 1]\n",
     )
     assert config.object == "hexagonal_prism" and config.time_step == 0.0005
-    assert config.validated().rest_pose() == [0, 0, 0.06, 0, 0, 1]
-    assert SceneConfig(object="hexagonal_prism").rest_pose()[2] == pytest.approx(0.0505)
+    assert validated(config).rest_pose(*resolve(config)) == [0, 0, 0.06, 0, 0, 1]
+    prism = SceneConfig(object="hexagonal_prism")
+    assert prism.rest_pose(*resolve(prism))[2] == pytest.approx(0.0505)
 
 
 @pytest.mark.parametrize(

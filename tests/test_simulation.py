@@ -18,12 +18,8 @@ from drake_grasp.errors import GraspInputError
 from drake_grasp.mechanics.contact import Contact, ContactModel
 from drake_grasp.mechanics.grasp import Grasp
 from drake_grasp.objects.load import load_object
-from drake_grasp.sim.trial import (
-    Disturbance,
-    GraspTrial,
-    run_grasp_trial,
-    run_trial_and_report,
-)
+from drake_grasp.sim.trial import Disturbance, GraspTrial
+from drake_grasp.trials import run_grasp_trial, run_trial_and_report, validated
 
 pytestmark = pytest.mark.slow
 
@@ -275,7 +271,7 @@ def test_trial_reads_from_yaml():
     assert trial.squeeze_force == 31.5
     assert trial.initial_gripper_pose == [0.01, 0, 0, 0.2]
     assert trial.disturbance.force == [0, 0, -2.0] and trial.disturbance.duration == 0.1
-    assert trial.validated() is trial
+    assert validated(trial) is trial
 
 
 def test_contact_targets_put_the_pads_on_the_targets():

@@ -29,6 +29,7 @@ from drake_grasp.errors import GraspInputError
 from drake_grasp.force.closing_lines import closing_line_squeeze
 from drake_grasp.hands import HANDS, load_hand
 from drake_grasp.position.palm_pose import fingertip_contacts, optimise_palm_pose
+from drake_grasp.trials import validated
 
 HAND = load_hand("three_finger")
 MU = 0.33
@@ -160,15 +161,15 @@ def test_trial_input_errors_name_the_value():
     from drake_grasp.sim.trial import GraspTrial
 
     with pytest.raises(GraspInputError, match="contact_targets"):
-        GraspTrial(hand="three_finger", contact_targets=[[0, 0.025, 0], [0, -0.025, 0]]).validated()
+        validated(GraspTrial(hand="three_finger", contact_targets=[[0, 0.025, 0], [0, -0.025, 0]]))
     with pytest.raises(GraspInputError, match="three_finger"):
-        GraspTrial(hand="three_finger", use_residual_controller=True).validated()
+        validated(GraspTrial(hand="three_finger", use_residual_controller=True))
     with pytest.raises(GraspInputError, match="250 N exceeds"):
-        GraspTrial(hand="three_finger", squeeze_force=250.0).validated()
+        validated(GraspTrial(hand="three_finger", squeeze_force=250.0))
 
 
 def _trial(name: str, squeeze: float, yaw_deg: float):
-    from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
+    from drake_grasp import GraspTrial, run_grasp_trial
 
     return run_grasp_trial(
         GraspTrial(

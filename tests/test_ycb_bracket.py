@@ -37,10 +37,10 @@ def test_the_open_pads_pass_outside_a_scans_relief(can):
 
 @pytest.mark.slow
 def test_the_potted_meat_can_holds_at_the_applied_optimum_and_drops_below_it(can):
+    from drake_grasp import GraspTrial, run_grasp_trial
     from drake_grasp.pipeline.config import PipelineConfig, RunSection
     from drake_grasp.pipeline.run import build_jobs
     from drake_grasp.pipeline.stages import process_grasp
-    from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
 
     config = PipelineConfig(
         run=RunSection(object=POTTED_MEAT, grasps=3, seed=4, out=None),

@@ -37,7 +37,7 @@ G = 9.81
 
 
 def timed(fields):
-    from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
+    from drake_grasp import GraspTrial, run_grasp_trial
 
     cpu = time.process_time()
     trial = GraspTrial(hand="allegro", lift_duration=1.5, hold_duration=1.0, **fields)
@@ -46,8 +46,9 @@ def timed(fields):
 
 
 def main() -> int:
+    from drake_grasp import GraspTrial, run_grasp_trial
     from drake_grasp.sim.fingertip_plan import pinch_targets
-    from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
+    from drake_grasp.trials import grasp_object as object_of
 
     parser = argparse.ArgumentParser()
     parser.add_argument("--squeeze", type=float, default=8.0)
@@ -61,7 +62,7 @@ def main() -> int:
     rows = []
     for name, mass in OBJECTS:
         # at the rest pose the trial uses (the hand's stable one: the soup can standing)
-        grasp_object = GraspTrial(object=name, mass=mass, hand="allegro").grasp_object()
+        grasp_object = object_of(GraspTrial(object=name, mass=mass, hand="allegro"))
         bound = grasp_object.mass * G / (2 * grasp_object.friction)
         positions = pinch_targets(grasp_object).tolist()
         common = dict(object=name, mass=mass, contact_targets=positions, safety_margin=MARGIN)

@@ -58,7 +58,7 @@ def measured_grasp(job, config, replay_dir):
 
 
 def baseline_trial_cpu(repeats: int = 3) -> float:
-    from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
+    from drake_grasp import GraspTrial, run_grasp_trial
 
     times = []
     for _ in range(repeats):

@@ -34,7 +34,7 @@ SECTION = "## pipeline"
 
 
 def baseline_trial() -> tuple[float, float, float]:
-    from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
+    from drake_grasp import GraspTrial, run_grasp_trial
 
     wall, cpu = time.perf_counter(), time.process_time()
     result = run_grasp_trial(GraspTrial(squeeze_force=40.0))

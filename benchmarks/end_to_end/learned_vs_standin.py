@@ -38,8 +38,8 @@ SECTION = "## learning"
 def _trial(args) -> dict:
     """Default trial (close, lift 10 cm in 2 s, hold 2 s) at one initial pose."""
     source, grasp_id, pose_O, squeeze = args
+    from drake_grasp import GraspTrial, run_grasp_trial
     from drake_grasp.position.centring import unit_residuals
-    from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
 
     result = run_grasp_trial(
         GraspTrial(object="cube", initial_gripper_pose=list(pose_O), squeeze_force=squeeze)

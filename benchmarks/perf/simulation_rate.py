@@ -21,11 +21,11 @@ from pydrake.systems.framework import DiagramBuilder
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: results_md
 from results_md import write_section
 
+from drake_grasp import GraspTrial, run_grasp_trial
 from drake_grasp.hands import load_hand
 from drake_grasp.model_io.packages import configure_parser
 from drake_grasp.objects.load import load_object
 from drake_grasp.sim.scene import TABLE_URL, object_pose_transform
-from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
 
 HERE = Path(__file__).resolve().parents[1]  # benchmarks/
 SECTION = "## simulation"

@@ -30,10 +30,11 @@ STEPS = (1e-3, 3e-3)
 
 def main() -> None:
     os.environ.setdefault("DRAKE_MODELS_PATH", str(HERE.parents[1] / "shared" / "drake_models"))
+    from drake_grasp import GraspTrial, run_grasp_trial
     from drake_grasp.sim.fingertip_plan import pinch_targets
-    from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
+    from drake_grasp.trials import grasp_object
 
-    can = GraspTrial(object=SOUP_CAN, hand="allegro").grasp_object()  # standing
+    can = grasp_object(GraspTrial(object=SOUP_CAN, hand="allegro"))  # standing
     cube = dict(object="cube", mass=0.3, contact_targets=CUBE_PINCH, safety_margin=0.15)
     soup = dict(object=SOUP_CAN, contact_targets=pinch_targets(can).tolist(), safety_margin=0.15)
     cases = [

@@ -61,9 +61,8 @@ def main() -> None:
     argparse.ArgumentParser(description=__doc__).parse_args()
     sys.path.insert(0, str(HERE.parent))
     os.environ["DRAKE_GRASP_CACHE"] = tempfile.mkdtemp(prefix="bench_decomposition_")
-    from drake_grasp import load_object
+    from drake_grasp import GraspTrial, load_object, run_grasp_trial
     from drake_grasp.geometry.mesh import MeshShape
-    from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
 
     folder = Path(tempfile.mkdtemp())
     rows, trials = [], {}

@@ -251,6 +251,7 @@ def run(args) -> tuple[list[dict], dict]:
     from drake_grasp.field.label import object_frame_offset
     from drake_grasp.hands import load_hand
     from drake_grasp.sim.trial_types import GraspTrial
+    from drake_grasp.trials import grasp_object as object_of
 
     out = Path(args.out or tempfile.mkdtemp(prefix="second_opinion_"))
     objects = make_objects(out / "meshes", args.objects)
@@ -262,9 +263,11 @@ def run(args) -> tuple[list[dict], dict]:
         per_object[k] += 1
     rows, timing = [], {"mujoco_cpu": 0.0, "drake_wall": 0.0, "drake_cpu": 0.0}
     for obj, count in zip(objects, per_object):
-        grasp_object = GraspTrial(
-            object=str(obj["path"]), mass=obj["mass"], friction=obj["friction"], hand="panda"
-        ).grasp_object()
+        grasp_object = object_of(
+            GraspTrial(
+                object=str(obj["path"]), mass=obj["mass"], friction=obj["friction"], hand="panda"
+            )
+        )
         mj_object = mjp.MujocoObject.from_grasp_object(grasp_object)
         scene = mjp.PandaScene(mj_object, mjp.MujocoSettings(coupled_fingers=args.coupled))
         X_OM = object_frame_offset(str(obj["path"]))

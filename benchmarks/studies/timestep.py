@@ -29,7 +29,7 @@ G = 9.81
 
 
 def trial(object_name: str, squeeze: float, time_step: float, lift: float, hold: float):
-    from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
+    from drake_grasp import GraspTrial, run_grasp_trial
 
     cpu = time.process_time()
     result = run_grasp_trial(

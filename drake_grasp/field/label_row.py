@@ -166,14 +166,15 @@ def refine(task: LabelTask, spec: ProtocolSpec) -> dict:
 def label_one(task: LabelTask) -> dict:
     """Simulate ``task``'s protocol and return its row (a failure is a row, not a raise)."""
     from drake_grasp.hands import load_hand
+    from drake_grasp.trials import rest_opening
 
     preset = task_preset(task)
     spec = preset.spec()
-    hand = load_hand(task.hand)
+    hand, opening = load_hand(task.hand), rest_opening()  # once for the task's trials
     trial = trial_for(task, preset, task.squeeze)
-    grasp_object = trial.grasp_object()
+    grasp_object = trial.grasp_object(hand, opening)
     try:
-        result = simulate(trial, spec)
+        result = simulate(trial, spec, hand, opening)
     except GraspInputError as exc:  # this grasp cannot be simulated: a row that says why
         row = refused_row(task, spec, f"refused: {exc}")
     else:

@@ -106,8 +106,10 @@ def trial_for(task: LabelTask, preset: Preset, squeeze: float):
     )
 
 
-def simulate(trial, spec: ProtocolSpec):
+def simulate(trial, spec: ProtocolSpec, hand, rest_opening: float):
+    """``trial`` simulated with the task's resolved ``hand`` and ``rest_opening``
+    (:func:`drake_grasp.sim.trial.run_grasp_trial`)."""
     from drake_grasp.sim.trial import run_grasp_trial
 
     del spec  # the trial names its protocol
-    return run_grasp_trial(trial)
+    return run_grasp_trial(trial, hand, rest_opening)

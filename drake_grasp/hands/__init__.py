@@ -30,9 +30,7 @@ from drake_grasp.hands.panda import PandaHand
 from drake_grasp.hands.parallel_jaw import ParallelJawHand
 from drake_grasp.hands.radial import RadialHand
 from drake_grasp.hands.robotiq import RobotiqHand
-
-#: The hand of a run, a trial and the environment when none is named.
-DEFAULT_HAND = "parallel_jaw"
+from drake_grasp.sim.object_spec import DEFAULT_HAND  # the configs' default hand spec
 
 #: Hand name -> constructor (a new hand registers here: the CLI's --hand choices come from it).
 HANDS = {

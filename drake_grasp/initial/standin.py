@@ -290,11 +290,16 @@ def _points_of(contacts) -> tuple | None:
     return points
 
 
-def close_in_simulation(pose: InitialPose, object: str = "cube", **trial_options) -> InitialGrasp:
+def close_in_simulation(
+    pose: InitialPose, object: str = "cube", resolved_hand=None, **trial_options
+) -> InitialGrasp:
     """Close the simulated gripper at ``pose`` with its squeeze (no lift, no hold) and read
     the contacts from the contact results: the stand-in for the thesis' MuJoCo roll-out of
-    the learned policy. ``trial_options`` are extra ``GraspTrial`` fields."""
-    from drake_grasp.sim.trial import GraspTrial, run_grasp_trial
+    the learned policy. ``trial_options`` are extra ``GraspTrial`` fields; ``resolved_hand``
+    the hand their ``hand`` names, resolved once by a caller closing many poses (None: looked
+    up, :func:`drake_grasp.trials.run_grasp_trial`)."""
+    from drake_grasp.sim.trial_types import GraspTrial
+    from drake_grasp.trials import run_grasp_trial
 
     options = {"lift_height": 0.0, "lift_duration": 0.01, "hold_duration": 0.0, **trial_options}
     result = run_grasp_trial(
@@ -303,7 +308,8 @@ def close_in_simulation(pose: InitialPose, object: str = "cube", **trial_options
             initial_gripper_pose=[float(v) for v in pose.pose],
             squeeze_force=float(pose.squeeze_force),
             **options,
-        )
+        ),
+        resolved_hand,
     )
     if result.status != "ok":
         raise RuntimeError(f"closing at grasp {pose.grasp_id!r} failed: {result.status}")
@@ -315,8 +321,11 @@ def sample_initial_grasps(
 ) -> list[InitialGrasp]:
     """The RL stand-in end to end: :func:`sample_initial_poses`, then
     :func:`close_in_simulation` for each pose (about half a second of simulation per grasp)."""
+    from drake_grasp.hands import DEFAULT_HAND, load_hand
+
     poses = sample_initial_poses(num_grasps, seed, **sampler_options)
-    return [close_in_simulation(pose, object) for pose in poses]
+    hand = load_hand(DEFAULT_HAND)  # the trials' hand, resolved once for the batch
+    return [close_in_simulation(pose, object, hand) for pose in poses]
 
 
 # ----------------------------------------------------------------------------- loaders

@@ -104,6 +104,7 @@ class GraspEnv(gymnasium.Env):
     ):
         from drake_grasp.hands import load_hand
         from drake_grasp.objects.load import load_object
+        from drake_grasp.trials import rest_opening
 
         if isinstance(objects, str):
             objects = (objects,)
@@ -113,6 +114,7 @@ class GraspEnv(gymnasium.Env):
         self._base = {name: load_object(name) for name in self.objects}
         self._features = {name: object_features(obj) for name, obj in self._base.items()}
         self.hand = load_hand(hand)
+        self._rest_opening = rest_opening()
         low, high = (float(v) for v in mass_range)
         if not 0.0 < low <= high:
             raise GraspInputError(f"mass_range must be 0 < low <= high, got {mass_range!r}")
@@ -172,6 +174,7 @@ class GraspEnv(gymnasium.Env):
                 **self.trial_options,
             ),
             self.hand,  # resolved once, in __init__
+            self._rest_opening,
         )
         bound = grasp_object.two_finger_bound()
         info = {

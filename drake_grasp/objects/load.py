@@ -22,6 +22,7 @@ def load_object(
     source,
     *,
     hand=None,
+    rest_opening: float | None = None,
     mass: float | None = None,
     friction: float | None = None,
     torsional_friction: float | None = None,
@@ -36,6 +37,7 @@ def load_object(
     with the overrides applied). ``hand``: the hand description whose opening a file's object
     must fit across at rest (:func:`~drake_grasp.objects.rest_pose.hand_opening`); None: the rest
     pose is not limited by an opening (the registered objects carry their own rest poses).
+    ``rest_opening``: that opening [m] itself, instead of ``hand`` (give one of them).
     Mass and friction come from the model file; ``mass``, ``friction`` and
     ``torsional_friction`` override them for everything downstream. ``scale`` multiplies a mesh
     file's coordinates (for files not in metres); ``density`` [kg/m^3] gives a bare mesh its
@@ -62,11 +64,23 @@ def load_object(
             mass if needs_mass else None,
             density,
             str(collision),
-            hand_opening(hand),
+            hand_opening(hand) if rest_opening is None else _rest_opening(rest_opening, hand),
         )
     else:
         raise GraspInputError(f"unknown object {source!r}: give a name, a file or a URL")
     return base.with_overrides(mass=mass, friction=friction, torsional_friction=torsional_friction)
+
+
+def _rest_opening(rest_opening: float, hand) -> float:
+    """``rest_opening`` checked: a number > 0 (infinite: no limit, as for a hand without a
+    finger travel), not given with a ``hand``."""
+    if hand is not None:
+        raise GraspInputError("give load_object a hand or a rest_opening, not both")
+    if isinstance(rest_opening, bool) or not isinstance(rest_opening, int | float):
+        raise GraspInputError(f"rest_opening must be a number [m], got {rest_opening!r}")
+    if not float(rest_opening) > 0.0:
+        raise GraspInputError(f"rest_opening must be > 0 m, got {rest_opening!r}")
+    return float(rest_opening)
 
 
 @lru_cache(maxsize=32)

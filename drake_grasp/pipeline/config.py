@@ -270,8 +270,8 @@ class PipelineConfig:
         run, source = self.run, self.source
         # A description file's path made absolute: a worker (a Ray worker) may start elsewhere.
         run.hand = resolve_hand_spec(run.hand)
-        self.grasp_object()
         hand = load_hand(run.hand)
+        self.grasp_object(hand)
         choose(run.scene, "scene", ("table", "free"))
         if source.contacts_file and source.poses_file:
             raise GraspInputError("give either contacts_file or poses_file, not both")
@@ -310,10 +310,13 @@ class PipelineConfig:
         """The policy the initial grasps come from; None for a file or the stand-in sampler."""
         return self.source.initial_policy
 
-    def grasp_object(self):
+    def grasp_object(self, hand=None):
         """The run's object description (:meth:`ObjectSpec.grasp_object`): the one source of the
-        mass, friction and shape every stage uses, at the rest pose the run's hand asks for."""
-        return self.run.grasp_object()
+        mass, friction and shape every stage uses, at the rest pose the run's hand asks for
+        (``hand``: the resolved run's hand; None: looked up by its spec)."""
+        from drake_grasp.trials import grasp_object
+
+        return grasp_object(self.run, hand)
 
     def trial_fields(self) -> dict:
         """The GraspTrial fields every trial of this run shares (object, hand, overrides)."""

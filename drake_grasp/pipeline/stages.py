@@ -83,6 +83,7 @@ from drake_grasp.pipeline.targets import (
     target_grasp,
 )
 from drake_grasp.position.centring import unit_residuals
+from drake_grasp.trials import rest_opening
 
 
 def _simulation_module():
@@ -524,8 +525,8 @@ def process_grasp(job: GraspJob, config: PipelineConfig, replay_dir: str | None 
     state.row["simulation_status"] = "ok" if state.simulation is not None else why_not
     stage = "setup"
     try:
-        state.grasp_object = config.grasp_object()
-        state.hand = load_hand(config.run.hand)
+        state.hand, state.rest_opening = load_hand(config.run.hand), rest_opening()
+        state.grasp_object = config.run.grasp_object(state.hand, state.rest_opening)
         state.wrench = state.grasp_object.weight_wrench()
         state.row["object"] = state.grasp_object.name
         for name, run in STAGES:

@@ -13,6 +13,7 @@ import numpy as np
 from drake_grasp.errors import InfeasibleGraspError
 from drake_grasp.force.closing_lines import closing_line_squeeze
 from drake_grasp.force.reuse import shared_optimizer
+from drake_grasp.hands import load_hand
 from drake_grasp.initial.standin import InitialGrasp
 from drake_grasp.mechanics.grasp import Grasp
 from drake_grasp.pipeline.columns import contacts_columns, quality_columns
@@ -30,6 +31,8 @@ class GraspState:
     row: dict
     grasp_object: object = None
     hand: object = None
+    #: The opening [m] a file object's rest pose fits (drake_grasp.trials.rest_opening).
+    rest_opening: float | None = None
     simulation: object = None
     wrench: np.ndarray | None = None
     initial: InitialGrasp | None = None
@@ -139,9 +142,10 @@ class GraspState:
         simulation = self.simulation
         options = {**self.config.trial_fields(), **(overrides or {}), **fields}
         start = time.perf_counter()
+        trial = simulation.GraspTrial(**options)
         # The job's hand, resolved once (stages.process_grasp), unless a trial names another.
-        hand = self.hand if options.get("hand") == self.config.run.hand else None
-        result = simulation.run_grasp_trial(simulation.GraspTrial(**options), hand)
+        hand = self.hand if trial.hand == self.config.run.hand else load_hand(trial.hand)
+        result = simulation.run_grasp_trial(trial, hand, self.rest_opening)
         self.row[f"time_trial_{name}_s"] = time.perf_counter() - start
         if self.hand.plans_fingertip_forces:  # the joints' torque limits bind or not
             self.row[f"torque_limit_binding_{name}"] = bool(result.torque_limit_binding)

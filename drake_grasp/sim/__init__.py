@@ -8,7 +8,7 @@ __getattr__, __dir__, __all__ = lazy_exports(
     __name__,
     {
         "trial_types": ["GraspTrial", "TrialResult", "Disturbance", "RegraspResult"],
-        "trial": ["run_grasp_trial", "run_trial_and_report"],
+        "trial": ["run_grasp_trial"],
         "scene": ["SceneConfig", "build_scene"],
         "contact_sensor": ["FingerContact", "ContactPoints", "FingerContactSensor"],
         "force_controller": ["GraspForceController"],

@@ -1,4 +1,8 @@
-"""The contracts between the hand-agnostic trial and a hand's closing and driver.
+"""The contracts between the hand-agnostic trial and a hand, its closing and its driver.
+
+:class:`Hand` is what ``sim/`` asks of the resolved hand it is given (it never looks one up by
+name: docs/architecture.md, "The sim/hands boundary"); every
+:class:`drake_grasp.hands.base.Hand` satisfies it.
 
 :func:`~drake_grasp.sim.trial.run_grasp_trial` is the same for every hand: it asks the hand
 for a :class:`Closing` (``Hand.closing(trial, grasp_object, X_WO)``: how the hand is put on
@@ -23,6 +27,55 @@ from collections.abc import Callable
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
+
+
+@runtime_checkable
+class Hand(Protocol):
+    """The resolved hand, as the hand-agnostic trial, scene and configs use it
+    (``sim/trial.py``, ``trial_types.py``, ``scene.py``, ``object_spec.py``,
+    ``trial_runner.py``, ``protocols.py``); a closing family may ask more of its own hands.
+    The members are documented on :class:`drake_grasp.hands.base.Hand`."""
+
+    name: str
+    model_url: str
+    base_body: str
+    finger_bodies: Any
+    finger_labels: Any
+    num_fingers: int
+    self_collisions: bool
+    stable_rest: bool
+    squeeze_along_closing_lines: bool
+
+    def top_down_rotation(self) -> np.ndarray:
+        """R_WH (3 x 3) of the top-down grasp at yaw 0."""
+
+    def contact_body_groups(self) -> tuple[tuple[str, ...], ...]:
+        """Per finger, the bodies whose contacts with the object are that finger's."""
+
+    def friction_bodies(self) -> tuple[str, ...]:
+        """The hand's bodies that get the object's friction coefficient."""
+
+    def hydroelastic_pads(self) -> bool:
+        """True when the scene makes the object rigid hydroelastic for compliant pads."""
+
+    def signs(self) -> np.ndarray:
+        """Per finger, the sign of its joint coordinate's opening direction."""
+
+    def check_squeeze(self, force: float, name: str = "squeeze_force") -> float:
+        """``force`` checked against the hand's limits (GraspInputError naming ``name``)."""
+
+    def check_trial(self, trial) -> None:
+        """GraspInputError for a trial option this hand does not take."""
+
+    def hand_frame_of(self, X_OA, convention: str = "hand") -> np.ndarray:
+        """X_OH of a grasp pose X_OA given in ``convention``."""
+
+    def closing(self, trial, grasp_object, X_WO) -> Closing:
+        """The trial's approach and closing (a :class:`Closing`)."""
+
+    def add_driver(self, parts) -> Any:
+        """Add the hand's command systems to a scene being built; the parts whose
+        ``driver(diagram)`` is a :class:`Driver`."""
 
 
 @runtime_checkable
@@ -83,4 +136,4 @@ class Driver(Protocol):
         """The per-finger forces [N] the command systems ask for now."""
 
 
-__all__ = ["Closing", "Driver"]
+__all__ = ["Closing", "Driver", "Hand"]

@@ -12,9 +12,13 @@ keyword arguments (``object``, ``hand``, ``scale``, ``mass``, ``friction``,
 import dataclasses
 from dataclasses import dataclass
 
-from drake_grasp.hands import DEFAULT_HAND, load_hand, rest_pose_hand
 from drake_grasp.objects.description import GraspObject
 from drake_grasp.objects.load import load_object
+from drake_grasp.sim.contracts import Hand
+
+#: The hand spec of a config that names none (a run, a trial, the environment); defined with
+#: the field it is the default of, re-exported as ``drake_grasp.hands.DEFAULT_HAND``.
+DEFAULT_HAND = "parallel_jaw"
 
 
 @dataclass
@@ -25,8 +29,8 @@ class ObjectSpec:
     registered name, an SDF, URDF or mesh file, a ``package://`` URL); ``scale`` turns a mesh
     file's units into metres; ``mass`` [kg], ``friction`` (mu) and ``torsional_friction``
     (gamma [m]) override the object's own (None: from its model file or registry entry) for the
-    optimiser and the simulation alike; ``hand`` names the hand
-    (:func:`~drake_grasp.hands.load_hand`)."""
+    optimiser and the simulation alike; ``hand`` is the hand's spec (a name, a plug-in's name
+    or a ``*.yaml`` path), resolved above ``sim/`` (:func:`~drake_grasp.hands.load_hand`)."""
 
     object: str = "cube"
     hand: str = DEFAULT_HAND
@@ -36,25 +40,25 @@ class ObjectSpec:
     friction: float | None = None
     torsional_friction: float | None = None
 
-    def grasp_object(self, hand=None) -> GraspObject:
+    def grasp_object(self, hand: Hand, rest_opening: float) -> GraspObject:
         """The object description with these overrides: the one source of the mass, friction
-        and shape every stage uses; a file's object at the rest pose of
-        :func:`~drake_grasp.hands.rest_pose_hand`, or its stable one when the hand asks for it
-        (:meth:`GraspObject.resting`). ``hand``: the resolved hand ``self.hand`` names (None:
-        looked up by name)."""
+        and shape every stage uses; a file's object at the rest pose that fits across
+        ``rest_opening`` [m] (the opening of :func:`~drake_grasp.hands.rest_pose_hand`,
+        :func:`drake_grasp.trials.rest_opening`), or its stable one when ``hand`` (the
+        resolved hand ``self.hand`` names) asks for it (:meth:`GraspObject.resting`)."""
         obj = load_object(
             self.object,
-            hand=rest_pose_hand(),
+            rest_opening=rest_opening,
             mass=self.mass,
             friction=self.friction,
             torsional_friction=self.torsional_friction,
             scale=self.scale,
         )
-        return obj.resting((hand or load_hand(self.hand)).stable_rest)
+        return obj.resting(hand.stable_rest)
 
     def object_fields(self) -> dict:
         """This spec's fields by name (to build another config of the same object and hand)."""
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(ObjectSpec)}
 
 
-__all__ = ["ObjectSpec"]
+__all__ = ["DEFAULT_HAND", "ObjectSpec"]

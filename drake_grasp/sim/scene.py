@@ -2,8 +2,9 @@
 
 The scene is data: a :class:`SceneConfig` (typed, readable from YAML with
 ``pydrake.common.yaml.yaml_load_typed``) names the object (:func:`drake_grasp.load_object`)
-and the hand (:func:`drake_grasp.hands.load_hand`); :func:`model_directives` turns them into
-Drake ``ModelDirectives`` (the hand, the table, the object at its rest pose) that
+and the hand (a spec: :func:`build_scene` is given the resolved hand, which
+:func:`drake_grasp.hands.load_hand` returns above ``sim/``); :func:`model_directives` turns
+them into Drake ``ModelDirectives`` (the hand, the table, the object at its rest pose) that
 ``ProcessModelDirectives`` loads, as Drake's ``hardware_sim`` and RussTedrake/manipulation's
 ``station.py`` do. The object description is the one source of the physics: its mass
 (:meth:`Scene.apply_parameters` sets it in the context, inertia scaled with it) and its
@@ -59,6 +60,7 @@ from drake_grasp._validation import (
 )
 from drake_grasp.mechanics.wrenches import GRAVITY
 from drake_grasp.model_io.packages import configure_parser
+from drake_grasp.sim.contracts import Hand
 from drake_grasp.sim.gripper_command import GripperCommand
 from drake_grasp.sim.gripper_driver import (
     FINGER_FORCE,
@@ -123,20 +125,18 @@ class SceneConfig(ObjectSpec):
     #: Add an ObjectWrench source on the plant's applied_spatial_force input (disturbances).
     object_wrench: bool = False
 
-    def rest_pose(self, hand=None) -> list[float]:
-        """``object_pose`` or the object's rest pose (``hand`` as for :meth:`grasp_object`)."""
+    def rest_pose(self, hand: Hand, rest_opening: float) -> list[float]:
+        """``object_pose`` or the object's rest pose (``hand`` and ``rest_opening`` as for
+        :meth:`grasp_object`)."""
         if self.object_pose is not None:
             return list(self.object_pose)
-        return list(self.grasp_object(hand).rest_pose)
+        return list(self.grasp_object(hand, rest_opening).rest_pose)
 
-    def validated(self, hand=None) -> "SceneConfig":
+    def validated(self, hand: Hand, rest_opening: float) -> "SceneConfig":
         """Return self after checking every field (GraspInputError names the bad value).
-        ``hand``: the resolved hand ``self.hand`` names (None: looked up by name)."""
-        if hand is None:
-            from drake_grasp.hands import load_hand
-
-            hand = load_hand(self.hand)
-        self.grasp_object(hand)
+        ``hand``: the resolved hand ``self.hand`` names; ``rest_opening`` as for
+        :meth:`grasp_object`."""
+        self.grasp_object(hand, rest_opening)
         if self.object_pose is not None:
             as_finite_array(self.object_pose, "object_pose", shape=(6,))
         as_positive_float(self.time_step, "time_step")
@@ -305,7 +305,8 @@ def build_scene(
     force_controller_factory=None,
     residual_controller_factory=None,
     meshcat: Meshcat | None = None,
-    hand=None,
+    hand: Hand,
+    rest_opening: float,
 ) -> Scene:
     """Build the grasp Diagram (module docstring) for ``config``.
 
@@ -314,17 +315,14 @@ def build_scene(
     (``finger_contacts``, ``object_pose`` in; ``finger_force`` out) and
     :class:`~drake_grasp.sim.residual_controller.ResidualGraspController` (``object_pose`` in;
     ``gripper_pose``, ``finger_opening`` out). ``hand``: the resolved hand ``config.hand``
-    names (None: looked up by name).
+    names; ``rest_opening`` as for :meth:`SceneConfig.grasp_object` (a caller with a hand
+    spec only: :func:`drake_grasp.trials.build_scene`).
     """
     from drake_grasp.sim.contact_sensor import FingerContactSensor
 
     config = config or SceneConfig()
-    if hand is None:
-        from drake_grasp.hands import load_hand
-
-        hand = load_hand(config.hand)
-    config = config.validated(hand)
-    grasp_object = config.grasp_object(hand)
+    config = config.validated(hand, rest_opening)
+    grasp_object = config.grasp_object(hand, rest_opening)
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(
         MultibodyPlantConfig(

@@ -36,6 +36,7 @@ import numpy as np
 import pandas as pd
 
 from drake_grasp.mechanics.wrenches import GRAVITY
+from drake_grasp.sim.contracts import Hand
 from drake_grasp.sim.graded import (
     GRADED_COLUMNS,
     is_load_phase,
@@ -71,18 +72,21 @@ _SCENES: OrderedDict = OrderedDict()
 _SCENES_KEPT = 4
 
 
-def _scene_for(config: SceneConfig, force_factory=None, residual_factory=None, hand=None) -> Scene:
+def _scene_for(
+    config: SceneConfig, force_factory, residual_factory, hand: Hand, rest_opening: float
+) -> Scene:
     if force_factory is not None or residual_factory is not None or config.meshcat:
         return build_scene(
             config,
             force_controller_factory=force_factory,
             residual_controller_factory=residual_factory,
             hand=hand,
+            rest_opening=rest_opening,
         )
     key = json.dumps(asdict(config), sort_keys=True)
     scene = _SCENES.pop(key, None)
     if scene is None:
-        scene = build_scene(config, hand=hand)
+        scene = build_scene(config, hand=hand, rest_opening=rest_opening)
     _SCENES[key] = scene
     while len(_SCENES) > _SCENES_KEPT:
         _SCENES.popitem(last=False)
@@ -94,7 +98,7 @@ def clear_scene_cache() -> None:
     _SCENES.clear()
 
 
-def run_grasp_trial(trial: GraspTrial, hand=None) -> TrialResult:
+def run_grasp_trial(trial: GraspTrial, hand: Hand, rest_opening: float) -> TrialResult:
     """Simulate one grasp trial; physics failures come back as ``status``, never raised.
 
     Input errors (a bad ``trial``) raise GraspInputError before anything is simulated. The
@@ -105,15 +109,14 @@ def run_grasp_trial(trial: GraspTrial, hand=None) -> TrialResult:
     same for every hand.
 
     ``hand``: the resolved :class:`~drake_grasp.hands.base.Hand` that ``trial.hand`` names
-    (a batch resolves it once per job); None looks it up by name, once for the whole trial.
+    and ``rest_opening`` the opening a file object's rest pose fits
+    (:meth:`~drake_grasp.sim.object_spec.ObjectSpec.grasp_object`), both resolved once per
+    job above ``sim/``; a caller with a hand spec only:
+    :func:`drake_grasp.trials.run_grasp_trial`.
     """
-    if hand is None:
-        from drake_grasp.hands import load_hand
-
-        hand = load_hand(trial.hand)
-    trial = trial.validated(hand)
+    trial = trial.validated(hand, rest_opening)
     wall_start = time.perf_counter()
-    grasp_object = trial.grasp_object(hand)
+    grasp_object = trial.grasp_object(hand, rest_opening)
     scene_config = SceneConfig(
         kind=trial.scene,
         object_pose=trial.object_pose,
@@ -130,18 +133,19 @@ def run_grasp_trial(trial: GraspTrial, hand=None) -> TrialResult:
         ),
         gravity=0.0 if trial.protocol == "disturb6" else GRAVITY,
     )
-    X_WO = object_pose_transform(scene_config.rest_pose(hand))
+    X_WO = object_pose_transform(scene_config.rest_pose(hand, rest_opening))
     closing = hand.closing(trial, grasp_object, X_WO)
     force_factory = closing.force_controller_factory()
     residual_factory = closing.residual_controller_factory()
     if trial.reuse_scene:
-        scene = _scene_for(scene_config, force_factory, residual_factory, hand)
+        scene = _scene_for(scene_config, force_factory, residual_factory, hand, rest_opening)
     else:
         scene = build_scene(
             scene_config,
             force_controller_factory=force_factory,
             residual_controller_factory=residual_factory,
             hand=hand,
+            rest_opening=rest_opening,
         )
     runner = TrialRunner(trial, scene)
     pctx = runner.plant_context
@@ -382,19 +386,3 @@ def _apply_disturbance(runner: TrialRunner, disturbance: Disturbance) -> None:
     runner.advance("disturbance", disturbance.duration, check_drop=True)
     wrench.set_wrench(ctx, np.zeros(3), np.zeros(3))
     runner.advance("settle", disturbance.settle, check_drop=True)
-
-
-def run_trial_and_report(trial: GraspTrial, out_dir) -> TrialResult:
-    """Run ``trial`` with a Meshcat recording; write ``replay.html``, ``summary.json``,
-    ``summary.txt`` and ``logs.csv`` into ``out_dir``; return the result."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    trial.replay_path = str(out / "replay.html")
-    result = run_grasp_trial(trial)
-    summary = result.summary()
-    summary["trial"] = asdict(trial)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
-    result.logs.to_csv(out / "logs.csv", index=False)
-    lines = [f"{key}: {value}" for key, value in result.summary().items()]
-    (out / "summary.txt").write_text("\n".join(lines) + "\n")
-    return result

@@ -16,6 +16,7 @@ from drake_grasp._validation import (
     choose,
 )
 from drake_grasp.errors import GraspInputError
+from drake_grasp.sim.contracts import Hand
 from drake_grasp.sim.graded import GRADED_COLUMNS
 from drake_grasp.sim.object_spec import ObjectSpec
 from drake_grasp.sim.protocols import Disturb6, ProtocolOutcome, Shake, check_protocol
@@ -144,18 +145,15 @@ class GraspTrial(ObjectSpec):
     #: take; more is refused before simulating (GraspInputError). Raise it for long trials.
     max_steps: int = MAX_STEPS
 
-    def validated(self, hand=None) -> "GraspTrial":
+    def validated(self, hand: Hand, rest_opening: float) -> "GraspTrial":
         """Return self after checking every field (GraspInputError names the bad value).
-        ``hand``: the resolved hand ``self.hand`` names (None: looked up by name)."""
+        ``hand``: the resolved hand ``self.hand`` names; ``rest_opening`` as for
+        :meth:`~drake_grasp.sim.object_spec.ObjectSpec.grasp_object`."""
         from drake_grasp.typed_config import check_fields
 
         check_fields(self, GraspTrial, "GraspTrial")
         self.check_step_budget()
-        if hand is None:
-            from drake_grasp.hands import load_hand
-
-            hand = load_hand(self.hand)
-        self.grasp_object(hand)
+        self.grasp_object(hand, rest_opening)
         hand.check_squeeze(self.squeeze_force)
         choose(self.force_mode, "force_mode", {"squeeze", "optimized"})
         choose(self.force_objective, "force_objective", {"seed", "l2", "normal_sum"})
