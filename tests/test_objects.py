@@ -208,6 +208,31 @@ def test_a_bare_mesh_takes_its_mass_from_the_density_and_inertia_from_the_mesh(t
     assert read_sdf(block.model_url).link("block").mass == pytest.approx(m)
 
 
+def test_a_rest_opening_number_rests_the_object_as_the_hand_of_that_opening(tmp_path):
+    """``rest_opening`` is the number ``hand_opening(hand)`` (the jaw: 2 x 4 cm of travel less
+    2 x 5 mm = 7 cm): the same rest pose as the hand. At 5.5 cm the 6 cm side no longer fits
+    across the closing (W's y), so the 5 cm side does and the block stands 6 cm tall."""
+    import trimesh
+
+    from drake_grasp.objects.rest_pose import hand_opening
+
+    path, jaw = _block(tmp_path), load_hand("parallel_jaw")
+    assert hand_opening(jaw) == pytest.approx(0.07, abs=1e-15)
+    by_hand = load_object(path, density=1000.0, hand=jaw)
+    by_number = load_object(path, density=1000.0, rest_opening=0.07)
+    assert by_number.rest_pose == by_hand.rest_pose
+    corners = trimesh.creation.box((0.05, 0.06, 0.1)).vertices
+    narrow = load_object(path, density=1000.0, rest_opening=0.055)
+    world = corners @ narrow.rest_rotation.T
+    assert np.ptp(world[:, 1]) == pytest.approx(0.05, abs=1e-9)
+    assert narrow.rest_pose[2] == pytest.approx(0.03, abs=1e-6)
+    for bad, word in ((0.0, "> 0"), (float("nan"), "> 0"), ("wide", "number"), (True, "number")):
+        with pytest.raises(GraspInputError, match=f"rest_opening must be.*{word}"):
+            load_object(path, density=1000.0, rest_opening=bad)
+    with pytest.raises(GraspInputError, match="not both"):
+        load_object(path, density=1000.0, hand=jaw, rest_opening=0.07)
+
+
 @pytest.mark.parametrize(
     ("kwargs", "word"),
     [
