@@ -83,7 +83,7 @@ def _scene_for(
             hand=hand,
             rest_opening=rest_opening,
         )
-    key = json.dumps(asdict(config), sort_keys=True)
+    key = json.dumps([asdict(config), rest_opening], sort_keys=True)  # the scene's inputs
     scene = _SCENES.pop(key, None)
     if scene is None:
         scene = build_scene(config, hand=hand, rest_opening=rest_opening)
