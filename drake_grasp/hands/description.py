@@ -232,6 +232,16 @@ class _Kinematics:
         self.base = base.body_frame()
         self.context = self.plant.CreateDefaultContext()
 
+    def is_actuated(self, joint_name: str) -> bool:
+        """True when Drake's parse gives the joint an actuator (the driver's squeeze goes
+        through it)."""
+        plant = self.plant
+        if not plant.HasJointNamed(joint_name, self.instance):
+            return False
+        joint = plant.GetJointByName(joint_name, self.instance).index()
+        actuators = plant.GetJointActuatorIndices(self.instance)
+        return any(plant.get_joint_actuator(a).joint().index() == joint for a in actuators)
+
     def X_HB(self, body: str, q: dict[str, float]) -> np.ndarray:
         plant, context = self.plant, self.context
         for index in plant.GetJointIndices(self.instance):
@@ -317,6 +327,12 @@ def describe(description: HandDescription, folder: Path | None = None, path: str
             raise GraspInputError(
                 f"{where}.joint: {finger.joint!r} has no finite positive effort limit "
                 f"({joint.effort:g}): the squeeze's limit is read from it"
+            )
+        if not kinematics.is_actuated(finger.joint):
+            raise GraspInputError(
+                f"{where}.joint: Drake gives {finger.joint!r} no actuator, so nothing can "
+                "squeeze with it: in an SDF the joint needs an <effort> limit, in a URDF a "
+                "<transmission> with an <actuator> naming it (docs/hands.md)"
             )
         body = finger.body or joint.child
         if body not in facts.links:
