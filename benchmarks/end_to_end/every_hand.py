@@ -1,14 +1,16 @@
 """Every hand end to end: the pipeline on the cube and the hexagonal prism, one row per hand.
 
-For each hand in ``--hands`` (default every hand of :data:`drake_grasp.hands.HANDS`) and each
-object, run the pipeline (stand-in grasps, seed 0, the batch's short trials) on ``--grasps``
-grasps and report: rows ok, held initially, held after optimisation (the combined trial),
-the mean initial squeeze (before) and the mean squeeze of the combined trial (after), their
-ratio, and CPU seconds per grasp, with the parallel jaw's CPU per grasp measured in the same run
-as the baseline ratio. A row is a hand and an object; a new hand (e.g. the Allegro hand) adds
-rows by registering in HANDS (the columns need nothing hand-specific).
+For each hand in ``--hands`` (default: every hand of :data:`drake_grasp.hands.HANDS`, every
+description file ``models/*.yaml`` and the held-back gripper ``tests/held_back/urdf_jaw.yaml``,
+a description file written from docs/hands.md alone) and each object, run the pipeline
+(stand-in grasps, seed 0, the batch's short trials) on ``--grasps`` grasps and report: rows ok,
+held initially, held after optimisation (the combined trial), the mean initial squeeze
+(before) and the mean squeeze of the combined trial (after), their ratio, and CPU seconds per
+grasp, with the parallel jaw's CPU per grasp measured in the same run as the baseline ratio.
+A hand is a registered name or a description file's path (``--hands NAME|PATH.yaml ...``);
+the columns need nothing hand-specific.
 
-Usage: ``python benchmarks/end_to_end/every_hand.py [--grasps 10] [--workers 2]``;
+Usage: ``python benchmarks/end_to_end/every_hand.py [--grasps 4] [--workers 2] [--hands ...]``;
 writes the section ``## hands`` of benchmarks/RESULTS.md.
 """
 
@@ -27,8 +29,11 @@ sys.path.insert(0, str(HERE))
 from results_md import write_section  # noqa: E402
 
 SECTION = "## hands"
-#: (object, mass override) per hand: the thesis objects, and for the Allegro (0.7 N m joints)
-#: the light objects of the issue: the cube at 0.3 kg and two of Drake's YCB cans.
+ROOT = HERE.parent
+#: (object, mass override) per hand: the thesis objects (the 2 kg cube, f* = m g / (2 mu) =
+#: 29.7 N per finger, within every two-finger hand's limit: the Panda's 70 N, the held-back
+#: gripper's 120 N), and for the Allegro (0.7 N m joints) the light objects of the issue: the
+#: cube at 0.3 kg and two of Drake's YCB cans.
 OBJECTS = (("cube", None), ("hexagonal_prism", None))
 HAND_OBJECTS = {
     "allegro": (
@@ -36,14 +41,15 @@ HAND_OBJECTS = {
         ("package://drake_models/ycb/010_potted_meat_can.sdf", None),
         ("package://drake_models/ycb/005_tomato_soup_can.sdf", None),
     ),
-    # The Panda's 20 N fingers cannot hold the 2 kg cube (m g / (2 mu) = 29.7 N per finger);
-    # the prism (8.7 cm across its flats) does not fit its 8 cm opening: refused, named.
-    "panda": (
-        ("cube", 0.5),
-        ("hexagonal_prism", None),
-        ("package://drake_models/ycb/010_potted_meat_can.sdf", None),
-    ),
 }
+
+
+def default_hands() -> list[str]:
+    """Every registered hand, every shipped description file and the held-back gripper's."""
+    from drake_grasp.hands import HANDS
+
+    files = [*sorted(ROOT.glob("models/*.yaml")), ROOT / "tests" / "held_back" / "urdf_jaw.yaml"]
+    return [*HANDS, *(str(f.relative_to(ROOT)) for f in files)]
 
 
 def _mean(frame, column) -> float:
@@ -53,21 +59,21 @@ def _mean(frame, column) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--grasps", type=int, default=10)
+    parser.add_argument("--grasps", type=int, default=4)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--hands", nargs="*", default=None)
     args = parser.parse_args()
     os.environ.setdefault("DRAKE_MODELS_PATH", str(HERE.parents[1] / "shared" / "drake_models"))
 
-    from drake_grasp.hands import HANDS
     from drake_grasp.pipeline import PipelineConfig, run_pipeline
 
-    hands = args.hands or list(HANDS)
+    hands = args.hands or default_hands()
     rows = []
     for hand in hands:
         for name, mass in HAND_OBJECTS.get(hand, OBJECTS):
             with tempfile.TemporaryDirectory() as out:
-                run = {"grasps": args.grasps, "object": name, "mass": mass, "hand": hand}
+                spec = str(ROOT / hand) if hand.endswith(".yaml") else hand
+                run = {"grasps": args.grasps, "object": name, "mass": mass, "hand": spec}
                 config = PipelineConfig.from_mapping(
                     {
                         "run": {**run, "out": out, "workers": args.workers},
@@ -79,7 +85,7 @@ def main() -> None:
             held = ok["held_combined"].fillna(False).astype(bool)
             rows.append(
                 {
-                    "hand": hand,
+                    "hand": f"`{hand}`" if hand.endswith(".yaml") else hand,
                     "object": name.rsplit("/", 1)[-1] + ("" if mass is None else f" {mass:g} kg"),
                     "baseline": name if hand not in HAND_OBJECTS else "cube",
                     "ok": f"{len(ok)}/{len(frame)}",
@@ -108,18 +114,22 @@ def main() -> None:
         SECTION,
         "",
         "The pipeline per hand and object, stand-in grasps (seed 0), the batch's "
-        "short trials (3 ms step, 1 s lift, 1 s hold). `held` = the combined trial held "
+        "short trials (3 ms step, 1 s lift, 1 s hold). A hand is a registered name or a "
+        "description file (`models/*.yaml`, and `tests/held_back/urdf_jaw.yaml`, a URDF "
+        "gripper written from docs/hands.md alone). `held` = the combined trial held "
         "(after position and force optimisation); `before` = mean initial squeeze (per finger "
-        "for the radial hands, the stand-in's 75-160 N; the largest fingertip force for the "
-        "Allegro, its stand-in's 6-10 N), `after` = the combined trial's squeeze on the same "
-        "measure (the optimum x 1.08 for the radial hands; for the Allegro the optimum planned "
-        "with mu / 1.08, docs/allegro.md); force-only trials run when the force-only optimum "
-        "exists and is within the hand's limit (three fingers: the closing-line squeeze at the "
-        "stand-in's random yaw); CPU per grasp over the whole pipeline (4 simulated trials), "
-        "as a ratio to the parallel jaw on the same object in this run (a hand with objects of "
-        "its own, the Allegro and the Panda: to the parallel jaw on the 2 kg cube; the Panda's "
-        "20 N fingers cannot hold that cube, m g / (2 mu) = 29.7 N, and its 8 cm opening does not "
-        "fit around the hexagonal prism, 8.7 cm across its flats: those rows are refusals).",
+        "for the two- and three-finger hands, the stand-in's range: the parallel jaw's and "
+        "three-finger hand's 75-160 N, the Panda's 10-20 N, the Robotiq's 20-235 N, a "
+        "description file's its `standin_squeeze_range` or 1/7-2/7 of its force limit; the "
+        "largest fingertip force for the Allegro, its stand-in's 6-10 N), `after` = the "
+        "combined trial's squeeze on the same measure (the optimum x 1.08; for the Allegro "
+        "the optimum planned with mu / 1.08, docs/allegro.md); force-only trials run when the "
+        "force-only optimum exists and is within the hand's limit; CPU per grasp over the "
+        "whole pipeline (4 simulated trials), as a ratio to the parallel jaw on the same "
+        "object in this run (the Allegro: to the parallel jaw on the 2 kg cube). An object "
+        "wider than a hand's opening (the hexagonal prism, 8.7 cm across its flats, in the "
+        "Panda's 8 cm, the Robotiq's 8.6 cm or the held-back gripper's 7 cm) is refused "
+        "before anything is simulated, named in `failures`.",
         "",
         "| hand | object | ok | held initial | force-only trials held/run "
         "| held after optimisation | squeeze before [N] "

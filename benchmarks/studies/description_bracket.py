@@ -112,6 +112,11 @@ def main() -> int:
             "",
             *lines,
             "",
+            "From below (+z) nothing under the cube carries it (the palm ends at z = 0.04 m of "
+            "H, the cube's lower face is at 0.099 m; its finger boxes stand behind the pads): "
+            "unlike the Panda's palm and the Robotiq's inner fingers, the drop at 0.90 f* from "
+            "below is the pads' friction's verdict, as from every other direction.",
+            "",
         ]
     )
     if not args.no_write:

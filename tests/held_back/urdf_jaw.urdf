@@ -39,6 +39,12 @@
     <dynamics damping="50"/>
     <mimic joint="left_jaw_joint" multiplier="1" offset="0"/>
   </joint>
+  <drake:collision_filter_group name="self">
+    <drake:member link="gripper_base"/>
+    <drake:member link="left_jaw"/>
+    <drake:member link="right_jaw"/>
+    <drake:ignored_collision_filter_group name="self"/>
+  </drake:collision_filter_group>
   <transmission name="left_jaw_joint_transmission">
     <type>transmission_interface/SimpleTransmission</type>
     <joint name="left_jaw_joint"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>

@@ -1,0 +1,178 @@
+"""A gripper held back from the package (tests/held_back: a URDF and its description file,
+written from docs/hands.md alone), the Robotiq 2F-85 and an entry-point plug-in, each through
+``run`` and ``label`` with two process workers and on Ray (issue 26 acceptance).
+
+By hand from ``urdf_jaw.urdf``: both joints range over [0, 0.035] (travel 0.035 m, signs +1),
+effort 120 N each; the joint frames are turned +90 / -90 degrees about H_z with axis 1 0 0, so
+the left finger opens along +H_y and the right along -H_y; the pads' centres are at
+z = (0.108 + 0.124 + 0.140) / 3 = 0.124 m, y = +-0.0015 m, so G's origin is (0, 0, 0.124),
+G_x = +H_y (towards the first finger), G_z = +H_z (from H's origin to the pads), G_y = -H_x.
+The bracket: the 0.5 kg cube (mu 0.33), f* = m g / (2 mu) = 7.432 N per pad.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from drake_grasp.errors import GraspInputError
+from drake_grasp.hands import load_hand
+from tests.held_back_hands import (
+    HELD_BACK,
+    HELD_BACK_MODEL,
+    PLUGIN_NAME,
+    ROOT,
+    run_cli,
+    write_box_grasps,
+    write_plugin,
+)
+
+MASS, MU, G = 0.5, 0.33, 9.81
+F_STAR = MASS * G / (2 * MU)
+SHORT = {"time_step": 2e-3, "lift_duration": 1.0, "hold_duration": 1.0, "log_period": 0.02}
+
+
+def test_the_held_back_description_reads_its_model():
+    hand = load_hand(str(HELD_BACK))
+    assert hand.name == "urdf_jaw"
+    assert hand.finger_travel == pytest.approx(0.035)
+    assert hand.max_force == pytest.approx(120.0)
+    np.testing.assert_allclose(hand.signs(), [1.0, 1.0])
+    expected = np.array([[0, -1, 0, 0], [1, 0, 0, 0], [0, 0, 1, 0.124], [0, 0, 0, 1]], float)
+    np.testing.assert_allclose(hand.X_HG, expected, atol=1e-9)
+    np.testing.assert_allclose(hand.approach_direction_H(), [0, 0, 1], atol=1e-12)
+
+
+def test_a_urdf_finger_without_a_transmission_is_refused_naming_the_field(tmp_path):
+    """Drake's URDF parser makes an actuator only from a <transmission>: without one the
+    finger could not squeeze (the scene used to fail with "JointIndex(0) is not in list")."""
+    text = HELD_BACK_MODEL.read_text()
+    start, end = text.index("  <transmission"), text.index("</robot>")
+    (tmp_path / "urdf_jaw.urdf").write_text(text[:start] + text[end:])
+    (tmp_path / "urdf_jaw.yaml").write_text(HELD_BACK.read_text())
+    with pytest.raises(GraspInputError, match=r"fingers\[0\]\.joint: .*no actuator.*transmission"):
+        load_hand(str(tmp_path / "urdf_jaw.yaml"))
+
+
+def _bracket(direction: str, approach, closing, factor: float):
+    from drake_grasp import GraspTrial, run_grasp_trial
+
+    z, x = np.asarray(approach, float), np.asarray(closing, float)
+    X_OG = np.eye(4)
+    X_OG[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+    return run_grasp_trial(
+        GraspTrial(
+            hand=str(HELD_BACK),
+            scene="free",
+            mass=MASS,
+            friction=MU,
+            hand_pose=X_OG.tolist(),
+            pose_convention="grasp_centre",
+            squeeze_force=factor * F_STAR,
+            **SHORT,
+        )
+    )
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "direction, approach, closing",
+    [("+x", (1, 0, 0), (0, 1, 0)), ("-z", (0, 0, -1), (1, 0, 0))],
+)
+def test_the_held_back_gripper_brackets_the_bound(direction, approach, closing):
+    """Held at 1.08 f*, the pads pressing with the squeeze; dropped at 0.90 f* (all six
+    directions: benchmarks/RESULTS.md "description_bracket")."""
+    held = _bracket(direction, approach, closing, 1.08)
+    assert held.status == "ok" and held.held, held.failure_reason
+    assert np.mean(held.normal_forces) == pytest.approx(1.08 * F_STAR, rel=0.03)
+    assert held.slip < 1e-3
+    dropped = _bracket(direction, approach, closing, 0.90)
+    assert dropped.status == "ok" and not dropped.held
+
+
+def _rows(out: Path) -> list[dict]:
+    with open(out / "results.csv", newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+def _commands(hand: str, box: Path, tag: str, extra: list, run: bool = True) -> list[list[str]]:
+    """``run`` on the built-in cube (2 grasps; unless ``run`` is False) and ``label`` of the
+    box file (relabelled from the Panda's frame through the grasp frame), with two workers."""
+    common = ["--hand", hand, "--workers", "2", "--overwrite", *extra]
+    label = ["label", str(box), "--source-hand", "panda", "--out", f"label_{tag}", *common]
+    return [["run", "--grasps", "2", "--out", f"run_{tag}", *common], label] if run else [label]
+
+
+def _check(work: Path, tag: str) -> None:
+    if (work / f"run_{tag}").exists():
+        run = _rows(work / f"run_{tag}")
+        assert [r["status"] for r in run] == ["ok", "ok"], run
+        assert [r["held_combined"] for r in run] == ["True", "True"], run
+    label = _rows(work / f"label_{tag}")
+    assert [(r["status"], r["held_lift"]) for r in label] == [("ok", "True")] * 2, label
+
+
+RAY = ["--backend", "ray"]
+HANDS = {"description": str(HELD_BACK), "robotiq": "robotiq_2f_85", "plugin": PLUGIN_NAME}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("tag", ["description", "robotiq"])
+def test_run_and_label_in_two_process_workers(tmp_path, tag):
+    """(The plug-in in process workers: tests/test_hand_plugins.py, and on Ray below.)"""
+    plugin = write_plugin(tmp_path)
+    box = write_box_grasps(tmp_path)
+    for args in _commands(HANDS[tag], box, tag, []):
+        done = run_cli(args, cwd=tmp_path, pythonpath=plugin)
+        assert done.returncode == 0, done.stderr[-2000:]
+    _check(tmp_path, tag)
+
+
+_RAY_DRIVER = """
+import json, logging, sys
+import ray
+from drake_grasp.cli import main
+from drake_grasp.pipeline.ray_local import start_local_ray
+
+# One local Ray instance (loopback only) for every command: each --backend ray command joins
+# the running instance instead of starting its own.
+local = start_local_ray(ray, 2, include_dashboard=False, logging_level=logging.ERROR)
+try:
+    codes = [main(args) for args in json.loads(sys.argv[1])]
+finally:
+    local.close()
+print(json.dumps(codes))
+"""
+
+
+@pytest.mark.slow
+def test_run_and_label_on_ray(tmp_path):
+    pytest.importorskip("ray")
+    plugin = write_plugin(tmp_path)
+    box = write_box_grasps(tmp_path)
+    # The plug-in builds the held-back gripper: its label run shows that Ray actors resolve
+    # it (its run would simulate the description's physics again).
+    commands = [
+        c for tag, hand in HANDS.items() for c in _commands(hand, box, tag, RAY, tag != "plugin")
+    ]
+    env_path = os.pathsep.join((plugin, str(ROOT)))
+    done = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(_RAY_DRIVER), json.dumps(commands)],
+        cwd=tmp_path,
+        env={**os.environ, "PYTHONPATH": env_path},
+        capture_output=True,
+        text=True,
+        timeout=1200,
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert json.loads(done.stdout.strip().splitlines()[-1]) == [0] * len(commands)
+    for tag in HANDS:
+        _check(tmp_path, tag)
