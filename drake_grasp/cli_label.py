@@ -222,6 +222,16 @@ def label_command(args) -> int:
     if failure is not None:
         print(f"drake-grasp label: error: {failure}; rows in {args.out}/", file=sys.stderr)
         return 1
+    statuses = {str(r.get("status")) for r in rows}
+    if rows and len(statuses) == 1 and next(iter(statuses)).startswith("refused: "):
+        # Every grasp refused for one reason (e.g. a hand without the file's pose convention):
+        # nothing was labelled, which is no success.
+        print(
+            f"drake-grasp label: error: every grasp ({len(rows)}/{len(rows)}) "
+            f"{next(iter(statuses))}; rows in {args.out}/",
+            file=sys.stderr,
+        )
+        return 1
     column = options_preset(options).column
     held = sum(1 for r in rows if r.get(column) is True)
     ok = sum(1 for r in rows if r.get("status") == "ok")

@@ -176,3 +176,19 @@ def test_run_and_label_on_ray(tmp_path):
     assert json.loads(done.stdout.strip().splitlines()[-1]) == [0] * len(commands)
     for tag in HANDS:
         _check(tmp_path, tag)
+
+
+@pytest.mark.slow
+def test_label_without_the_files_convention_exits_1_with_one_line(tmp_path, capsys):
+    """The held-back gripper declares no ``acronym`` frame: every grasp of an ACRONYM file is
+    refused, and the command says so (it used to exit 0 having labelled nothing)."""
+    from drake_grasp.cli import main
+
+    box = write_box_grasps(tmp_path)
+    out = tmp_path / "out"
+    args = ["label", str(box), "--hand", str(HELD_BACK), "--workers", "1", "--out", str(out)]
+    assert main(args) == 1
+    lines = [line for line in capsys.readouterr().err.splitlines() if "error" in line]
+    assert len(lines) == 1, lines
+    assert "every grasp (2/2) refused: the urdf_jaw hand has no pose convention" in lines[0]
+    assert "--source-hand" in lines[0]

@@ -174,13 +174,6 @@ def build_tasks(grasp_set: GraspSet, options: LabelOptions) -> list[LabelTask]:
     )
     if options.source_hand is not None:
         hand.grasp_frame_of(np.eye(4), convention)  # a hand without a grasp frame: refused
-    elif convention not in ("hand", *hand.frame_conventions()):
-        # Refused before anything runs (every row would be refused alike).
-        raise GraspInputError(
-            f"the {hand.name} hand has no pose convention {convention!r} (the file's poses "
-            f"are {grasp_set.source_format}'s): relabel them through the grasp frame with "
-            "--source-hand NAME, the gripper they were recorded for (e.g. panda)"
-        )
     labels = grasp_set.source_labels
     tasks = []
     for i in range(len(grasp_set)):

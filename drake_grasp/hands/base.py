@@ -170,7 +170,9 @@ class Hand(ABC):
         if convention not in conventions:
             known = ["hand", *sorted(conventions)]
             raise GraspInputError(
-                f"the {self.name} hand has no pose convention {convention!r}; it takes {known}"
+                f"the {self.name} hand has no pose convention {convention!r}; it takes {known} "
+                "(grasps recorded for another gripper: `drake-grasp label --source-hand NAME` "
+                "relabels them through the grasp frame)"
             )
         return X_OA @ rigid_inverse(conventions[convention])
 
