@@ -126,10 +126,8 @@ def main() -> None:
         "the optimum planned with mu / 1.08, docs/allegro.md); force-only trials run when the "
         "force-only optimum exists and is within the hand's limit; CPU per grasp over the "
         "whole pipeline (4 simulated trials), as a ratio to the parallel jaw on the same "
-        "object in this run (the Allegro: to the parallel jaw on the 2 kg cube). An object "
-        "wider than a hand's opening (the hexagonal prism, 8.7 cm across its flats, in the "
-        "Panda's 8 cm, the Robotiq's 8.6 cm or the held-back gripper's 7 cm) is refused "
-        "before anything is simulated, named in `failures`.",
+        "object in this run (the Allegro: to the parallel jaw on the 2 kg cube). A row that "
+        'is not ok names why in `failures` (docs/hands.md, "Verified", discusses them).',
         "",
         "| hand | object | ok | held initial | force-only trials held/run "
         "| held after optimisation | squeeze before [N] "
