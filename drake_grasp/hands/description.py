@@ -7,8 +7,9 @@ their collision geometries are pads, the closing family and, optionally, the gra
 Everything else is read from the model and checked against the description
 (:func:`describe`): each finger joint's type, travel and effort (``read_sdf``), and, through
 Drake's own parse of the model (so that any joint sign, any axis frame and ``relative_to``
-poses mean what they mean in the scene), where each pad is in H at both ends of its joint's
-range. From those:
+poses mean what they mean in the scene), that the joint has an actuator (a URDF joint only
+with a ``<transmission>``) and where each pad is in H at both ends of its joint's range. From
+those:
 
 * the closed end of a finger's range is ``q = 0`` (a range must end at 0) and its open end
   the other limit: ``[0, 0.055]`` opens with growing q (sign +1), ``[-0.055, 0]`` with
