@@ -78,6 +78,25 @@ def write_box_grasps(folder: Path) -> Path:
     return path
 
 
+def write_box_graspgen(folder: Path) -> Path:
+    """The same two grasps as :func:`write_box_grasps` in GraspGen's JSON layout (its Franka
+    base-link frame: the pads' centre 0.10527314 m along its z, ``hands/panda.py``
+    GRASPGEN_DEPTH), next to the same mesh (written by :func:`write_box_grasps`)."""
+    import json
+
+    import numpy as np
+
+    poses = np.tile(np.eye(4), (2, 1, 1))
+    poses[:, 2, 3] = -0.10527314
+    poses[1, :3, :3] = [[0, -1, 0], [1, 0, 0], [0, 0, 1]]
+    path = folder / "box.json"
+    grasps = {"transforms": poses.tolist(), "object_in_gripper": [True, True]}
+    path.write_text(
+        json.dumps({"object": {"file": "meshes/box.obj", "scale": 1.0}, "grasps": grasps})
+    )
+    return path
+
+
 def run_cli(args, cwd: Path, pythonpath: str = "", timeout: float = 900):
     """``python -m drake_grasp.cli ARGS`` in ``cwd`` with ``pythonpath`` before the repo."""
     env = dict(os.environ)

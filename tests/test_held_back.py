@@ -31,6 +31,7 @@ from tests.held_back_hands import (
     PLUGIN_NAME,
     ROOT,
     run_cli,
+    write_box_graspgen,
     write_box_grasps,
     write_plugin,
 )
@@ -134,6 +135,21 @@ def test_run_and_label_in_two_process_workers(tmp_path, tag):
         done = run_cli(args, cwd=tmp_path, pythonpath=plugin)
         assert done.returncode == 0, done.stderr[-2000:]
     _check(tmp_path, tag)
+    if tag == "description":
+        # GraspGen's JSON: labelled, and its labelled copy written (it used to end in a
+        # traceback: "'box.drake.json' is not a name a run writes").
+        json_file = write_box_graspgen(tmp_path)
+        args = ["label", str(json_file), "--mass", "0.2", "--out", "label_json"]
+        args += ["--hand", HANDS[tag], "--source-hand", "panda", "--workers", "2"]
+        done = run_cli(args, cwd=tmp_path)
+        assert done.returncode == 0, done.stderr[-2000:]
+        rows = _rows(tmp_path / "label_json")
+        assert [(r["status"], r["held_lift"]) for r in rows] == [("ok", "True")] * 2, rows
+        copy = json.loads((tmp_path / "label_json" / "box.drake.json").read_text())
+        assert (
+            copy["grasps"]["transforms"]
+            == json.loads(json_file.read_text())["grasps"]["transforms"]
+        )
 
 
 _RAY_DRIVER = """

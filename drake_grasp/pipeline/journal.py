@@ -112,7 +112,8 @@ JOURNAL_ENTRIES = (LOCK, FILES, *RUN_OUTPUTS)
 
 
 def is_output_name(name: str) -> bool:
-    """True for a name a run may write (:data:`RUN_OUTPUTS`, ``<stem>.drake.h5``,
+    """True for a name a run may write (:data:`RUN_OUTPUTS`, the labelled copies
+    ``<stem>.drake.h5`` (ACRONYM) and ``<stem>.drake.json`` (GraspGen),
     ``figures/<name>.png``, ``replay/<name>.html``): relative, no ``..``, no hidden file."""
     if not isinstance(name, str) or "\\" in name:
         return False
@@ -123,7 +124,7 @@ def is_output_name(name: str) -> bool:
     if any(p.startswith(".") for p in parts):
         return False
     if len(parts) == 1:
-        return name in RUN_OUTPUTS or name.endswith(".drake.h5")
+        return name in RUN_OUTPUTS or name.endswith((".drake.h5", ".drake.json"))
     if len(parts) == 2:
         folder, leaf = parts
         return (folder, PurePosixPath(leaf).suffix) in (("figures", ".png"), ("replay", ".html"))
