@@ -105,3 +105,34 @@ def run_cli(args, cwd: Path, pythonpath: str = "", timeout: float = 900):
     return subprocess.run(
         command, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout
     )
+
+
+BOX_PAD = (
+    '<collision name="pad_0"><origin xyz="0.0015 0 0.124"/>'
+    '<geometry><box size="0.003 0.022 0.038"/></geometry>{props}</collision>'
+)
+HYDROELASTIC = (
+    "<drake:proximity_properties><drake:compliant_hydroelastic/>"
+    '<drake:hydroelastic_modulus value="3e6"/><drake:hunt_crossley_dissipation value="20"/>'
+    '<drake:relaxation_time value="0.002"/></drake:proximity_properties>'
+)
+
+
+def write_box_pad_jaw(folder: Path, props: tuple[str, str] = (HYDROELASTIC, HYDROELASTIC)) -> str:
+    """The held-back gripper with one 3 x 22 x 38 mm box pad per finger in place of its six
+    spheres (the same place: centred at z = 0.124 m, its face in the closing plane), each
+    finger's box with the proximity properties ``props[i]`` (default: compliant hydroelastic,
+    the Panda's rubber modulus 3e6 Pa); its description's path."""
+    import re
+
+    lines, finger = [], -1
+    for line in HELD_BACK_MODEL.read_text().splitlines():
+        if '<link name="' in line and "_jaw" in line:
+            finger += 1
+        if 'name="pad_0"' in line:
+            lines.append("    " + BOX_PAD.format(props=props[finger]))
+        elif not re.search(r'name="pad_[1-5]"', line):
+            lines.append(line)
+    (folder / "urdf_jaw.urdf").write_text("\n".join(lines) + "\n")
+    (folder / "urdf_jaw.yaml").write_text(HELD_BACK.read_text())
+    return str(folder / "urdf_jaw.yaml")

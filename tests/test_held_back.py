@@ -28,11 +28,13 @@ from drake_grasp.hands import load_hand
 from tests.held_back_hands import (
     HELD_BACK,
     HELD_BACK_MODEL,
+    HYDROELASTIC,
     PLUGIN_NAME,
     ROOT,
     run_cli,
     write_box_graspgen,
     write_box_grasps,
+    write_box_pad_jaw,
     write_plugin,
 )
 
@@ -63,7 +65,22 @@ def test_a_urdf_finger_without_a_transmission_is_refused_naming_the_field(tmp_pa
         load_hand(str(tmp_path / "urdf_jaw.yaml"))
 
 
-def _bracket(direction: str, approach, closing, factor: float):
+def test_compliant_hydroelastic_pads_are_read_from_the_model(tmp_path):
+    """Pads declared drake:compliant_hydroelastic make the hand's pads hydroelastic (the scene
+    then makes the object rigid hydroelastic); pads of which only some are is refused."""
+    assert not load_hand(str(HELD_BACK)).hydroelastic_pads()
+    (tmp_path / "soft").mkdir()
+    assert load_hand(write_box_pad_jaw(tmp_path / "soft")).hydroelastic_pads()
+    (tmp_path / "mixed").mkdir()
+    point = '<drake:proximity_properties><drake:point_contact_stiffness value="2e5"/>'
+    mixed = write_box_pad_jaw(
+        tmp_path / "mixed", (HYDROELASTIC, point + "</drake:proximity_properties>")
+    )
+    with pytest.raises(GraspInputError, match=r"fingers\[1\]\.pads: some pads are compliant"):
+        load_hand(mixed)
+
+
+def _bracket(direction: str, approach, closing, factor: float, hand: str = str(HELD_BACK)):
     from drake_grasp import GraspTrial, run_grasp_trial
 
     z, x = np.asarray(approach, float), np.asarray(closing, float)
@@ -71,7 +88,7 @@ def _bracket(direction: str, approach, closing, factor: float):
     X_OG[:3, :3] = np.column_stack([x, np.cross(z, x), z])
     return run_grasp_trial(
         GraspTrial(
-            hand=str(HELD_BACK),
+            hand=hand,
             scene="free",
             mass=MASS,
             friction=MU,
@@ -96,6 +113,19 @@ def test_the_held_back_gripper_brackets_the_bound(direction, approach, closing):
     assert np.mean(held.normal_forces) == pytest.approx(1.08 * F_STAR, rel=0.03)
     assert held.slip < 1e-3
     dropped = _bracket(direction, approach, closing, 0.90)
+    assert dropped.status == "ok" and not dropped.held
+
+
+@pytest.mark.slow
+def test_one_box_pad_per_finger_holds_when_hydroelastic(tmp_path):
+    """One box pad per finger: under point contact the pair touches at one point and the cube
+    pivots out (docs/hands.md, measured: 22 mm of slip at 1.08 f*); declared compliant
+    hydroelastic it is a pressure patch, and the bound is bracketed again (from +x)."""
+    hand = write_box_pad_jaw(tmp_path)
+    held = _bracket("+x", (1, 0, 0), (0, 1, 0), 1.08, hand)
+    assert held.status == "ok" and held.held, held.failure_reason
+    assert held.slip < 1e-3
+    dropped = _bracket("+x", (1, 0, 0), (0, 1, 0), 0.90, hand)
     assert dropped.status == "ok" and not dropped.held
 
 

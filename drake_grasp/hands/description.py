@@ -126,6 +126,7 @@ class DescribedHand(ParallelJawHand):
         pad_face_offset: the mean pad face distance from G at q = 0 [m] (negative: past it).
         standin_squeeze: the stand-in sampler's squeeze per finger [N] (low, high).
         conventions: the description's ``pose_conventions`` as (name, X_HA rows) pairs.
+        compliant_pads: every pad is compliant hydroelastic in the model (read from it).
     """
 
     grasp_frame: tuple[tuple[float, ...], ...] = tuple(tuple(r) for r in np.eye(4))
@@ -133,6 +134,12 @@ class DescribedHand(ParallelJawHand):
     pad_face_offset: float = 0.0
     standin_squeeze: tuple[float, float] = (10.0, 20.0)
     conventions: tuple = ()
+    compliant_pads: bool = False
+
+    def hydroelastic_pads(self) -> bool:
+        """True when the model declares every pad compliant hydroelastic: the scene then makes
+        the object rigid hydroelastic (pressure patches instead of point contact)."""
+        return self.compliant_pads
 
     @property
     def pose_conventions(self) -> dict:
@@ -208,12 +215,15 @@ class _Kinematics:
     """Drake's parse of the model: body poses in H at given finger joint values."""
 
     def __init__(self, url: str, base_body: str):
+        from pydrake.geometry import SceneGraph
         from pydrake.multibody.parsing import Parser
         from pydrake.multibody.plant import DiscreteContactApproximation, MultibodyPlant
 
         from drake_grasp.model_io.packages import configure_parser, resolve_url
 
         self.plant = MultibodyPlant(time_step=1e-3)
+        self.scene_graph = SceneGraph()  # the geometries' proximity properties (pads)
+        self.plant.RegisterAsSourceForSceneGraph(self.scene_graph)
         # SAP: a model's coupler constraints (drake:mimic) need it.
         self.plant.set_discrete_contact_approximation(DiscreteContactApproximation.kSap)
         parser = configure_parser(Parser(self.plant))
@@ -232,6 +242,22 @@ class _Kinematics:
             )
         self.base = base.body_frame()
         self.context = self.plant.CreateDefaultContext()
+
+    def compliant_hydroelastic(self, body: str) -> dict[str, bool]:
+        """Per collision geometry of ``body`` (by its name in the model): True when Drake's
+        parse made it compliant hydroelastic (``drake:compliant_hydroelastic``: a compliance
+        type and a hydroelastic modulus; a rigid one has no modulus)."""
+        plant, inspector = self.plant, self.scene_graph.model_inspector()
+        found = {}
+        for geometry in plant.GetCollisionGeometriesForBody(
+            plant.GetBodyByName(body, self.instance)
+        ):
+            properties = inspector.GetProximityProperties(geometry)
+            soft = properties.HasProperty("hydroelastic", "compliance_type") and (
+                properties.HasProperty("hydroelastic", "hydroelastic_modulus")
+            )
+            found[inspector.GetName(geometry).rsplit("::", 1)[-1]] = bool(soft)
+        return found
 
     def is_actuated(self, joint_name: str) -> bool:
         """True when Drake's parse gives the joint an actuator (the driver's squeeze goes
@@ -271,7 +297,7 @@ def _pads(facts, finger: FingerDescription, body: str, where: str) -> np.ndarray
         raise GraspInputError(
             f"{where}.pads: no collision geometry of {body!r} matches {pattern!r} ({names})"
         )
-    return np.vstack([geometry_points(g, facts.path) for g in pads])
+    return np.vstack([geometry_points(g, facts.path) for g in pads]), [g.name for g in pads]
 
 
 def describe(description: HandDescription, folder: Path | None = None, path: str = ""):
@@ -305,7 +331,7 @@ def describe(description: HandDescription, folder: Path | None = None, path: str
             f"base_body: the model has no link {description.base_body!r} ({sorted(facts.links)})"
         )
     kinematics = _Kinematics(url, description.base_body)
-    joints, bodies, signs, ends, efforts, points = [], [], [], [], [], []
+    joints, bodies, signs, ends, efforts, points, compliant = [], [], [], [], [], [], []
     for i, finger in enumerate(description.fingers):
         where = f"fingers[{i}]"
         if finger.joint not in facts.joints:
@@ -343,7 +369,10 @@ def describe(description: HandDescription, folder: Path | None = None, path: str
         signs.append(1.0 if open_q > 0 else -1.0)
         ends.append(open_q)
         efforts.append(float(joint.effort))
-        points.append(_pads(facts, finger, body, where))
+        finger_points, pad_names = _pads(facts, finger, body, where)
+        points.append(finger_points)
+        soft = kinematics.compliant_hydroelastic(body)
+        compliant.append([soft.get(name, False) for name in pad_names])
 
     def pad_points_H(i: int, q: dict[str, float]) -> np.ndarray:
         X = kinematics.X_HB(bodies[i], q)
@@ -385,6 +414,14 @@ def describe(description: HandDescription, folder: Path | None = None, path: str
             )
         faces.append(face)
     X_HG = _grasp_frame(description, centre, x)
+    flags = [flag for finger in compliant for flag in finger]
+    if any(flags) and not all(flags):
+        i = next(i for i, finger in enumerate(compliant) if not all(finger) or not any(finger))
+        raise GraspInputError(
+            f"fingers[{i}].pads: some pads are compliant hydroelastic "
+            "(drake:compliant_hydroelastic) and some not: the scene makes the object rigid "
+            "hydroelastic for compliant pads, so they must all be or none"
+        )
     squeeze = description.standin_squeeze_range
     max_force = min(efforts)
     if squeeze and (len(squeeze) != 2 or not 0.0 < squeeze[0] <= squeeze[1] <= max_force):
@@ -413,6 +450,7 @@ def describe(description: HandDescription, folder: Path | None = None, path: str
         pad_face_offset=float(np.mean(faces)),
         standin_squeeze=(float(squeeze[0]), float(squeeze[1])),
         conventions=_conventions(description.pose_conventions),
+        compliant_pads=all(flags),
     )
 
 
