@@ -12,6 +12,8 @@ approaches are the Panda's study's (``panda_bracket.py``). Each row: both verdic
 rotation over the hold at 1.08 f*, the pads' mean normal force at 1.08 f*, the start
 penetration, and the CPU time of the 1.08 f* trial as a ratio to the shipped parallel jaw's
 description file (``models/parallel_jaw.yaml``) on the same cube from +x, measured in this run.
+By default the table also has the same gripper with one compliant hydroelastic box pad per
+finger in place of its sphere grid (``tests/held_back_hands.py``, ``write_box_pad_jaw``).
 
 Usage: ``python benchmarks/studies/description_bracket.py [--hand PATH.yaml ...] [--no-write]``.
 """
@@ -19,8 +21,11 @@ Usage: ``python benchmarks/studies/description_bracket.py [--hand PATH.yaml ...]
 from __future__ import annotations
 
 import argparse
+import atexit
 import math
+import shutil
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -72,9 +77,21 @@ def verdict(result) -> str:
 
 def main() -> int:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--hand", nargs="*", default=[str(HELD_BACK)])
+    parser.add_argument("--hand", nargs="*", default=None)
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args()
+    names = {}
+    if args.hand is None:
+        # The held-back gripper, and the same with one compliant hydroelastic box pad per
+        # finger in place of its sphere grid (tests/held_back_hands.py, docs/hands.md).
+        sys.path.insert(0, str(ROOT))
+        from tests.held_back_hands import write_box_pad_jaw
+
+        folder = Path(tempfile.mkdtemp(prefix="description_bracket_"))
+        atexit.register(shutil.rmtree, folder, ignore_errors=True)
+        box_pads = write_box_pad_jaw(folder)
+        names[box_pads] = "the same, one hydroelastic box pad per finger"
+        args.hand = [str(HELD_BACK), box_pads]
     side = grasp_frame(*APPROACHES["+x"])
     for hand in (str(BASELINE), *args.hand):  # warm up: the first trial parses the models
         trial(hand, side, 1.08)
@@ -86,12 +103,13 @@ def main() -> int:
     ]
     for hand in args.hand:
         name = Path(hand).relative_to(ROOT) if Path(hand).is_relative_to(ROOT) else hand
+        name = names.get(hand, f"`{name}`")
         for direction, (approach, closing) in APPROACHES.items():
             X_OG = grasp_frame(approach, closing)
             held, cpu = trial(hand, X_OG, 1.08)
             dropped, _ = trial(hand, X_OG, 0.90)
             lines.append(
-                f"| `{name}` | {direction} | {held.penetration_initial * 1e3:.2f} | "
+                f"| {name} | {direction} | {held.penetration_initial * 1e3:.2f} | "
                 f"{verdict(held)} | {held.slip * 1e3:.3f} | "
                 f"{math.degrees(held.slip_angle):.3f} | {np.mean(held.normal_forces):.2f} | "
                 f"{verdict(dropped)} | {cpu / base_cpu:.2f} |"
@@ -105,10 +123,14 @@ def main() -> int:
             f"with the grasp frame G at its centre, f* = m g / (2 mu) = {F_STAR:.3f} N per pad, "
             "free scene, time step 2 ms, 1 s lift, 1 s hold; the held-back gripper "
             "`tests/held_back/urdf_jaw.yaml` (a URDF written from docs/hands.md alone, its "
-            "second finger a `<mimic>` of the first). The normal force is the pads' mean over "
+            "second finger a `<mimic>` of the first) and the same gripper with one 3 x 22 x "
+            "38 mm compliant hydroelastic box pad per finger in place of its six pad spheres "
+            "(modulus 3e6 Pa, `tests/held_back_hands.py` `write_box_pad_jaw`; with point "
+            "contact such a pad drops the cube at 1.08 f*, docs/hands.md). The normal force "
+            "is the pads' mean over "
             "the hold's end at 1.08 f*; the CPU ratio is to the shipped parallel jaw's "
             "description file on the same cube from +x in this run. tests/test_held_back.py "
-            "runs +x and -z.",
+            "runs +x and -z, and +x with the box pads.",
             "",
             *lines,
             "",
