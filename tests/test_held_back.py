@@ -156,9 +156,12 @@ HANDS = {"description": str(HELD_BACK), "robotiq": "robotiq_2f_85", "plugin": PL
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("tag", ["description", "robotiq"])
+@pytest.mark.parametrize("tag", ["description"])
 def test_run_and_label_in_two_process_workers(tmp_path, tag):
-    """(The plug-in in process workers: tests/test_hand_plugins.py, and on Ray below.)"""
+    """(The plug-in in process workers: tests/test_hand_plugins.py, and on Ray below; the
+    Robotiq's run and label in two workers: on Ray below, which runs the same commands with
+    ``--backend ray --workers 2``, and its process-worker run in benchmarks/end_to_end/
+    every_hand.py: one simulating CI test per path keeps the suite's time.)"""
     plugin = write_plugin(tmp_path)
     box = write_box_grasps(tmp_path)
     for args in _commands(HANDS[tag], box, tag, []):
