@@ -1,6 +1,6 @@
 """The shake's time-step artefact (benchmarks/studies/physics_settings.py, docs/simulation.md
-"Physics settings: the study"): a held object drifts outward from the rotation legs' axes by
-r (w h)^2 / 2 per step."""
+"Physics settings: the study", "Shake motion: where it comes from"): a held object drifts
+outward from the carriage's rotation axes by r (w h)^2 / 2 per step."""
 
 from __future__ import annotations
 
@@ -44,20 +44,34 @@ def test_rotation_drift_is_the_chords_sum_over_the_steps():
 
 
 @pytest.mark.slow
-def test_a_held_cube_moves_by_the_drift_during_the_shake():
-    """The 40 g cube at 70 N and mu 1 (about 180x its weight): its protocol motion is the
-    drift at 5 ms (2.56 mm), not slip."""
+def test_the_drift_follows_the_carriage_pivot_not_the_commanded_motion():
+    """The 40 g cube at 70 N and mu 1 (about 180x its weight), at 5 ms. Turned about the hand
+    origin (r = 103.65 mm from the cube's centre) its protocol motion is the drift
+    h r / 2 x the integral of w^2 (2.56 mm), not slip; turned about its own centre of mass
+    (the shipped pivot: r = 0, so no drift) it moves less than 1 % of that."""
+    import dataclasses
     import tempfile
 
+    from drake_grasp.field import presets
     from drake_grasp.hands import load_hand
 
     study = _study()
     centre_z = float(load_hand("panda").grasp_centre_H()[2])
+    to_sim = presets.ShakeSettings.to_sim
+    motions = {}
     with tempfile.TemporaryDirectory() as folder:
         name, source, mass, pose = study.grasps(Path(folder), centre_z)[0]
         assert name == "cube 4 cm 40 g, centred"
-        result, _ = study.trial(source, mass, pose, "shake", {})
-    assert result.status == "ok" and result.held
-    assert result.motion_protocol_linear == pytest.approx(
-        study.rotation_drift(5e-3, centre_z), rel=0.02
-    )
+        for pivot in ("hand", "object"):
+            presets.ShakeSettings.to_sim = lambda self, p=pivot: dataclasses.replace(
+                to_sim(self), pivot=p
+            )
+            try:
+                result, _ = study.trial(source, mass, pose, "shake", {})
+            finally:
+                presets.ShakeSettings.to_sim = to_sim
+            assert result.status == "ok" and result.held
+            motions[pivot] = result.motion_protocol_linear
+    drift = study.rotation_drift(5e-3, centre_z)
+    assert motions["hand"] == pytest.approx(drift, rel=0.02)
+    assert motions["object"] < 0.01 * drift

@@ -59,7 +59,8 @@ LOAD_PHASES = ("lift", "hold", "disturbance", "settle")
 def phase_load(name: str, trial, mass: float, gravity: float, R_WH, p_HO) -> float:
     """The load [N] of the protocol phase ``name`` (module docstring). ``gravity`` [m/s^2]
     is the scene's, ``R_WH`` the hand's orientation as the protocol starts, ``p_HO`` [m] the
-    object's centre in the hand frame then (the shake turns the hand about its origin)."""
+    object's centre then, in the hand frame, from the point the shake's rotation legs turn
+    about (:meth:`~drake_grasp.sim.protocols.Shake.pivot_H`)."""
     g_W = np.array([0.0, 0.0, -float(gravity)])
     m = float(mass)
     if name == "lift":
@@ -86,7 +87,7 @@ def _leg_peak(name: str, shake, g_W, R_WH, p_HO) -> float:
     second = 0.5 * leg.stroke * w**2 * np.cos(w * t)  # d^2 offset / dt^2
     if kind == "translation":
         a_W = second[:, None] * k_W[None, :]
-    else:  # the object at r from the hand origin, turned by theta(t) about k
+    else:  # the object at r from the pivot, turned by theta(t) about k
         rate = leg.rate(t)
         r0 = R_WH @ p_HO
         a_W = np.empty((t.size, 3))

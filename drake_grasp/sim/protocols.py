@@ -6,10 +6,11 @@
   stays in the gripper after closing and a shaking motion; the FleX code and its shaking
   parameters were never released, NVlabs/6dof-graspnet#22): lift and hold as ``lift``, then
   the hand moves along each of its own axes H_x, H_y, H_z in turn and then turns about each
-  (about the hand origin), each leg ``cycles`` periods of (A/2)(1 - cos 2 pi f t): position
-  and velocity continuous at both ends, the hand back where it started. Ours: stroke
-  A = 5 cm at f = 3 Hz (peak (A/2)(2 pi f)^2 = 8.88 m/s^2 = 0.91 g: along the vertical the
-  fingers carry 0.1 to 1.9 times the weight) and 0.5 rad at 2 Hz (39.5 rad/s^2); 5 s in all.
+  (about the axis through the object's centre of mass, :attr:`Shake.pivot`), each leg
+  ``cycles`` periods of (A/2)(1 - cos 2 pi f t): position and velocity continuous at both
+  ends, the hand back where it started. Ours: stroke A = 5 cm at f = 3 Hz (peak
+  (A/2)(2 pi f)^2 = 8.88 m/s^2 = 0.91 g: along the vertical the fingers carry 0.1 to 1.9
+  times the weight) and 0.5 rad at 2 Hz (39.5 rad/s^2); 5 s in all.
   Held when the object is still in the hand at the end.
 * ``disturb6`` (DexGraspBench / BODex's MuJoCo benchmark, ``fc_mocap.py`` with
   ``config/task/eval.yaml``): gravity off, close and squeeze, then an external force of
@@ -95,6 +96,14 @@ class Shake:
     rotation_stroke: float = 0.5
     rotation_frequency: float = 2.0
     cycles: int = 2
+    #: The point the rotation legs turn about (:data:`SHAKE_PIVOTS`): ``"object"``, the
+    #: object's centre of mass as the shake starts (it stays put while the hand turns about
+    #: it: no chord drift, see below); ``"grasp_centre"``, the hand's grasp centre G between
+    #: the pads; ``"hand"``, the hand frame's origin (~0.1 m behind the Panda's pads). Drake's
+    #: discrete plant moves the free object along the chord of its arc each step, r (w h)^2 / 2
+    #: outward for a centre of mass r from the pivot (docs/simulation.md, "Shake motion:
+    #: where it comes from").
+    pivot: str = "object"
 
     def validated(self) -> Shake:
         for name in ("translation_stroke", "translation_frequency", "rotation_stroke"):
@@ -102,7 +111,20 @@ class Shake:
         as_positive_float(self.rotation_frequency, "shake.rotation_frequency")
         if isinstance(self.cycles, bool) or not isinstance(self.cycles, int) or self.cycles < 1:
             raise GraspInputError(f"shake.cycles must be a positive integer, got {self.cycles!r}")
+        if self.pivot not in SHAKE_PIVOTS:
+            raise GraspInputError(
+                f"shake.pivot must be one of {list(SHAKE_PIVOTS)}, got {self.pivot!r}"
+            )
         return self
+
+    def pivot_H(self, hand, p_HC) -> np.ndarray:
+        """p_HP [m]: the rotation legs' pivot in the hand frame; ``p_HC`` is the object's centre
+        of mass in H as the shake starts."""
+        if self.pivot == "object":
+            return np.asarray(p_HC, dtype=float)
+        if self.pivot == "grasp_centre":
+            return np.asarray(hand.grasp_centre_H(), dtype=float)
+        return np.zeros(3)
 
     def legs(self) -> tuple[ShakeMotion, ...]:
         """The six legs in order: along H_x, H_y, H_z, then about them."""
@@ -210,6 +232,9 @@ class Disturb6:
 #: The frames a :class:`Disturb6`'s directions may be given in.
 DISTURB_FRAMES = ("world", "hand", "object")
 
+#: The points a :class:`Shake`'s rotation legs may turn about.
+SHAKE_PIVOTS = ("object", "grasp_centre", "hand")
+
 
 @dataclass
 class ProtocolOutcome:
@@ -263,6 +288,12 @@ def object_in_hand(runner):
     return X_WH.inverse() @ plant.EvalBodyPoseInWorld(ctx, runner.scene.object_body)
 
 
+def object_centre_in_hand(runner) -> np.ndarray:
+    """p_HC: the object's centre of mass in the hand frame."""
+    body = runner.scene.object_body
+    return object_in_hand(runner) @ body.CalcCenterOfMassInBodyFrame(runner.plant_context)
+
+
 def relative_motion(X_start, X_now) -> tuple[float, float]:
     """(|dp|, angle) between two object poses."""
     dp = float(np.linalg.norm(X_now.translation() - X_start.translation()))
@@ -271,27 +302,61 @@ def relative_motion(X_start, X_now) -> tuple[float, float]:
 
 
 def shake(runner, settings: Shake, R_WH) -> ProtocolOutcome:
-    """Move the hand along and about its axes, leg after leg (module docstring)."""
+    """Move the hand along and about its axes, leg after leg (module docstring); the rotation
+    legs turn it about the axis through the settings' pivot (:meth:`Shake.pivot_H`), which is
+    the carriage's rotation centre during the shake
+    (:func:`~drake_grasp.sim.palm_carriage.set_rotation_pivot`: moved while the angles are
+    zero, at both ends, so the hand does not jump)."""
+    from drake_grasp.sim.palm_carriage import set_rotation_pivot
+
     centre = runner.palm_reference()
     R_WH = np.asarray(R_WH, dtype=float)
+    plant, ctx = runner.scene.plant, runner.plant_context
+    p_HP = settings.pivot_H(runner.scene.hand, object_centre_in_hand(runner))
+    set_rotation_pivot(plant, ctx, p_HP)
     outcome = ProtocolOutcome()
-    for leg in settings.legs():
-        a_W = R_WH[:, leg.axis]
-        direction = np.zeros(6)
-        if leg.kind == "translation":
-            direction[:3] = a_W
-        else:  # a small rotation about a_W as [yaw, pitch, roll] = theta (a_z, a_y, a_x)
-            direction[3:] = a_W[::-1]
-        t0 = runner.root.get_time()
-        local = np.linspace(0.0, leg.duration, 16 * leg.cycles + 1)
-        q = centre[:, None] + direction[:, None] * leg.offset(local)[None, :]
-        v = direction[:, None] * leg.rate(local)[None, :]
-        runner.scene.driver.set_palm_samples(runner.root, t0 + local, q, v)
-        name = f"shake_{'translate' if leg.kind == 'translation' else 'rotate'}_{'xyz'[leg.axis]}"
-        outcome.phases.append(name)
-        runner.advance(name, leg.duration, check_drop=True)
+    try:
+        for leg in settings.legs():
+            t0 = runner.root.get_time()
+            local = np.linspace(0.0, leg.duration, 16 * leg.cycles + 1)
+            if leg.kind == "translation":
+                a_W = R_WH[:, leg.axis]
+                q = np.repeat(centre[:, None], local.size, axis=1)
+                v = np.zeros_like(q)
+                q[:3] += a_W[:, None] * leg.offset(local)[None, :]
+                v[:3] = a_W[:, None] * leg.rate(local)[None, :]
+            else:
+                q, v = rotation_samples(centre, R_WH[:, leg.axis], leg, local)
+            runner.scene.driver.set_palm_samples(runner.root, t0 + local, q, v)
+            kind = "translate" if leg.kind == "translation" else "rotate"
+            name = f"shake_{kind}_{'xyz'[leg.axis]}"
+            outcome.phases.append(name)
+            runner.advance(name, leg.duration, check_drop=True)
+    finally:
+        set_rotation_pivot(plant, ctx, np.zeros(3))
     runner.scene.driver.set_palm_segment(runner.root, centre, centre, 0.0, 1.0)
     return outcome
+
+
+def rotation_samples(centre, a_W, leg: ShakeMotion, local):
+    """Carriage coordinates and rates (6 x T) that turn the hand by ``leg.offset`` about the
+    world axis ``a_W`` through the carriage's pivot, from the pose ``centre``: the stages
+    stay, the rotation R(t) = R_k(theta(t)) R_c0 goes in as yaw, pitch, roll (R = R_z R_y R_x,
+    Drake's RollPitchYaw), the rates from the angular velocity theta' a_W."""
+    from pydrake.common.eigen_geometry import AngleAxis
+    from pydrake.math import RollPitchYaw, RotationMatrix
+
+    a_W = np.asarray(a_W, dtype=float) / np.linalg.norm(a_W)
+    centre = np.asarray(centre, dtype=float)
+    yaw, pitch, roll = centre[3:6]
+    R_c0 = RollPitchYaw(roll, pitch, yaw).ToRotationMatrix()
+    q = np.repeat(centre[:, None], len(local), axis=1)
+    v = np.zeros_like(q)
+    for i, (theta, rate) in enumerate(zip(leg.offset(local), leg.rate(local))):
+        rpy = RollPitchYaw(RotationMatrix(AngleAxis(float(theta), a_W)) @ R_c0)
+        q[3:, i] = [rpy.yaw_angle(), rpy.pitch_angle(), rpy.roll_angle()]
+        v[3:, i] = rpy.CalcRpyDtFromAngularVelocityInParent(float(rate) * a_W)[::-1]
+    return q, v
 
 
 def disturb6(runner, settings: Disturb6, mass: float) -> ProtocolOutcome:
@@ -364,8 +429,10 @@ __all__ = [
     "closing_start",
     "disturb6",
     "disturbance_frame",
+    "object_centre_in_hand",
     "object_in_hand",
     "protocol_loads",
     "relative_motion",
+    "rotation_samples",
     "shake",
 ]

@@ -313,6 +313,10 @@ def _graded(trial, runner, grasp_object, closing, X_HO, t_protocol, status, held
         out["failure_time"] = runner.root.get_time() - t_protocol
         failed = runner.phase
     p_HO = np.zeros(3) if X_HO is None else X_HO.translation()
+    if trial.protocol == "shake" and X_HO is not None:  # the rotation legs' pivot
+        body = runner.scene.object_body
+        p_HC = X_HO @ body.CalcCenterOfMassInBodyFrame(runner.plant_context)
+        p_HO = p_HO - trial.shake.pivot_H(runner.scene.hand, p_HC)
     gravity = runner.scene.config.gravity
     loads = {
         name: phase_load(name, trial, grasp_object.mass, gravity, closing.R_WH, p_HO)
