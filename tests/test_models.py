@@ -288,7 +288,7 @@ def test_panda_model_carries_franka_numbers(filename):
                 assert outer == pytest.approx(abs(xyz[1]) + size[1] / 2, abs=1e-12)
                 assert geometry.size[1] == pytest.approx(size[1] - 0.5e-3)
                 pads = [g for g in facts.link(link).collisions if g.kind == "sphere"]
-                assert len(pads) == 9
+                assert len(pads) == 25  # make_sdf.PAD_GRID = 5: a 5 x 5 grid
                 inner = [side * g.pose[1] - g.radius for g in pads]
                 np.testing.assert_allclose(inner, abs(xyz[1]) - size[1] / 2, atol=1e-12)
                 z = sorted({round(g.pose[2], 9) for g in pads})
@@ -387,13 +387,13 @@ def _pads_on_cube(hand_name: str, press: float):
     return query.ComputeContactSurfacesWithFallback(HydroelasticContactRepresentation.kPolygon)
 
 
-def test_panda_point_pads_touch_a_flat_face_with_nine_spheres_each():
-    """Pressed 0.3 mm into the cube's faces: the 3 x 3 spheres of each pad (their innermost
+def test_panda_point_pads_touch_a_flat_face_with_every_sphere():
+    """Pressed 0.3 mm into the cube's faces: the 5 x 5 spheres of each pad (their innermost
     points on the tip's face) are the only contacts, each 0.3 mm deep; the recessed tip box
     (0.5 mm behind) and the palm (z <= 0.066 m, the cube from 0.0787 m) do not touch."""
     surfaces, pairs = _pads_on_cube("panda", 3e-4)
     assert len(surfaces) == 0
-    assert len(pairs) == 18
+    assert len(pairs) == 2 * 25
     np.testing.assert_allclose([p.depth for p in pairs], 3e-4, atol=1e-9)
 
 

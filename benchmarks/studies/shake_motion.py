@@ -40,20 +40,14 @@ VARIANTS = {
     "base": {},
     "pivot_hand": {"pivot": "hand"},
     "pivot_G": {"pivot": "grasp_centre"},
-    "h0.5ms": {"time_step": 0.0005},
-    "h5ms": {"time_step": 0.005},
+    "h0.75ms": {"time_step": 0.00075},
     "hydro": {"hand": "panda_hydroelastic"},
+    # the first point pads: 3 x 3 spheres of 2e5 N/m each
+    "pads3": {"pad_grid": 3, "pad": {"point_contact_stiffness": 2e5}},
+    "pads5_2e5": {"pad_grid": 5, "pad": {"point_contact_stiffness": 2e5}},
+    "pads3_2e4": {"pad_grid": 3, "pad": {"point_contact_stiffness": 2e4}},
+    "pads7": {"pad_grid": 7},
     "finger1kg": {"finger_reflected_mass": 1.0},
-    "heavyhand": {"finger_reflected_mass": 1.0, "palm_reflected": 100.0},
-    "h0.25ms": {"time_step": 0.00025},
-    "grid5": {"pad_grid": 5},
-    "grid7": {"pad_grid": 7},
-    "grid3": {"pad_grid": 3},
-    "tau20ms": {"pad_grid": 3, "pad": {"relaxation_time": 0.02}},
-    "k2e6": {"pad_grid": 3, "pad": {"point_contact_stiffness": 2e6}},
-    "k2e4": {"pad_grid": 3, "pad": {"point_contact_stiffness": 2e4}},
-    "grid5face": {"pad_grid": 5, "pad": {"point_contact_stiffness": 2e5 * 9 / 25}},
-    "grid7face": {"pad_grid": 7, "pad": {"point_contact_stiffness": 2e5 * 9 / 49}},
 }
 MAKE_SDF = Path(__file__).resolve().parents[2] / "models" / "franka_panda_hand" / "make_sdf.py"
 
@@ -71,6 +65,7 @@ def pad_grid_hand(grid: int, pad: dict | None = None) -> str:
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     module.PAD_GRID = grid
+    module.POINT_PAD["point_contact_stiffness"] = module.PAD_FACE_STIFFNESS / grid**2
     module.POINT_PAD.update(pad or {})
     folder = Path(tempfile.mkdtemp(prefix="shake_motion_"))
     path = folder / f"panda_grid{grid}.sdf"

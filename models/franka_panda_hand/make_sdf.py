@@ -55,14 +55,23 @@ EFFORT = 70.0  # Franka's data sheet: 70 N continuous grasping force
 DAMPING = 30.0
 #: Point pads: a grid of spheres over the tip's inner face, their innermost points on it.
 PAD_RADIUS = 1e-3
-PAD_GRID = 3  # 3 x 3 over the 17.5 mm (x) by 18.5 mm (z) face
+#: 5 x 5 over the 17.5 mm (x) by 18.5 mm (z) face. Finer than the first 3 x 3 because SAP's
+#: regularised friction lets a held object creep at sigma w h F_t per contact point (F_t the
+#: point's tangential load, sigma = 1e-3, w the Delassus estimate, h the step): spreading a
+#: load over more points shrinks the creep, which on ACRONYM's table was most of the shake's
+#: motion (README_panda.md, docs/simulation.md "Shake motion: where it comes from").
+PAD_GRID = 5
+#: The pad face's normal stiffness [N/m], shared by its spheres: the 3 x 3 grid's 9 x 2e5 N/m,
+#: so the finer grid is the same face (a flat face squeezed at 70 N sinks 39 um either way).
+PAD_FACE_STIFFNESS = 9 * 2e5
 #: The rest of the tip box stands this far behind the pad face in the point-pad model, so that
 #: only the spheres touch a flat face (a box-on-box point contact pivots, GUIDE section 4).
 TIP_RECESS = 0.5e-3
-#: Point-contact compliance of the pad spheres: the parallel jaw's pads
-#: (models/README_parallel_jaw_gripper.md), so the two hands' pads are alike.
+#: Point-contact compliance of the pad spheres: the face's stiffness shared by the grid (the
+#: 3 x 3 grid had the parallel jaw's 2e5 N/m per sphere, models/README_parallel_jaw_gripper.md)
+#: and the parallel jaw's dissipation.
 POINT_PAD = {
-    "point_contact_stiffness": 2e5,
+    "point_contact_stiffness": PAD_FACE_STIFFNESS / PAD_GRID**2,
     "hunt_crossley_dissipation": 20.0,
     "relaxation_time": 0.002,
 }
