@@ -10,12 +10,12 @@ model: franka_panda_hand/panda_hand.sdf
 base_body: panda_hand
 family: prismatic
 fingers:
-  # The point pads: 3 x 3 spheres of 1 mm on each rubber tip's inner face (pad_0 .. pad_8).
+  # The point pads: 5 x 5 spheres of 1 mm on each rubber tip's inner face (pad_0 .. pad_24).
   - joint: panda_finger_joint1
-    pads: "pad_[0-9]"
+    pads: "pad_[0-9]+"
     label: left
   - joint: panda_finger_joint2
-    pads: "pad_[0-9]"
+    pads: "pad_[0-9]+"
     label: right
 # The class' stand-in squeeze (hands/panda.py): 10-20 N, well inside the 70 N limit.
 standin_squeeze_range: [10, 20]

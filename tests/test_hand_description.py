@@ -118,7 +118,9 @@ def test_a_shipped_description_matches_its_class(file, name):
     np.testing.assert_allclose(
         described.approach_direction_H(), shipped.approach_direction_H(), atol=1e-9
     )
-    np.testing.assert_allclose(described.top_down_rotation(), shipped.top_down_rotation())
+    np.testing.assert_allclose(
+        described.top_down_rotation(), shipped.top_down_rotation(), atol=1e-12
+    )  # from the pad spheres' mean: round-off
     np.testing.assert_allclose(described.opening_axes, shipped.opening_axes, atol=1e-9)
     np.testing.assert_array_equal(described.signs(), shipped.signs())
     assert described.standin_squeeze_range == tuple(shipped.standin_squeeze_range)

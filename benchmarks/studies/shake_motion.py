@@ -10,13 +10,15 @@ its phases: the release of the weight, the lift, the hold and each shake leg. Ea
 row gives the net |dp| [mm] and angle [mrad] of X_HO across the phase, and the components of
 dp in H (H_y is the closing line). Variants change one factor at a time (``--variants``):
 
-* ``base``: the preset as shipped; ``pivot_hand``: the rotation legs about the hand origin
-  (the chord drift r (w h)^2 / 2 per step); ``h0.5ms``: a third of the step;
-  ``hydro``: the contact-patch pads (``panda_hydroelastic``).
+* ``base``: as shipped; ``pads3``: the first point pads (3 x 3 spheres of 2e5 N/m);
+  ``pivot_hand``: the rotation legs' pivot at the hand origin (the drift r (w h)^2 / 2 per
+  step); ``hydro``: the contact-patch pads (``panda_hydroelastic``); :data:`VARIANTS` has the
+  rest (steps, pad grids and stiffnesses, reflected inertia probes), ``a+b`` combines two.
 
-Usage: ``python benchmarks/studies/shake_motion.py [--seed 0] [--grasps 4]
-[--variants base,pivot_hand] [--no-write]``. ACRONYM's file is read in place and skipped when
-absent. Sized for < 10 min on a loaded 2-core machine at the defaults.
+Usage: ``python benchmarks/studies/shake_motion.py [--seed 0] [--indices 80,552,786]
+[--variants base,pads3,pivot_hand,hydro] [--no-write]``. ACRONYM's file is read in place and
+skipped when absent. Sized for < 10 min on a loaded 2-core machine at the defaults
+(docs/simulation.md, "Shake motion: where it comes from").
 """
 
 from __future__ import annotations
@@ -37,17 +39,21 @@ ACRONYM = Path("/work/shared/acronym_calibration")
 H5 = ACRONYM / "Table_99cf659ae2fe4b87b72437fd995483b_0.009700376721042367.h5"
 
 VARIANTS = {
-    "base": {},
+    "base": {},  # as shipped: point pads (5 x 5), 1.5 ms, the legs about the object's centre
     "pivot_hand": {"pivot": "hand"},
     "pivot_G": {"pivot": "grasp_centre"},
+    "h0.5ms": {"time_step": 0.0005},
     "h0.75ms": {"time_step": 0.00075},
     "hydro": {"hand": "panda_hydroelastic"},
     # the first point pads: 3 x 3 spheres of 2e5 N/m each
     "pads3": {"pad_grid": 3, "pad": {"point_contact_stiffness": 2e5}},
-    "pads5_2e5": {"pad_grid": 5, "pad": {"point_contact_stiffness": 2e5}},
+    "pads3_2e6": {"pad_grid": 3, "pad": {"point_contact_stiffness": 2e6}},
     "pads3_2e4": {"pad_grid": 3, "pad": {"point_contact_stiffness": 2e4}},
+    "pads5_2e5": {"pad_grid": 5, "pad": {"point_contact_stiffness": 2e5}},
     "pads7": {"pad_grid": 7},
+    # probes of the hand's share of SAP's Delassus estimate (the carriage then lags the shake)
     "finger1kg": {"finger_reflected_mass": 1.0},
+    "heavyhand": {"finger_reflected_mass": 1.0, "palm_reflected": 100.0},
 }
 MAKE_SDF = Path(__file__).resolve().parents[2] / "models" / "franka_panda_hand" / "make_sdf.py"
 
@@ -176,26 +182,40 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--sample", type=int, default=30, help="the seeded sample drawn from")
-    parser.add_argument("--grasps", type=int, default=4, help="FleX-held grasps of the sample")
-    parser.add_argument("--skip", type=int, default=0, help="skip the first N FleX-held grasps")
-    parser.add_argument("--indices", default="", help="grasp indices (default: FleX-held)")
-    parser.add_argument("--variants", default="base,pivot_hand")
+    parser.add_argument("--grasps", type=int, default=4, help="without --indices: FleX-held")
+    parser.add_argument("--indices", default="80,552,786", help="grasp indices ('': FleX-held)")
+    parser.add_argument(
+        "--variants", default="base,pads3,pivot_hand,hydro", help="VARIANTS names, a+b combines"
+    )
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args(argv)
     if not H5.exists():
         print(f"skipped: {H5} is absent")
         return 0
     variants = args.variants.split(",")
-    tasks = [t for t in tasks_for(args.seed, args.sample) if t.source_label == 1]
-    tasks = tasks[args.skip : args.skip + args.grasps]
+    tasks = tasks_for(args.seed, args.sample)
     if args.indices:
-        wanted = [int(i) for i in args.indices.split(",")]
-        tasks = [t for t in tasks_for(args.seed, args.sample) if t.grasp_index in wanted]
+        wanted = {int(i) for i in args.indices.split(",")}
+        tasks = [t for t in tasks if t.grasp_index in wanted]
+    else:
+        tasks = [t for t in tasks if t.source_label == 1][: args.grasps]
+    phases = ["release", "lift", "hold"] + [
+        f"shake_{kind}_{axis}" for kind in ("translate", "rotate") for axis in "xyz"
+    ]
     lines = [
-        f"ACRONYM's table, seed {args.seed} sample of {args.sample}, FleX-held grasps "
-        f"{[t.grasp_index for t in tasks]}; per phase the net motion of X_HO across it, "
-        "|dp| [mm] (dp in H: x, y = the closing line, z = the approach) / angle [mrad].",
+        f"ACRONYM's table, seed {args.seed}'s sample of {args.sample}, grasps "
+        f"{[t.grasp_index for t in tasks]} (FleX holds them). Each cell: the net motion of X_HO "
+        "across the phase, |dp| [mm] / angle [mrad] (the total: graded.py's protocol motion); "
+        "`contacts`: point contacts as the hold starts; the variants are `VARIANTS` of the "
+        'script (docs/simulation.md, "Shake motion: where it comes from").',
         "",
+        "| grasp | variant | verdict | CPU s | contacts | "
+        + " | ".join(
+            p.replace("shake_", "").replace("translate", "tr").replace("rotate", "rot")
+            for p in phases
+        )
+        + " | total |",
+        "|" + "---|" * (len(phases) + 6),
     ]
     totals: dict[str, list] = {v: [] for v in variants}
     for task in tasks:
@@ -207,25 +227,19 @@ def main(argv=None) -> int:
                 trial_of(task, variant), reflected, variant.get("palm_reflected")
             )
             cpu = time.process_time() - start
-            parts = attribute(trace)
-            held = "held" if result.held else f"dropped ({result.outcome.failed_at})"
-            lines.append(
-                f"grasp {task.grasp_index}, {name}: {held}, {cpu:.0f} s CPU, "
-                f"{result.hold_point_contacts} point contacts as the hold starts"
-            )
-            lines.append("")
-            lines.append("| phase | dp mm | dp_H (x, y, z) mm | angle mrad | axis in H |")
-            lines.append("|---|---|---|---|---|")
-            for phase, dp, angle, d, axis in parts:
-                lines.append(
-                    f"| {phase} | {dp * 1e3:.2f} | {d[0] * 1e3:+.2f}, {d[1] * 1e3:+.2f}, "
-                    f"{d[2] * 1e3:+.2f} | {angle * 1e3:.1f} | "
-                    f"{axis[0]:+.2f}, {axis[1]:+.2f}, {axis[2]:+.2f} |"
-                )
-            lines.append("")
+            parts = {phase: (dp, angle) for phase, dp, angle, _, _ in attribute(trace)}
+            verdict = "held" if result.held else "dropped"
+            cells = [
+                f"{parts[p][0] * 1e3:.2f} / {parts[p][1] * 1e3:.1f}" if p in parts else "-"
+                for p in [*phases, "total"]
+            ]
+            row = f"| {task.grasp_index} | {name} | {verdict} | {cpu:.0f} | "
+            row += f"{result.hold_point_contacts} | " + " | ".join(cells) + " |"
+            lines.append(row)
+            print(row, flush=True)
             if result.held:
                 totals[name].append((result.motion_protocol_linear, result.motion_protocol_angular))
-            print("\n".join(lines[-len(parts) - 5 :]), flush=True)
+    lines.append("")
     lines.append("| variant | held | median protocol motion of held [mm, rad] |")
     lines.append("|---|---|---|")
     for name in variants:
