@@ -2,8 +2,8 @@
 motion within 3x of FleX's on ACRONYM's table).
 
 Runs the label's own trials (``field.label.build_tasks`` / ``label_task.trial_for`` /
-``sim.trial.run_grasp_trial``, nothing copied) on a few of ACRONYM's calibration-table grasps
-that FleX holds, records X_HO (the object in the hand frame,
+``drake_grasp.trials.run_grasp_trial``, nothing copied) on a few of ACRONYM's
+calibration-table grasps that FleX holds, records X_HO (the object in the hand frame,
 :func:`~drake_grasp.sim.protocols.object_in_hand`) at every log row, and attributes the
 protocol motion (graded.py: X_HO from the end of the closing to the end of the protocol) to
 its phases: the release of the weight, the lift, the hold and each shake leg. Each phase's
@@ -111,7 +111,7 @@ def run_recorded(trial, finger_reflected_mass=None, palm_reflected=None):
     inertia x gear ratio^2, context parameters: the probe of the finger's share of SAP's
     friction regularisation)."""
     from drake_grasp.sim import protocols, scene, trial_runner
-    from drake_grasp.sim.trial import run_grasp_trial
+    from drake_grasp.trials import run_grasp_trial
 
     trace, contacts = [], []
     record = trial_runner.TrialRunner.record

@@ -55,6 +55,9 @@ class Hand(Protocol):
     def friction_bodies(self) -> tuple[str, ...]:
         """The hand's bodies that get the object's friction coefficient."""
 
+    def grasp_centre_H(self) -> np.ndarray:
+        """The point midway between the pads in H [m] (the shake's pivot ``grasp_centre``)."""
+
     def hydroelastic_pads(self) -> bool:
         """True when the scene makes the object rigid hydroelastic for compliant pads."""
 
