@@ -65,7 +65,7 @@ def test_the_model_is_frankas_hand():
     z = 0.066 m, where ACRONYM's pads begin."""
     import mujoco
 
-    scene = mjp.PandaScene(_tiny_object())
+    scene = mjp.PandaScene(_tiny_object(), mjp.MujocoSettings(pads="box"))
     m, d = scene.model, scene.data
     scene.reset(np.eye(4), opening=mjp.FINGER_TRAVEL)
     for side, sign in (("left", 1.0), ("right", -1.0)):
@@ -81,6 +81,32 @@ def test_the_model_is_frankas_hand():
     R = d.geom_xmat[palm].reshape(3, 3)
     top = (vertices @ R.T + d.geom_xpos[palm])[:, 2].max()
     assert 0.060 < top <= 0.066 + 1e-4
+
+
+@needs_franka
+def test_the_point_pads_are_drake_grasps():
+    """The default pads are drake_grasp's (models/README_panda.md): per finger nine spheres of
+    radius 1 mm whose innermost points lie on the tip's face (|y| = 0.04 - 0.00002 m open),
+    centres at x = 0, +-(8.75 - 1) mm and z = 0.10365, 0.10365 +-(9.25 - 1) mm in H; the tip
+    box stands 0.5 mm behind that face, its outer face and its z span unchanged."""
+    import mujoco
+
+    scene = mjp.PandaScene(_tiny_object())
+    m, d = scene.model, scene.data
+    scene.reset(np.eye(4), opening=mjp.FINGER_TRAVEL)
+    face = 0.04 - 0.00002
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{side}_pad_{k}") for k in range(9)]
+        centres = np.array([d.geom_xpos[i] for i in ids])
+        assert all(m.geom_size[i][0] == pytest.approx(0.001) for i in ids)
+        assert sign * centres[:, 1] - 0.001 == pytest.approx(np.full(9, face), abs=1e-9)
+        assert sorted(set(np.round(centres[:, 0], 6))) == pytest.approx([-0.00775, 0.0, 0.00775])
+        z = sorted(set(np.round(centres[:, 2], 6)))
+        assert z == pytest.approx([0.10365 - 0.00825, 0.10365, 0.10365 + 0.00825], abs=1e-6)
+        tip = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{side}_rubber_tip")
+        centre, half = d.geom_xpos[tip], m.geom_size[tip]
+        assert sign * centre[1] - half[1] == pytest.approx(face + 0.0005, abs=1e-9)
+        assert sign * centre[1] + half[1] == pytest.approx(face + 0.0152, abs=1e-9)
 
 
 @needs_franka
@@ -167,7 +193,8 @@ def test_the_finger_frame_drop_rule_drops_a_rigid_grasp_in_a_rotation_leg(tmp_pa
     with a horizontal approach: the finger frames sit at the joints, 0.1034 - 0.0584 = 0.045 m
     behind the pads, so the 0.5 rad turn about the closing axis lowers the object relative to
     them by up to 0.045 sin 0.5 = 0.022 m > 0.02 m: "dropped" while the object moved a few mm
-    in the hand. Judged in the hand frame it is held."""
+    in the hand. Judged in the hand frame (moved 2 cm, or the harness's default: Drake's
+    ``sink_in_hand``, sunk 2 cm along the hand-frame direction up at the lift) it is held."""
     import trimesh
     from pydrake.math import RollPitchYaw
 
@@ -189,6 +216,8 @@ def test_the_finger_frame_drop_rule_drops_a_rigid_grasp_in_a_rotation_leg(tmp_pa
     squeeze = 50 * 0.04 * 9.81
     by_fingers = mjp.run_trial(scene, X, squeeze, "shake", drop_rule="fingers_wz")
     in_hand = mjp.run_trial(scene, X, squeeze, "shake", drop_rule="in_hand")
+    drakes = mjp.run_trial(scene, X, squeeze, "shake")  # sink_in_hand, Drake's own function
     assert by_fingers.held is False and by_fingers.failed_at.startswith("shake_rotate")
     assert by_fingers.motion_protocol_linear < 0.01 and by_fingers.motion_protocol_angular < 0.01
     assert in_hand.held is True and in_hand.motion_protocol_angular < 0.01
+    assert drakes.held is True and drakes.motion_protocol_linear < 0.01

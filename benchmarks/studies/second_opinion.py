@@ -21,9 +21,12 @@ grasps, and every disagreeing grasp with its features (docs/simulation.md, "Seco
 MuJoCo", explains the classes).
 
 Usage: ``python benchmarks/studies/second_opinion.py [--grasps 200] [--objects 7]
-[--protocol shake] [--squeeze F] [--workers 2] [--seed 0] [--heading H] [--no-write]``; writes
-the section ``--heading`` (default ``## second opinion``) of benchmarks/RESULTS.md and the
-per-grasp table to ``--out`` (default: a temporary folder).
+[--protocol shake] [--squeeze F] [--workers 2] [--seed 0] [--heading H] [--drake-from DIR]
+[--no-write]``; writes the section ``--heading`` (default ``## second opinion``) of
+benchmarks/RESULTS.md, the per-grasp table and Drake's rows per object (``drake_<object>.json``,
+with the drake_grasp commit that labelled them) to ``--out`` (default: a temporary folder).
+``--drake-from DIR`` reuses an earlier run's Drake rows (refused unless they label the same
+poses): for MuJoCo-side changes only, while Drake's physics is unchanged.
 """
 
 from __future__ import annotations
@@ -222,6 +225,27 @@ PIVOT = 0.25
 SQUIRT = 50.0
 
 
+#: The MuJoCo harness's choices switched back one at a time (and all together: the harness
+#: before this study's fixes), each run on every grasp: (column, what, MujocoSettings
+#: overrides, drop rule). docs/simulation.md, "Second opinion: MuJoCo".
+VARIANTS = (
+    (
+        "mj_previous",
+        "the earlier harness: box pads, damping dropped at the touch, no armature, drop along W_z",
+        {"pads": "box", "closing_damping": "until_touch", "closing_armature": 0.0},
+        "fingers_wz",
+    ),
+    ("mj_box_pads", "box pads (the xacro's rubber tip)", {"pads": "box"}, "sink_in_hand"),
+    (
+        "mj_no_armature",
+        "no armature while closing",
+        {"closing_armature": 0.0},
+        "sink_in_hand",
+    ),
+    ("mj_world_z", "drop judged along W_z", {}, "fingers_wz"),
+)
+
+
 def disagreement(row) -> str:
     """The class of a grasp the two simulators label differently (docs/simulation.md)."""
     if row["drake"] == "refused":
@@ -234,9 +258,14 @@ def disagreement(row) -> str:
         return "Drake dropped, MuJoCo held, without a pivot"
     if row["mj_closing_mm"] > SQUIRT:
         return "MuJoCo's free object left the fingers during the closing"
-    if row["mujoco_variant"] == "held":
-        return "MuJoCo dropped, held with the other finger model (coupled / independent)"
-    return "MuJoCo dropped, Drake held"
+    failed = str(row["mujoco_failed_at"] or "")
+    if failed.startswith("shake_rotate"):
+        return "MuJoCo dropped in a rotation leg of the shake, Drake held"
+    if failed.startswith("shake_translate"):
+        return "MuJoCo dropped in a translation leg of the shake, Drake held"
+    if failed in ("lift", "hold"):
+        return f"MuJoCo dropped in the {failed}, Drake held"
+    return "MuJoCo not held at the end (a finger below 0.5 N or the lift short), Drake held"
 
 
 def kappa(a: np.ndarray, b: np.ndarray) -> float:
@@ -270,13 +299,15 @@ def run(args) -> tuple[list[dict], dict]:
         X_OM = object_frame_offset(str(obj["path"]))
         grasps = sample_grasps(obj["mesh"], scene, X_OM, count, rng)
         start = time.process_time()
-        mj = [mjp.run_trial(scene, X_OM @ g["X_MA"], squeeze, args.protocol) for g in grasps]
-        other = mjp.PandaScene(mj_object, mjp.MujocoSettings(coupled_fingers=not args.coupled))
-        mjc = [mjp.run_trial(other, X_OM @ g["X_MA"], squeeze, args.protocol) for g in grasps]
-        mjh = [
-            mjp.run_trial(scene, X_OM @ g["X_MA"], squeeze, args.protocol, drop_rule="in_hand")
-            for g in grasps
-        ]
+        poses = [X_OM @ g["X_MA"] for g in grasps]
+        mj = [mjp.run_trial(scene, X, squeeze, args.protocol) for X in poses]
+        variants = {}
+        for column, _, overrides, rule in VARIANTS:
+            settings = mjp.MujocoSettings(coupled_fingers=args.coupled, **overrides)
+            other = mjp.PandaScene(mj_object, settings)
+            variants[column] = [
+                mjp.run_trial(other, X, squeeze, args.protocol, drop_rule=rule) for X in poses
+            ]
         timing["mujoco_cpu"] += time.process_time() - start
         h5 = write_acronym(
             out / f"{obj['name']}.h5",
@@ -285,14 +316,19 @@ def run(args) -> tuple[list[dict], dict]:
             obj["mass"],
             obj["friction"],
         )
-        wall, cpu = time.perf_counter(), _children_cpu()
-        drake = label_drake(h5, args.protocol, squeeze, args.workers)
-        timing["drake_wall"] += time.perf_counter() - wall
-        timing["drake_cpu"] += _children_cpu() - cpu
+        drake = _cached_drake(args.drake_from, obj["name"], grasps)
+        if drake is None:
+            wall, cpu = time.perf_counter(), _children_cpu()
+            drake = label_drake(h5, args.protocol, squeeze, args.workers)
+            timing["drake_wall"] += time.perf_counter() - wall
+            timing["drake_cpu"] += _children_cpu() - cpu
+            _save_drake(out, obj["name"], grasps, drake)
+        else:
+            timing["drake_cached"] = str(args.drake_from)
         # A worker-error row may lack grasp_index (issue 24 item 6): its grasp_id is the index.
         by_index = {int(r.get("grasp_index", r.get("grasp_id", -1))): r for r in drake}
         column = f"held_{args.protocol}"
-        for i, (g, m, mc, mh) in enumerate(zip(grasps, mj, mjc, mjh)):
+        for i, (g, m) in enumerate(zip(grasps, mj)):
             d = by_index.get(i, {"status": "missing row", column: None})
             rows.append(
                 {
@@ -303,9 +339,11 @@ def run(args) -> tuple[list[dict], dict]:
                     "lateral_mm": 1e3 * g["lateral"],
                     "tilt_deg": math.degrees(g["tilt"]),
                     "mujoco": verdict(m.held, m.status),
-                    "mujoco_variant": verdict(mc.held, mc.status),
-                    "mjc_protocol_mm": 1e3 * mc.motion_protocol_linear,
-                    "mujoco_in_hand": verdict(mh.held, mh.status),
+                    **{c: verdict(v[i].held, v[i].status) for c, v in variants.items()},
+                    **{
+                        f"{c}_closing_mm": 1e3 * v[i].motion_closing_linear
+                        for c, v in variants.items()
+                    },
                     "mujoco_failed_at": m.failed_at,
                     "mujoco_status": m.status,
                     "mj_closing_mm": 1e3 * m.motion_closing_linear,
@@ -326,6 +364,69 @@ def run(args) -> tuple[list[dict], dict]:
     timing["drake_model"] = f"{hand.model_url}, force limit {hand.max_force:g} N"
     timing["out"] = str(out)
     return rows, timing
+
+
+def _save_drake(out: Path, name: str, grasps: list[dict], rows: list[dict]) -> Path:
+    """Drake's rows of one object with the poses they label and the drake_grasp commit, as
+    ``drake_<name>.json`` in ``out`` (``--drake-from`` reads them back)."""
+    import json
+
+    path = out / f"drake_{name}.json"
+    payload = {
+        "commit": _commit(),
+        "poses": [np.asarray(g["X_MA"]).tolist() for g in grasps],
+        "rows": rows,
+    }
+    path.write_text(json.dumps(payload, default=_plain))
+    return path
+
+
+def _cached_drake(folder, name: str, grasps: list[dict]) -> list[dict] | None:
+    """Drake's rows saved by an earlier run in ``folder`` (None without ``--drake-from``);
+    SystemExit when its poses are not this run's (another seed, count or sampler)."""
+    import json
+
+    if folder is None:
+        return None
+    path = Path(folder) / f"drake_{name}.json"
+    if not path.is_file():
+        raise SystemExit(f"--drake-from: no {path}")
+    payload = json.loads(path.read_text())
+    poses = np.asarray(payload["poses"], dtype=float)
+    ours = np.asarray([g["X_MA"] for g in grasps], dtype=float)
+    if poses.shape != ours.shape or not np.allclose(poses, ours, atol=1e-12):
+        raise SystemExit(f"--drake-from: {path} labels other grasps than this run samples")
+    print(f"{name}: Drake's rows from {path} (drake_grasp {payload['commit']})")
+    return payload["rows"]
+
+
+def _commit() -> str:
+    import subprocess
+
+    root = Path(__file__).resolve().parents[2]
+    try:
+        head = subprocess.run(
+            ["git", "-C", str(root), "rev-parse", "--short", "HEAD"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain", "drake_grasp", "models"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return head + (" (drake_grasp/ or models/ changed)" if dirty else "")
+
+
+def _plain(value):
+    """JSON for numpy scalars and anything else a row holds."""
+    if isinstance(value, np.generic):
+        return value.item()
+    return str(value)
 
 
 def _children_cpu() -> float:
@@ -399,33 +500,32 @@ def report(rows: list[dict], timing: dict, args) -> str:
     lines += [
         "",
         f"CPU: MuJoCo {timing['mujoco_cpu'] / max(n, 1):.2f} s per grasp (one process, the "
-        f"{fingers}-finger model), Drake "
-        f"{timing['drake_cpu'] / max(n, 1):.2f} s per grasp (the label runs, workers included; "
-        f"{timing['drake_wall']:.0f} s wall with {args.workers} workers).",
+        "four MuJoCo variants together), Drake "
+        + (
+            f"rows reused from `{timing['drake_cached']}` (`--drake-from`)."
+            if "drake_cached" in timing
+            else f"{timing['drake_cpu'] / max(n, 1):.2f} s per grasp (the label runs, workers "
+            f"included; {timing['drake_wall']:.0f} s wall with {args.workers} workers)."
+        ),
     ]
-    coupled = (frame["mujoco_variant"] == "held").to_numpy()
-    held_both = (frame["mujoco_variant"] == "held") & (frame["mujoco"] == "held")
-    primary, variant = ("coupled", "independent") if args.coupled else ("independent", "coupled")
     lines += [
         "",
-        f"MuJoCo with {variant} fingers (`coupled_fingers={not args.coupled}`; coupled: the "
-        f"xacro's `<mimic>`) on the same grasps: held {int(coupled.sum())}, agreement with Drake "
-        f"{np.mean(coupled == dk_held):.3f} (kappa {kappa(coupled, dk_held):.3f}), with MuJoCo's "
-        f"{primary} fingers {np.mean(coupled == mj_held):.3f}; median protocol motion of the "
-        f"grasps both MuJoCo variants hold: {frame.loc[held_both, 'mj_protocol_mm'].median():.2f}"
-        f" mm {primary}, {frame.loc[held_both, 'mjc_protocol_mm'].median():.2f} mm {variant}.",
-    ]
-    in_hand = (frame["mujoco_in_hand"] == "held").to_numpy()
-    rotation_drops = frame["mujoco_failed_at"].fillna("").str.startswith("shake_rotate")
-    lines += [
+        "The harness's choices, each switched back to the earlier one on the same grasps "
+        f"(`VARIANTS`; a free object moving more than {SQUIRT:g} mm during the closing has left "
+        "the fingers):",
         "",
-        'MuJoCo with the drop judged in the hand frame (`drop_rule="in_hand"`: the object '
-        "moved 2 cm relative to the hand, instead of sinking 2 cm along W_z relative to the "
-        f"finger frames at the joints): held {int(in_hand.sum())} (agreement with Drake "
-        f"{np.mean(in_hand == dk_held):.3f}); of the {int(rotation_drops.sum())} grasps "
-        "the default rule dropped in a rotation leg, "
-        f"{int((rotation_drops & (frame['mujoco_in_hand'] == 'held')).sum())} stay held.",
+        "| MuJoCo | held | agreement with Drake | kappa | left the fingers while closing |",
+        "|---|---:|---:|---:|---:|",
+        f"| this harness | {int(mj_held.sum())} | {agree:.3f} | {kappa(mj_held, dk_held):.3f} | "
+        f"{int((frame['mj_closing_mm'] > SQUIRT).sum())} |",
     ]
+    for column, what, _, _ in VARIANTS:
+        held = (frame[column] == "held").to_numpy()
+        left = int((frame[f"{column}_closing_mm"] > SQUIRT).sum())
+        lines.append(
+            f"| {what} | {int(held.sum())} | {np.mean(held == dk_held):.3f} | "
+            f"{kappa(held, dk_held):.3f} | {left} |"
+        )
     off = frame[mj_held != dk_held].copy()
     if len(off):
         off["class"] = [disagreement(r) for _, r in off.iterrows()]
@@ -440,7 +540,7 @@ def report(rows: list[dict], timing: dict, args) -> str:
             "drake",
             "mujoco",
             "mujoco_failed_at",
-            "mujoco_variant",
+            "mj_previous",
             "width_mm",
             "depth_mm",
             "lateral_mm",
@@ -489,6 +589,12 @@ def main(argv: list[str] | None = None) -> int:
         "--coupled", action="store_true", help="MuJoCo's fingers coupled (Franka's <mimic>)"
     )
     parser.add_argument("--heading", default=SECTION, help="the RESULTS.md section to write")
+    parser.add_argument(
+        "--drake-from",
+        default=None,
+        help="a folder of an earlier run's drake_<object>.json: reuse its Drake rows (same "
+        "seed, grasps and objects; only while Drake's physics is unchanged)",
+    )
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args(argv)
     if args.grasps < args.objects:

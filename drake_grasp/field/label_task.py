@@ -102,6 +102,9 @@ def trial_for(task: LabelTask, preset: Preset, squeeze: float):
         pose_convention=task.pose_convention,
         squeeze_force=float(squeeze),
         reuse_scene=True,
+        # A grasp whose open hand intersects the object is a failure, as the field counts it
+        # (docs/labelling.md, "A collision at the start"), not a row without a verdict.
+        start_collision="fail",
         **settings,
     )
 

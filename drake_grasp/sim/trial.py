@@ -16,6 +16,10 @@ Measured quantities (frames as in :mod:`drake_grasp.sim.scene`):
   drop, every finger presses on the object with more than ``HELD_FORCE`` = 0.5 N (the mean
   over the last 0.2 s) and the object rose by at least ``lift_height - held_tolerance`` (it
   followed the palm); docs/hands.md, "One held rule".
+* a collision at the start: the open hand overlapping the object deeper than
+  ``max_initial_penetration`` at the grasp pose is not simulated; ``start_collision`` makes it
+  a refusal (``status`` says why) or a failure (``status`` "ok", not held,
+  ``outcome.failed_at`` "collision at start").
 * ``normal_forces``: the FingerContactSensor's per-finger compressive forces at the end of the
   trial (mean over the last ``0.2 s`` of the hold, or of the settle after a disturbance),
   ``commanded_forces`` the squeeze commands then.
@@ -58,6 +62,7 @@ from drake_grasp.sim.scene import (
 )
 from drake_grasp.sim.trial_runner import HELD_FORCE, Dropped, PhysicsFailure, TrialRunner
 from drake_grasp.sim.trial_types import (
+    COLLISION_AT_START,
     Disturbance,
     GraspTrial,
     TrialResult,
@@ -147,6 +152,9 @@ def run_grasp_trial(trial: GraspTrial, hand=None) -> TrialResult:
     pctx = runner.plant_context
     refused = closing.place(runner)
     if refused is not None:
+        collided = closing.penetration > trial.max_initial_penetration
+        if collided and trial.start_collision == "fail":  # a verdict: not held
+            return _not_simulated(trial, hand, "ok", closing, wall_start, COLLISION_AT_START)
         return _not_simulated(trial, hand, refused, closing, wall_start)
     free_object = scene_config.kind == "free" and scene.object_joint is not None
     if free_object and trial.object_during_closing == "held":
@@ -331,9 +339,15 @@ def _hand_report(closing, runner) -> dict:
     return dict(closing.report)
 
 
-def _not_simulated(trial, hand, status: str, closing, wall_start: float):
-    """The result of a grasp refused before simulation (``status`` says why)."""
+def _not_simulated(trial, hand, status: str, closing, wall_start: float, failed_at=None):
+    """The result of a grasp not simulated: refused (``status`` says why) or, with
+    ``failed_at``, failed before the closing (``status`` "ok", not held: nothing held, no
+    load survived, the failure at the protocol's start)."""
     empty = np.full(hand.num_fingers, np.nan)
+    failed, outcome = {}, ProtocolOutcome()
+    if failed_at is not None:  # nothing moved in simulation: no motion, not a zero one
+        failed = {"failure_time": 0.0, "load_survived": 0.0}
+        outcome = ProtocolOutcome(float("nan"), float("nan"), failed_at)
     return TrialResult(
         held=False,
         slip=float("nan"),
@@ -346,7 +360,10 @@ def _not_simulated(trial, hand, status: str, closing, wall_start: float):
         status=status,
         logs=pd.DataFrame(),
         protocol=trial.protocol,
+        outcome=outcome,
         penetration_initial=float(closing.penetration),
+        back_off=closing.back_off,
+        **failed,
         **closing.report,
     )
 

@@ -28,6 +28,11 @@ MAX_STEPS = 10_000_000
 
 #: The values of :attr:`GraspTrial.object_during_closing`.
 OBJECT_DURING_CLOSING = ("free", "held")
+#: The values of :attr:`GraspTrial.start_collision`.
+START_COLLISION = ("refuse", "fail")
+#: ``ProtocolOutcome.failed_at`` of a grasp failed for its open hand's overlap with the object
+#: at the grasp pose (``start_collision="fail"``).
+COLLISION_AT_START = "collision at start"
 
 
 @dataclass
@@ -78,8 +83,15 @@ class GraspTrial(ObjectSpec):
     shake: Shake = field(default_factory=Shake)
     disturb6: Disturb6 = field(default_factory=Disturb6)
     #: The open hand may overlap the object by this much [m] at the grasp pose; deeper, the
-    #: grasp is not simulated (its ``status`` says so).
+    #: grasp is not simulated and ``start_collision`` says what it gets.
     max_initial_penetration: float = 0.005
+    #: A grasp whose open hand overlaps the object deeper than ``max_initial_penetration``
+    #: (:data:`START_COLLISION`): ``"refuse"`` (no verdict: ``status`` says why, ``held``
+    #: False) or ``"fail"`` (a verdict, as the field counts a gripper that intersects the
+    #: object: ``status`` "ok", ``held`` False, ``outcome.failed_at``
+    #: :data:`COLLISION_AT_START`, the depth in ``penetration_initial``, no motion simulated;
+    #: the label's choice). docs/simulation.md, "A collision at the start".
+    start_collision: str = "refuse"
     #: The free scene's object while the fingers close (:data:`OBJECT_DURING_CLOSING`):
     #: ``"free"`` (its weight cancelled until the closing ends, as the field's simulators close
     #: on a floating object: the pads may push it) or ``"held"`` (its joint locked until the
@@ -182,6 +194,7 @@ class GraspTrial(ObjectSpec):
                 "scene='free' and no disturbance"
             )
         as_nonnegative_float(self.max_initial_penetration, "max_initial_penetration")
+        choose(self.start_collision, "start_collision", set(START_COLLISION))
         choose(self.object_during_closing, "object_during_closing", set(OBJECT_DURING_CLOSING))
         as_positive_float(self.close_timeout, "close_timeout")
         if self.closing_speed is not None:
@@ -373,9 +386,11 @@ class TrialResult:
 
 
 __all__ = [
+    "COLLISION_AT_START",
     "GRADED_COLUMNS",
     "MAX_STEPS",
     "OBJECT_DURING_CLOSING",
+    "START_COLLISION",
     "Disturbance",
     "GraspTrial",
     "RegraspResult",
