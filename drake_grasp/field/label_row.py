@@ -17,6 +17,7 @@ from drake_grasp.field.label_task import (
 from drake_grasp.field.protocols import LABEL_TRIAL
 from drake_grasp.field.tables import POSE_COLUMNS
 from drake_grasp.sim.graded import GRADED_COLUMNS
+from drake_grasp.sim.trial_types import COLLISION_AT_START
 
 #: The TrialResult fields a row needs (label_one reads them strictly).
 RESULT_FIELDS = ("outcome", "penetration_initial", *GRADED_COLUMNS)
@@ -77,7 +78,8 @@ def row_from_result(
     rotation = float(result.outcome.rotation)
     if ok and success == "any_contact":
         held = held or _any_contact(result)
-    if ok and spec.failed(displacement, rotation):
+    over = ok and spec.failed(displacement, rotation)
+    if over:
         held = False
     row = {
         "grasp_index": task.grasp_index,
@@ -85,6 +87,7 @@ def row_from_result(
         "source_label": task.source_label,
         spec.column: held,
         "status": str(result.status),
+        "failure": failure(held, result.outcome.failed_at, over),
         "squeeze_force": float(squeeze),
         "object_displacement": displacement,
         "object_rotation": rotation,
@@ -95,6 +98,21 @@ def row_from_result(
     if task.note:
         row["note"] = task.note
     return row
+
+
+def failure(held, failed_at, over_threshold: bool = False) -> str | None:
+    """Why a grasp with a verdict was not held (None when held or without a verdict):
+    ``"collision at start"`` (its open hand intersects the object at the grasp pose:
+    :data:`~drake_grasp.sim.trial_types.COLLISION_AT_START`), ``"dropped in <phase>"``, ``"over
+    the protocol's threshold"`` (it moved more than the preset allows) or ``"not held at the
+    end"`` (a finger below the held force, or the object short of the lift)."""
+    if held is None or held:
+        return None
+    if failed_at == COLLISION_AT_START:
+        return COLLISION_AT_START
+    if failed_at is not None:
+        return f"dropped in {failed_at}"
+    return "over the protocol's threshold" if over_threshold else "not held at the end"
 
 
 def _any_contact(result) -> bool:

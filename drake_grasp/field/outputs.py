@@ -11,8 +11,14 @@ the output folder. Row columns (:data:`LABEL_COLUMNS`, with ``<p>`` the protocol
                             empty
 ``held_<p>``                our label: the object held through the protocol (empty when the
                             row failed before a verdict)
-``status``                  ``"ok"``, or why there is no verdict (``"deep penetration at the
-                            start: ..."``, ``"simulation failed: ..."``, ``"worker died: ..."``)
+``status``                  ``"ok"`` (a verdict), or why there is none (``"simulation
+                            failed: ..."``, ``"worker died: ..."``)
+``failure``                 why a grasp with a verdict was not held: ``"collision at
+                            start"`` (the open hand intersects the object at the grasp pose
+                            deeper than 5 mm: not simulated, the depth in
+                            ``penetration_start``; docs/labelling.md), ``"dropped in
+                            <phase>"``, ``"over the protocol's threshold"``, ``"not held at
+                            the end"``; empty when held or without a verdict
 ``squeeze_force``           N per finger used
 ``object_displacement``     m, the object's motion relative to the hand at the end or at
                             the failure
@@ -63,6 +69,7 @@ def label_columns(protocol: str) -> tuple[str, ...]:
         "source_label",
         f"held_{protocol}",
         "status",
+        "failure",
         "squeeze_force",
         "object_displacement",
         "object_rotation",
@@ -208,9 +215,16 @@ def summary_markdown(
         )
     else:
         lines.append(f"Protocol `{protocol}`: {n} grasps, none with a verdict.")
+    reasons = frame["failure"].dropna().astype(str) if n and "failure" in frame else []
+    if len(reasons):  # the verdicts that are failures, by why
+        lines += ["", "| not held: why | grasps |", "| --- | --- |"]
+        for reason, count in (
+            reasons.str.replace(r"^dropped in .*", "dropped", regex=True).value_counts().items()
+        ):
+            lines.append(f"| {reason} | {count} |")
     failures = frame[frame["status"] != "ok"]["status"].astype(str) if n else []
-    if len(failures):
-        lines += ["", "| status | grasps |", "| --- | --- |"]
+    if len(failures):  # the rows without a verdict, by why
+        lines += ["", "| no verdict: status | grasps |", "| --- | --- |"]
         for status, count in failures.str.split(":").str[0].value_counts().items():
             lines.append(f"| {status} | {count} |")
     from drake_grasp.field import report

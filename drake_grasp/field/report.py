@@ -14,7 +14,10 @@ tables of the disagreements, each ranked by how firmly our simulation disagrees:
   (``failure_time`` when present), else the largest motion during the closing
   (``motion_closing_linear``), else the largest protocol motion.
 
-Each row lists the grasp's ``grasp_index``, our status and every motion column the frame has
+A grasp whose open hand starts in the object (``failure`` "collision at start") is a verdict,
+not held, with ``failure_time`` 0: it heads the second table. Each row lists the grasp's
+``grasp_index``, our status, ``failure`` and ``penetration_start`` (when the frame has them)
+and every motion column the frame has
 (``motion_closing_linear``, ``motion_closing_angular``, ``motion_protocol_linear``,
 ``motion_protocol_angular``, ``failure_time``, ``load_survived``; without them
 ``object_displacement`` and ``object_rotation``).
@@ -98,7 +101,7 @@ def disagreements(frame: pd.DataFrame, column: str, shown: int = SHOWN):
         dropped_by_us = dropped_by_us.sort_values(
             "_rank", ascending=ascending, kind="stable", na_position="last"
         )
-    keep = ["grasp_index", "status", *motion_columns(frame)]
+    keep = ["grasp_index", "status", "failure", "penetration_start", *motion_columns(frame)]
     tables = []
     for table in (held_by_us, dropped_by_us):
         tables.append(table[[c for c in keep if c in table.columns]].head(shown))
@@ -182,9 +185,15 @@ def preset_lines(frame: pd.DataFrame, column: str, figure: str | None = None) ->
 
 def _report_column(name: str) -> bool:
     """The columns a comparison reads from a results table."""
-    return name in ("grasp_index", "source_label", "status", *GRADED, *PLAIN) or (
-        name.startswith("held_")
-    )
+    return name in (
+        "grasp_index",
+        "source_label",
+        "status",
+        "failure",
+        "penetration_start",
+        *GRADED,
+        *PLAIN,
+    ) or (name.startswith("held_"))
 
 
 def compare_markdown(paths) -> str:
