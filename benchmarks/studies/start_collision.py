@@ -29,6 +29,9 @@ ACRONYM = Path("/work/shared/acronym_calibration")
 H5 = ACRONYM / "Table_99cf659ae2fe4b87b72437fd995483b_0.009700376721042367.h5"
 #: How many of the deepest grasps the section lists.
 LISTED = 15
+#: The seeded sample ``label --grasps 24 --seed 0`` labels (benchmarks/RESULTS.md "acronym
+#: preset against FleX"): its grasps are marked in the list.
+SAMPLE = (24, 0)
 
 
 def penetrations(count: int | None) -> tuple[list[dict], dict]:
@@ -84,7 +87,10 @@ def penetrations(count: int | None) -> tuple[list[dict], dict]:
                 "flex": int(flex[task.grasp_index]),
             }
         )
-    return rows, {"cpu": time.process_time() - start, "limit": trial.max_initial_penetration}
+    sample = grasps.sample(SAMPLE[0], SAMPLE[1])
+    info = {"cpu": time.process_time() - start, "limit": trial.max_initial_penetration}
+    info["sample"] = sorted(int(i) for i in sample.grasp_ids)
+    return rows, info
 
 
 def report(rows: list[dict], info: dict) -> str:
@@ -106,22 +112,30 @@ def report(rows: list[dict], info: dict) -> str:
         f"({100 * len(deep) / max(n, 1):.2f} %): the label's `collision at start` failures "
         f"(a verdict, not held). Of those, the deepest overlap is the palm's in {palm} and a "
         f"finger's in {len(deep) - palm}; FleX held {flex_held} of them. {touching} grasps "
-        "touch the object at all (overlap > 0).",
+        "touch the object at all (overlap > 0). In the seeded sample `--grasps "
+        f"{SAMPLE[0]} --seed {SAMPLE[1]}`: "
+        + (
+            ", ".join(str(r["grasp_index"]) for r in deep if r["grasp_index"] in info["sample"])
+            or "none"
+        ),
     ]
-    if deep:
+    listed = sorted((r for r in rows if r["depth"] > 0.0), key=lambda r: -r["depth"])[:LISTED]
+    if listed:
         lines += [
             "",
-            f"The deepest {min(LISTED, len(deep))} (depth: the whole open hand; palm: the palm "
-            "alone; FleX's `object_in_gripper`):",
+            f"The deepest {len(listed)} that touch (depth: the whole open hand; palm: the palm "
+            "alone; FleX's `object_in_gripper`; in the sample: `--grasps "
+            f"{SAMPLE[0]} --seed {SAMPLE[1]}`):",
             "",
-            "| grasp_index | depth [mm] | palm [mm] | where | FleX |",
-            "|---:|---:|---:|---|---:|",
+            "| grasp_index | depth [mm] | palm [mm] | where | FleX | in the sample |",
+            "|---:|---:|---:|---|---:|---|",
         ]
-        for r in deep[:LISTED]:
+        for r in listed:
             where = "palm" if r["palm"] >= r["depth"] - 1e-9 else "finger"
+            sampled = "yes" if r["grasp_index"] in info["sample"] else ""
             lines.append(
-                f"| {r['grasp_index']} | {1e3 * r['depth']:.1f} | {1e3 * r['palm']:.1f} | "
-                f"{where} | {r['flex']} |"
+                f"| {r['grasp_index']} | {1e3 * r['depth']:.2f} | {1e3 * r['palm']:.2f} | "
+                f"{where} | {r['flex']} | {sampled} |"
             )
     return "\n".join(lines) + "\n"
 

@@ -14,12 +14,14 @@ The per-grasp work is :func:`label_one`. Its simulation is the trial on the free
 * ``GraspTrial(object=..., scale=..., mass=..., friction=..., hand=..., scene="free",
   hand_pose=X_OH (4 x 4 list), pose_convention=the set's convention ("acronym"), or X_OG and
   "grasp_centre" for a grasp set relabelled from ``--source-hand``, squeeze_force=F, protocol=...,
-  reuse_scene=True, **LABEL_TRIAL)`` run by :func:`drake_grasp.sim.trial.run_grasp_trial`;
+  reuse_scene=True, start_collision="fail", **LABEL_TRIAL)`` run by
+  :func:`drake_grasp.sim.trial.run_grasp_trial`;
 * the result: ``TrialResult`` with ``held``, ``status``, ``contacts`` (the closing's
   FingerContacts, in O), ``outcome`` (the object's displacement [m] and rotation [rad]
   relative to the hand from the release to the end of the protocol or the failure) and
   ``penetration_initial`` [m] (the deepest hand-object penetration at the grasp pose; a grasp
-  deeper than 5 mm is not simulated, its status says so).
+  deeper than 5 mm is not simulated: a failure, ``failure`` "collision at start", as the field
+  counts a gripper that intersects the object; docs/labelling.md).
 
 
 Frames: a GraspSet's poses are in the frame of the object's model file (ACRONYM: the scaled
