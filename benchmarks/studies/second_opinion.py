@@ -295,9 +295,14 @@ def run(args) -> tuple[list[dict], dict]:
             object=str(obj["path"]), mass=obj["mass"], friction=obj["friction"], hand="panda"
         ).grasp_object()
         mj_object = mjp.MujocoObject.from_grasp_object(grasp_object)
-        scene = mjp.PandaScene(mj_object, mjp.MujocoSettings(coupled_fingers=args.coupled))
+        # The sampler keeps poses whose open hand clears the object by Franka's geometry
+        # (the xacro's tip boxes: the point pads lie within them).
+        franka = mjp.PandaScene(
+            mj_object, mjp.MujocoSettings(coupled_fingers=args.coupled, pads="box")
+        )
         X_OM = object_frame_offset(str(obj["path"]))
-        grasps = sample_grasps(obj["mesh"], scene, X_OM, count, rng)
+        grasps = sample_grasps(obj["mesh"], franka, X_OM, count, rng)
+        scene = mjp.PandaScene(mj_object, mjp.MujocoSettings(coupled_fingers=args.coupled))
         start = time.process_time()
         poses = [X_OM @ g["X_MA"] for g in grasps]
         mj = [mjp.run_trial(scene, X, squeeze, args.protocol) for X in poses]
@@ -397,7 +402,12 @@ def _cached_drake(folder, name: str, grasps: list[dict]) -> list[dict] | None:
     if poses.shape != ours.shape or not np.allclose(poses, ours, atol=1e-12):
         raise SystemExit(f"--drake-from: {path} labels other grasps than this run samples")
     print(f"{name}: Drake's rows from {path} (drake_grasp {payload['commit']})")
+    _CACHED_COMMITS.add(str(payload["commit"]))
     return payload["rows"]
+
+
+#: The drake_grasp commits that labelled the rows ``--drake-from`` read (for the report).
+_CACHED_COMMITS: set = set()
 
 
 def _commit() -> str:
@@ -502,7 +512,8 @@ def report(rows: list[dict], timing: dict, args) -> str:
         f"CPU: MuJoCo {timing['mujoco_cpu'] / max(n, 1):.2f} s per grasp (one process, the "
         "four MuJoCo variants together), Drake "
         + (
-            f"rows reused from `{timing['drake_cached']}` (`--drake-from`)."
+            f"rows reused from `{timing['drake_cached']}` (`--drake-from`; labelled at "
+            f"drake_grasp {', '.join(sorted(_CACHED_COMMITS))})."
             if "drake_cached" in timing
             else f"{timing['drake_cpu'] / max(n, 1):.2f} s per grasp (the label runs, workers "
             f"included; {timing['drake_wall']:.0f} s wall with {args.workers} workers)."
