@@ -104,3 +104,34 @@ def test_start_collision_is_checked():
 
     with pytest.raises(GraspInputError, match="start_collision"):
         GraspTrial(start_collision="ignore").validated()
+
+
+def test_the_report_lists_a_collision_first_among_our_drops():
+    """summary.md's "dropped by us, held by the source" table ranks by the earliest failure:
+    a collision at the start (failure_time 0) comes before a drop 0.4 s into the protocol,
+    with its ``failure`` and ``penetration_start``; the agreement counts both."""
+    import pandas as pd
+
+    from drake_grasp.field.outputs import frame_agreement
+    from drake_grasp.field.report import disagreements
+    from drake_grasp.sim.trial_types import COLLISION_AT_START
+
+    nan = float("nan")
+    frame = pd.DataFrame(
+        [
+            {"grasp_index": 0, "source_label": 1, "held_shake": False, "status": "ok",
+             "failure": "dropped in lift", "penetration_start": 0.0, "failure_time": 0.4,
+             "motion_protocol_linear": 0.03},
+            {"grasp_index": 1, "source_label": 1, "held_shake": False, "status": "ok",
+             "failure": COLLISION_AT_START, "penetration_start": 0.0071, "failure_time": 0.0,
+             "motion_protocol_linear": nan},
+            {"grasp_index": 2, "source_label": 0, "held_shake": True, "status": "ok",
+             "failure": None, "penetration_start": 0.0, "failure_time": nan,
+             "motion_protocol_linear": 0.001},
+        ]
+    )  # fmt: skip
+    _, dropped_by_us = disagreements(frame, "held_shake")
+    assert dropped_by_us["grasp_index"].tolist() == [1, 0]
+    assert dropped_by_us.iloc[0]["failure"] == COLLISION_AT_START
+    assert dropped_by_us.iloc[0]["penetration_start"] == pytest.approx(0.0071)
+    assert frame_agreement(frame, "shake").matrix.tolist() == [[0, 1], [2, 0]]
