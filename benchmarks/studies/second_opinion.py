@@ -17,7 +17,8 @@ the object in MuJoCo: a mix of centred and marginal grasps). Each grasp is label
 
 Reported: the agreement on ``held`` (fraction, Cohen's kappa, the confusion; a grasp Drake
 refuses counts as not held), the three-way table held / dropped / refused, the motions of held
-grasps, and every disagreeing grasp with its features (docs/simulation.md, "Second opinion:
+grasps, the harness's choices switched back one at a time on the same grasps (:data:`VARIANTS`)
+and every disagreeing grasp with its features and class (docs/simulation.md, "Second opinion:
 MuJoCo", explains the classes).
 
 Usage: ``python benchmarks/studies/second_opinion.py [--grasps 200] [--objects 7]
