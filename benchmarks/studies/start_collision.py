@@ -112,12 +112,13 @@ def report(rows: list[dict], info: dict) -> str:
         f"({100 * len(deep) / max(n, 1):.2f} %): the label's `collision at start` failures "
         f"(a verdict, not held). Of those, the deepest overlap is the palm's in {palm} and a "
         f"finger's in {len(deep) - palm}; FleX held {flex_held} of them. {touching} grasps "
-        "touch the object at all (overlap > 0). In the seeded sample `--grasps "
-        f"{SAMPLE[0]} --seed {SAMPLE[1]}`: "
+        "touch the object at all (overlap > 0). Starting in collision in the seeded sample "
+        f"`--grasps {SAMPLE[0]} --seed {SAMPLE[1]}`: "
         + (
             ", ".join(str(r["grasp_index"]) for r in deep if r["grasp_index"] in info["sample"])
             or "none"
-        ),
+        )
+        + ".",
     ]
     listed = sorted((r for r in rows if r["depth"] > 0.0), key=lambda r: -r["depth"])[:LISTED]
     if listed:
