@@ -41,8 +41,11 @@ MuJoCo's convex-convex contact gives a single point per geom pair unless ``multi
 more, and a single point lets the object pivot about the line between the pads, which a real
 rubber patch resists (torsional coefficient gamma [m], the package's soft-finger value);
 ``multiccd`` on. The hand geoms' stiff solref / solimp are DexGraspBench's (from its Shadow
-Hand model: large forces at small penetration). Friction mu on every geom (MuJoCo takes the
-larger of the pair's; Drake's combination 2 mu1 mu2 / (mu1 + mu2) of equal values is mu too).
+Hand model: large forces at small penetration), and the object's geoms get the same
+(``stiff_object``): MuJoCo mixes a contact's solref / solimp from its two geoms, so MuJoCo's
+defaults on the object would make every pad contact 2.5x softer than the hand's. Friction mu
+on every geom (MuJoCo takes the larger of the pair's; Drake's combination 2 mu1 mu2 /
+(mu1 + mu2) of equal values is mu too).
 
 Protocols (:func:`run_trial`), the same motions and rules as drake_grasp's label
 (``drake_grasp/sim/protocols.py``, ``sim/trial.py``, ``field/protocols.py``'s LABEL_TRIAL): the
@@ -167,6 +170,12 @@ class MujocoSettings:
     pads: str = "points"
     #: The finger joints' damping after the closing [N s/m].
     finger_damping: float = FINGER_DAMPING
+    #: The object's geoms get the hand's solref / solimp too: MuJoCo mixes a contact's
+    #: solref and solimp from both geoms (weighted by solmix, 1 each), so with MuJoCo's
+    #: defaults on the object (solref 0.02 s, solimp 0.9 / 0.95 / 0.001) every pad contact
+    #: had a 12.5 ms time constant instead of the hand's 5 ms: soft enough that the object
+    #: crept about the pad line in the shake's rotations (docs/simulation.md).
+    stiff_object: bool = True
     #: Armature [kg] added to each finger joint while it closes (:func:`_close`).
     closing_armature: float = CLOSING_ARMATURE
 
@@ -310,6 +319,9 @@ def model_xml(obj: MujocoObject, settings: MujocoSettings | None = None) -> str:
     )
     full = _numbers([inertia[i, j] for i, j in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))])
     flags = '<flag multiccd="enable"/>' if s.multiccd else ""
+    object_contact = (
+        f' solref="{_numbers(s.solref)}" solimp="{_numbers(s.solimp)}"' if s.stiff_object else ""
+    )
     mimic = (
         '<joint joint1="right_finger" joint2="left_finger" polycoef="0 1 0 0 0" '
         f'solref="{_numbers(s.solref)}"/>'
@@ -325,7 +337,7 @@ def model_xml(obj: MujocoObject, settings: MujocoSettings | None = None) -> str:
     <geom condim="{s.condim}" friction="{friction}"/>
     <default class="hand"><geom solref="{_numbers(s.solref)}" solimp="{_numbers(s.solimp)}"/>
     </default>
-    <default class="object"><geom density="0"/></default>
+    <default class="object"><geom density="0"{object_contact}/></default>
   </default>
   <asset><mesh name="palm" file="hand.stl"/>{assets}</asset>
   <worldbody>

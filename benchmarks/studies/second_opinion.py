@@ -232,8 +232,14 @@ SQUIRT = 50.0
 VARIANTS = (
     (
         "mj_previous",
-        "the earlier harness: box pads, damping dropped at the touch, no armature, drop along W_z",
-        {"pads": "box", "closing_damping": "until_touch", "closing_armature": 0.0},
+        "the earlier harness: box pads, damping dropped at the touch, no armature, the "
+        "object's contact at MuJoCo's defaults, drop along W_z",
+        {
+            "pads": "box",
+            "closing_damping": "until_touch",
+            "closing_armature": 0.0,
+            "stiff_object": False,
+        },
         "fingers_wz",
     ),
     ("mj_box_pads", "box pads (the xacro's rubber tip)", {"pads": "box"}, "sink_in_hand"),
@@ -244,6 +250,12 @@ VARIANTS = (
         "sink_in_hand",
     ),
     ("mj_world_z", "drop judged along W_z", {}, "fingers_wz"),
+    (
+        "mj_soft_object",
+        "the object's contact parameters MuJoCo's defaults (mixed with the hand's)",
+        {"stiff_object": False},
+        "sink_in_hand",
+    ),
 )
 
 
@@ -511,7 +523,7 @@ def report(rows: list[dict], timing: dict, args) -> str:
     lines += [
         "",
         f"CPU: MuJoCo {timing['mujoco_cpu'] / max(n, 1):.2f} s per grasp (one process, the "
-        "four MuJoCo variants together), Drake "
+        f"{1 + len(VARIANTS)} MuJoCo runs together), Drake "
         + (
             f"rows reused from `{timing['drake_cached']}` (`--drake-from`; labelled at "
             f"drake_grasp {', '.join(sorted(_CACHED_COMMITS))})."
