@@ -29,8 +29,8 @@ Franka's ``franka_ros`` ``franka_description``, Apache-2.0, read from the folder
   Drake's closing does (``sim/prismatic_closing.py`` ``_speed_limited``: the first pad to
   arrive pushes the free object at most at the closing speed); then the xacro's 0.3 N s/m
   (MuJoCo integrates joint damping implicitly: stable at any value). The fingers are
-  independent by default, as in Drake's model; ``coupled_fingers`` adds the xacro's
-  ``<mimic>`` as a joint equality. The joint limits have the hand's stiff solref;
+  independent by default (the earlier comparisons); ``coupled_fingers`` adds the xacro's
+  ``<mimic>`` as a joint equality, as Drake's model has it (``drake:mimic``). The joint limits have the hand's stiff solref;
 * the hand base is a free body welded to a mocap body (DexGraspBench ``src/util/hand_util.py``:
   a freejoint hand root, a mocap body and a weld), gravity-compensated (an arm holds it).
 
@@ -157,7 +157,7 @@ class MujocoSettings:
     #: The free fingers' closing speed [m/s] (module docstring).
     closing_speed: float = FINGER_SPEED
     #: Couple the fingers as Franka's xacro does (``<mimic>``: q_right = q_left, a joint
-    #: equality); off by default, as in Drake's model, whose fingers are independent.
+    #: equality, as Drake's ``drake:mimic``); off by default (the earlier comparisons).
     coupled_fingers: bool = False
     multiccd: bool = True
     #: The closing ends when both fingers move slower than this [m/s] (:func:`_close`), or
