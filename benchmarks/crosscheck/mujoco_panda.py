@@ -30,7 +30,8 @@ Franka's ``franka_ros`` ``franka_description``, Apache-2.0, read from the folder
   arrive pushes the free object at most at the closing speed); then the xacro's 0.3 N s/m
   (MuJoCo integrates joint damping implicitly: stable at any value). The fingers are
   independent by default (the earlier comparisons); ``coupled_fingers`` adds the xacro's
-  ``<mimic>`` as a joint equality, as Drake's model has it (``drake:mimic``). The joint limits have the hand's stiff solref;
+  ``<mimic>`` as a joint equality, as Drake's model has it (``drake:mimic``). The joint limits
+  have the hand's stiff solref;
 * the hand base is a free body welded to a mocap body (DexGraspBench ``src/util/hand_util.py``:
   a freejoint hand root, a mocap body and a weld), gravity-compensated (an arm holds it).
 
