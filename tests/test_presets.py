@@ -121,6 +121,8 @@ def test_disturb6_frames_turn_the_pushes():
         ("name: x\nprotocol: shake\nsuccess: any_contact\n", "needs protocol 'disturb6'"),
         ("name: x\nfriction: -1\n", "friction must be > 0"),
         ("name: 'a b'\n", "preset name must be"),
+        ("name: x\nfitted: true\n", "fitted is true but fit is empty"),
+        ("name: x\nfitted: true\nfit: '  '\n", "fitted is true but fit is empty"),
     ],
 )
 def test_a_bad_preset_file_is_a_typed_error_naming_it(tmp_path, text, message):

@@ -1,19 +1,22 @@
 """The `acronym` preset against FleX's labels on ACRONYM's calibration table (issue 25, item 2:
-the groundwork of the fit).
+the fit).
 
-Labels a seeded sample of the table's 2,000 Panda grasps (``/work/shared/acronym_calibration``,
-read in place, never copied) with the ``acronym`` preset at the given parameter values, and
-reports, against FleX's ``object_in_gripper``: accuracy, Cohen's kappa, and the Spearman rank
-correlation of our protocol motion (``motion_protocol_linear`` when the rows carry the graded
-columns, else ``object_displacement``) with FleX's ``object_motion_during_shaking_linear``, over
-the grasps both hold (FleX's motion of a dropped object is not a grasp's motion).
+Labels seeded samples of the table's 2,000 Panda grasps (``/work/shared/acronym_calibration``,
+read in place, never copied; ``--grasps`` per seed of ``--seeds``, their union the sample) with
+the ``acronym`` preset at the given parameter values, and reports, against FleX's
+``object_in_gripper``: accuracy, Cohen's kappa, the confusion, and the Spearman rank
+correlation of our protocol motion (``motion_protocol_linear``) with FleX's
+``object_motion_during_shaking_linear`` over the grasps both hold (FleX's motion of a dropped
+object is not a grasp's motion), and both medians (FleX's motions multiplied by
+``object/scale``: they are in the unscaled mesh's units, docs/labelling.md "Against FleX").
 
 Transfer, not memory: each parameter combination (``--param key=v1,v2,...``: a grid over the
-preset's free fields, e.g. ``friction``, ``object_during_closing``,
-``shake.translation_stroke``) labels every sampled grasp once; then
+preset's free fields, e.g. ``friction``, ``shake.translation_stroke``) labels every sampled
+grasp once; then
 
 * **grasp folds**: the grasps are split into ``--folds`` seeded folds; for each, the
-  combination with the best kappa on the other folds is scored on the held-out one;
+  combination with the best kappa (then accuracy) on the other folds is scored on the
+  held-out one, and the held-out verdicts of all folds are pooled into one score;
 * **table parts**: the grasps are split by the height of their grasp centre (the hand's
   ``grasp_centre_H`` in the gripper frame, the point between the pads, mapped by the grasp
   pose into the table's frame) in the table's frame, whose z is up (the top slab's horizontal
@@ -21,18 +24,23 @@ preset's free fields, e.g. ``friction``, ``object_during_closing``,
   in the upper quarter of the table's height (z >= z_min + 0.75 (z_max - z_min) = 0.148 m),
   ``legs`` otherwise; the combination chosen on one part is scored on the other.
 
-With one combination (no grid) the folds and parts report that combination's spread.
+With one combination (no grid) the folds and parts report that combination's spread: the
+evaluation of a chosen combination on seeds not used for choosing (``--tag`` names its
+section). Each (combination, seed) is a label run kept in ``--cache`` (resumed, so an
+interrupted fit loses at most the grasps in flight).
 
-Usage: ``python benchmarks/studies/acronym_fit.py [--grasps 40] [--seed 0] [--folds 4]
-[--workers 2] [--param friction=0.5,1.0] [--param object_during_closing=free,held]
-[--no-write]``.
+Usage: ``python benchmarks/studies/acronym_fit.py [--grasps 40] [--seeds 0,1] [--folds 4]
+[--workers 2] [--param friction=0.5,1.0] [--param shake.translation_stroke=0.05,0.08]
+[--cache /tmp/acronym_fit] [--tag NAME] [--no-write]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import itertools
 import json
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -46,6 +54,7 @@ SECTION = "## acronym preset against FleX (issue 25)"
 CALIBRATION = Path("/work/shared/acronym_calibration")
 TABLE = "Table_99cf659ae2fe4b87b72437fd995483b_0.009700376721042367.h5"
 FLEX_SHAKING = "grasps/qualities/flex/object_motion_during_shaking_linear"
+COLUMN = "held_acronym"
 #: The fraction of the table's height above which a grasp centre is on the top.
 TOP_FRACTION = 0.75
 
@@ -81,49 +90,66 @@ def grasp_parts(grasp_set, mesh_bounds_z) -> np.ndarray:
     return centres[:, 2] >= low + TOP_FRACTION * (high - low)
 
 
-def label(grasp_set, params: dict, workers: int) -> tuple[list[dict], float]:
-    """Rows of the sample under the acronym preset with ``params``; the wall time."""
+def run_folder(cache: Path, params: dict, seed: int, grasps: int) -> Path:
+    """The label run's folder of one (combination, seed, sample size)."""
+    text = json.dumps(params, sort_keys=True)
+    digest = hashlib.sha256(text.encode()).hexdigest()[:10]
+    readable = "".join(c if c.isalnum() or c in "._=-" else "_" for c in text)[:60] or "defaults"
+    return cache / f"{readable}_{digest}" / f"s{seed}_n{grasps}"
+
+
+def label(grasp_set, params: dict, workers: int, out: Path) -> tuple[list[dict], float]:
+    """Rows of the sample under the acronym preset with ``params`` (resumed from ``out``);
+    the wall time."""
     from drake_grasp.field.label import LabelOptions, label_grasps
     from drake_grasp.field.presets import load_preset, with_params
 
     preset = with_params(load_preset("acronym"), params)
+    options = LabelOptions(preset=preset, hand="panda", workers=workers, out=str(out))
+    options.resume = out.exists()
     start = time.perf_counter()
-    rows = label_grasps(grasp_set, LabelOptions(preset=preset, hand="panda", workers=workers))
+    rows = label_grasps(grasp_set, options)
     return rows, time.perf_counter() - start
 
 
+def _verdict(value):
+    """A row's verdict as a bool, or None (no verdict: a refusal, a failed simulation)."""
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    return None
+
+
 def scores(rows: list[dict], flex_motion: dict, keep=None) -> dict:
-    """Accuracy, kappa and the motions' Spearman correlation over ``rows`` (those whose
-    grasp_index is in ``keep``, when given) with a verdict and a source label."""
+    """Accuracy, kappa, the confusion and the motions' Spearman correlation over ``rows``
+    (those whose grasp_index is in ``keep``, when given) with a verdict and a source label."""
     from scipy.stats import spearmanr
 
-    from drake_grasp.field.outputs import agreement
+    from drake_grasp.field.agreement import agreement
 
-    column = "held_acronym"
     usable = [
         r
         for r in rows
-        if isinstance(r.get(column), bool) and r.get("source_label") is not None
+        if _verdict(r.get(COLUMN)) is not None and r.get("source_label") is not None
         if keep is None or r["grasp_index"] in keep
     ]
-    out = {"n": len(usable), "accuracy": float("nan"), "kappa": float("nan")}
+    out = {"n": len(usable), "accuracy": float("nan"), "kappa": float("nan"), "confusion": None}
     out.update({"spearman": float("nan"), "n_both_held": 0, "held_ours": float("nan")})
     if not usable:
         return out
-    result = agreement([int(r["source_label"]) for r in usable], [int(r[column]) for r in usable])
-    out.update(accuracy=result.accuracy, kappa=result.kappa)
-    out["held_ours"] = float(np.mean([r[column] for r in usable]))
-    both = [r for r in usable if r[column] and r["source_label"] == 1]
-    motion = "motion_protocol_linear" if both and "motion_protocol_linear" in both[0] else None
-    motion = motion or "object_displacement"
-    pairs = [(r.get(motion), flex_motion[r["grasp_index"]]) for r in both]
+    flex = [int(r["source_label"]) for r in usable]
+    ours = [int(_verdict(r[COLUMN])) for r in usable]
+    result = agreement(flex, ours)
+    (tn, fp), (fn, tp) = result.matrix.tolist()
+    out.update(accuracy=result.accuracy, kappa=result.kappa, confusion=(tp, fn, fp, tn))
+    out["held_ours"] = float(np.mean(ours))
+    both = [r for r, o in zip(usable, ours, strict=True) if o and r["source_label"] == 1]
+    pairs = [(r.get("motion_protocol_linear"), flex_motion[r["grasp_index"]]) for r in both]
     pairs = [(a, b) for a, b in pairs if a is not None and np.isfinite(a) and np.isfinite(b)]
     out["n_both_held"] = len(pairs)
-    out["motion_column"] = motion
     if len(pairs) >= 3:
         out["spearman"] = float(spearmanr(*zip(*pairs, strict=True)).statistic)
-        ours, flex = (np.median(v) for v in zip(*pairs, strict=True))
-        out["median_motion_ours"], out["median_motion_flex"] = float(ours), float(flex)
+        ours_m, flex_m = (np.median(v) for v in zip(*pairs, strict=True))
+        out["median_motion_ours"], out["median_motion_flex"] = float(ours_m), float(flex_m)
     return out
 
 
@@ -144,6 +170,35 @@ def _fmt(value) -> str:
     )
 
 
+def _mm(s: dict) -> str:
+    ours, flex = s.get("median_motion_ours"), s.get("median_motion_flex")
+    if ours is None:
+        return "—"
+    return f"{ours * 1e3:.2f} / {flex * 1e3:.2f} ({ours / flex:.1f}x)"
+
+
+def _confusion(s: dict) -> str:
+    if s["confusion"] is None:
+        return "—"
+    tp, fn, fp, tn = s["confusion"]
+    return f"{tp}/{fn}; {fp}/{tn}"
+
+
+def code_commit() -> str:
+    """The repository's commit (``+`` when the tree has uncommitted changes)."""
+    root = Path(__file__).resolve().parents[2]
+    git = ["git", "-C", str(root)]
+    head = subprocess.run([*git, "rev-parse", "--short", "HEAD"], capture_output=True, text=True)
+    dirty = subprocess.run(
+        [*git, "status", "--porcelain", "--", "drake_grasp"], capture_output=True
+    )
+    return head.stdout.strip() + ("+" if dirty.stdout.strip() else "") or "unknown"
+
+
+def _name(params: dict) -> str:
+    return json.dumps(params) if params else "preset as shipped"
+
+
 def main() -> int:
     import h5py
     import trimesh
@@ -151,11 +206,13 @@ def main() -> int:
     from drake_grasp.field import read_grasps
 
     parser = argparse.ArgumentParser()
-    parser.add_argument("--grasps", type=int, default=40)
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--grasps", type=int, default=40, help="grasps per seed")
+    parser.add_argument("--seeds", default="0", help="comma-separated sample seeds")
     parser.add_argument("--folds", type=int, default=4)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--param", action="append", default=[], help="key=v1,v2,... (a grid)")
+    parser.add_argument("--cache", default="/tmp/acronym_fit", help="label runs kept here")
+    parser.add_argument("--tag", default="", help="appended to the section's heading")
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args()
     path = CALIBRATION / TABLE
@@ -163,113 +220,125 @@ def main() -> int:
         print(f"skipped: {path} is absent")
         return 0
     grid = parse_grid(args.param)
-    grasp_set = read_grasps(path, mesh_root=CALIBRATION).sample(args.grasps, args.seed)
+    seeds = [int(s) for s in args.seeds.split(",")]
+    full = read_grasps(path, mesh_root=CALIBRATION)
+    samples = {seed: full.sample(args.grasps, seed) for seed in seeds}
     with h5py.File(path, "r") as h5:
-        flex_all = np.asarray(h5[FLEX_SHAKING], dtype=float)
-        mesh_file = CALIBRATION / h5["object/file"][()].decode()
         scale = float(h5["object/scale"][()])
+        flex_all = np.asarray(h5[FLEX_SHAKING], dtype=float) * scale
+        mesh_file = CALIBRATION / h5["object/file"][()].decode()
     mesh = trimesh.load(str(mesh_file), force="mesh")
     mesh.apply_scale(scale)
-    top = grasp_parts(grasp_set, mesh.bounds[:, 2])
-    indices = [int(i) for i in grasp_set.grasp_ids]
+    top = {}
+    for sample in samples.values():
+        on_top = grasp_parts(sample, mesh.bounds[:, 2])
+        top.update({int(i): bool(t) for i, t in zip(sample.grasp_ids, on_top, strict=True)})
+    indices = sorted(top)
     flex_motion = {i: float(flex_all[i]) for i in indices}
-    parts = {
-        "top": {i for i, t in zip(indices, top, strict=True) if t},
-        "legs": {i for i, t in zip(indices, top, strict=True) if not t},
-    }
+    parts = {"top": {i for i in indices if top[i]}, "legs": {i for i in indices if not top[i]}}
+    # Seed-major: an interrupted fit has every combination on the first seeds.
+    by_combo = [({}, 0.0) for _ in grid]
+    for seed, sample in samples.items():
+        for k, params in enumerate(grid):
+            folder = run_folder(Path(args.cache), params, seed, args.grasps)
+            rows, seconds = label(sample, params, args.workers, folder)
+            print(f"seed {seed} {params}: {seconds:.0f} s", flush=True)
+            rows_by_index, wall = by_combo[k]
+            for r in rows:
+                rows_by_index.setdefault(int(r["grasp_index"]), r)
+            by_combo[k] = (rows_by_index, wall + seconds)
     results, walls = [], []
-    for params in grid:
-        rows, wall = label(grasp_set, params, args.workers)
+    for params, (rows_by_index, wall) in zip(grid, by_combo, strict=True):
+        rows = [rows_by_index[i] for i in indices]
         results.append((params, rows))
         walls.append(wall)
         print(params, scores(rows, flex_motion), f"{wall:.0f} s", flush=True)
-        for r in rows:
-            print(
-                r["grasp_index"],
-                r.get("source_label"),
-                r.get("held_acronym"),
-                str(r.get("status"))[:70],
-                r.get("object_displacement"),
-                flush=True,
-            )
-    folds = np.array_split(np.random.default_rng(args.seed).permutation(indices), args.folds)
-    fold_scores = []
+    folds = np.array_split(np.random.default_rng(seeds[0]).permutation(indices), args.folds)
+    fold_scores, pooled = [], []
     for fold in folds:
         test = {int(i) for i in fold}
         chosen = choose(results, flex_motion, set(indices) - test)
         fold_scores.append((chosen, scores(results[chosen][1], flex_motion, test)))
-    part_scores = []
+        pooled += [r for r in results[chosen][1] if r["grasp_index"] in test]
+    part_scores, pooled_parts = [], []
     for train, test in (("top", "legs"), ("legs", "top")):
         chosen = choose(results, flex_motion, parts[train])
         part_scores.append(
             (train, test, chosen, scores(results[chosen][1], flex_motion, parts[test]))
         )
+        pooled_parts += [r for r in results[chosen][1] if r["grasp_index"] in parts[test]]
+    best = choose(results, flex_motion, set(indices))
 
     flex_rate = float(np.mean([r["source_label"] for r in results[0][1]]))
-    lines = [
-        SECTION,
-        "",
-        f"{args.grasps} grasps (seed {args.seed}) of ACRONYM's calibration table "
-        f"(`{TABLE}`, FleX success rate in the sample {flex_rate:.2f}; {len(parts['top'])} on "
-        f"the top, {len(parts['legs'])} on the legs: centre height >= {TOP_FRACTION:.0%} of the "
-        "table's), labelled with the `acronym` preset (docs/labelling.md, Presets). Spearman: "
-        "our protocol motion against FleX's `object_motion_during_shaking_linear` over the "
-        "grasps both hold. The preset is not fitted yet: the fit waits for the faithful Panda "
-        "(issue 24, item 1); this run shows the machinery.",
-        "",
-        "| parameters | n | held (ours) | accuracy | kappa | Spearman (n both held) | "
-        "median motion ours / FleX | wall [s] |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- |",
-    ]
     statuses = {}
     for r in results[0][1]:
         key = str(r.get("status")).split(":")[0]
         statuses[key] = statuses.get(key, 0) + 1
-    lines[2] += (
-        " Statuses of the first combination's rows: "
+    heading = SECTION + (f" ({args.tag})" if args.tag else "")
+    lines = [
+        heading,
+        "",
+        f"{len(indices)} grasps (seeds {args.seeds}, {args.grasps} each, their union) of "
+        f"ACRONYM's calibration table (`{TABLE}`, FleX success rate in the sample "
+        f"{flex_rate:.2f}; {len(parts['top'])} on the top, {len(parts['legs'])} on the legs: "
+        f"centre height >= {TOP_FRACTION:.0%} of the table's), labelled with the `acronym` preset "
+        f"(docs/labelling.md, Presets) at each combination; code at commit {code_commit()} "
+        "(`+`: with uncommitted changes under drake_grasp/). Confusion: FleX held: we held / "
+        "dropped; FleX dropped: we held / dropped. Spearman: our protocol motion against "
+        "FleX's `object_motion_during_shaking_linear` over the grasps both hold; their medians "
+        "[mm] (FleX's scaled to metres). Statuses of the first combination's rows: "
         + ", ".join(f"{k} {v}" for k, v in sorted(statuses.items()))
-        + " (a row without `ok` has no verdict and is not scored)."
-    )
+        + " (a row without `ok` has no verdict and is not scored).",
+        "",
+        "| parameters | n | held (ours) | accuracy | kappa | confusion | Spearman (n both held) "
+        "| median motion ours / FleX [mm] | wall [s] |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
     for (params, rows), wall in zip(results, walls, strict=True):
         s = scores(rows, flex_motion)
-        medians = f"{_fmt(s.get('median_motion_ours'))} m / {_fmt(s.get('median_motion_flex'))}"
         lines.append(
-            f"| {json.dumps(params) if params else 'defaults'} | {s['n']} | "
-            f"{_fmt(s['held_ours'])} | {_fmt(s['accuracy'])} | {_fmt(s['kappa'])} | "
-            f"{_fmt(s['spearman'])} ({s['n_both_held']}) | {medians} | {wall:.0f} |"
+            f"| {_name(params)} | {s['n']} | {_fmt(s['held_ours'])} | {_fmt(s['accuracy'])} | "
+            f"{_fmt(s['kappa'])} | {_confusion(s)} | {_fmt(s['spearman'])} ({s['n_both_held']}) "
+            f"| {_mm(s)} | {wall:.0f} |"
         )
     lines += [
         "",
         f"Cross-validated over {args.folds} seeded grasp folds (the combination chosen by kappa "
-        "on the other folds, scored on the held-out one) and over the table's parts:",
+        "on the other folds, scored on the held-out one; `pooled`: every fold's held-out "
+        "verdicts together) and over the table's parts (chosen on one, scored on the other):",
         "",
-        "| held out | chosen | n | accuracy | kappa | Spearman (n) |",
-        "| --- | --- | --- | --- | --- | --- |",
+        "| held out | chosen | n | accuracy | kappa | confusion | Spearman (n) |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
     ]
     for k, (chosen, s) in enumerate(fold_scores):
         lines.append(
-            f"| fold {k + 1} | {json.dumps(results[chosen][0]) or '{}'} | {s['n']} | "
-            f"{_fmt(s['accuracy'])} | {_fmt(s['kappa'])} | {_fmt(s['spearman'])} "
-            f"({s['n_both_held']}) |"
+            f"| fold {k + 1} | {_name(results[chosen][0])} | {s['n']} | {_fmt(s['accuracy'])} | "
+            f"{_fmt(s['kappa'])} | {_confusion(s)} | {_fmt(s['spearman'])} ({s['n_both_held']}) |"
         )
+    s = scores(pooled, flex_motion)
+    lines.append(
+        f"| folds pooled | (per fold) | {s['n']} | {_fmt(s['accuracy'])} | {_fmt(s['kappa'])} | "
+        f"{_confusion(s)} | {_fmt(s['spearman'])} ({s['n_both_held']}) |"
+    )
     for train, test, chosen, s in part_scores:
         lines.append(
-            f"| {test} (chosen on {train}) | {json.dumps(results[chosen][0]) or '{}'} | "
-            f"{s['n']} | {_fmt(s['accuracy'])} | {_fmt(s['kappa'])} | {_fmt(s['spearman'])} "
-            f"({s['n_both_held']}) |"
+            f"| {test} (chosen on {train}) | {_name(results[chosen][0])} | {s['n']} | "
+            f"{_fmt(s['accuracy'])} | {_fmt(s['kappa'])} | {_confusion(s)} | "
+            f"{_fmt(s['spearman'])} ({s['n_both_held']}) |"
         )
-    kappas = [s["kappa"] for _, s in fold_scores if np.isfinite(s["kappa"])]
-    if kappas:
-        lines += [
-            "",
-            f"Held-out kappa over the folds: mean {np.mean(kappas):.3f}, spread "
-            f"{np.min(kappas):.3f}-{np.max(kappas):.3f} (folds of {len(folds[0])} grasps: "
-            "small folds make kappa noisy; the real fit needs hundreds of grasps).",
-        ]
+    s = scores(pooled_parts, flex_motion)
+    lines.append(
+        f"| parts pooled | (per part) | {s['n']} | {_fmt(s['accuracy'])} | {_fmt(s['kappa'])} "
+        f"| {_confusion(s)} | {_fmt(s['spearman'])} ({s['n_both_held']}) |"
+    )
+    lines += [
+        "",
+        f"Chosen on the whole sample (best kappa, then accuracy): {_name(results[best][0])}.",
+    ]
     text = "\n".join(lines) + "\n"
     print(text)
     if not args.no_write:
-        write_section(SECTION, text)
+        write_section(heading, text)
     return 0
 
 

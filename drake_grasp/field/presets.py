@@ -101,7 +101,8 @@ class Preset:
     #: True when the numbers were fitted to a dataset's labels (then ``fit`` says how):
     #: a fitted preset reproduces the labels it was fitted to, not physics.
     fitted: bool = False
-    #: How it was fitted (data, parameters, cross-validation, score), or empty.
+    #: How it was fitted (data, parameters, cross-validation, score), or empty; a preset
+    #: with ``fitted: true`` and an empty ``fit`` is refused.
     fit: str = ""
     #: The simulated mechanism after the closing: ``lift``, ``shake`` or ``disturb6``.
     protocol: str = "lift"
@@ -146,6 +147,11 @@ class Preset:
                     f"preset {self.name!r}: {attribute} must be one of {list(allowed)}, "
                     f"got {getattr(self, attribute)!r}"
                 )
+        if self.fitted and not self.fit.strip():
+            raise GraspInputError(
+                f"preset {self.name!r}: fitted is true but fit is empty: say what it was "
+                "fitted to (the data, the sample, the parameters, the score)"
+            )
         if self.success == "any_contact" and self.protocol != "disturb6":
             raise GraspInputError(
                 f"preset {self.name!r}: success 'any_contact' needs protocol 'disturb6' (a lift "
