@@ -90,11 +90,25 @@ def grasp_parts(grasp_set, mesh_bounds_z) -> np.ndarray:
     return centres[:, 2] >= low + TOP_FRACTION * (high - low)
 
 
+#: The preset's fields that name a label run's folder: those a fit may change.
+FOLDER_FIELDS = ("friction", "squeeze", "object_during_closing", "time_step", "shake")
+
+
 def run_folder(cache: Path, params: dict, seed: int, grasps: int) -> Path:
-    """The label run's folder of one (combination, seed, sample size)."""
-    text = json.dumps(params, sort_keys=True)
+    """The label run's folder of one (combination, seed, sample size), named by the fields
+    of the preset it makes (:data:`FOLDER_FIELDS`): two grids that name one preset share its
+    rows."""
+    import dataclasses
+
+    from drake_grasp.field.presets import load_preset, with_params
+
+    preset = dataclasses.asdict(with_params(load_preset("acronym"), params))
+    text = json.dumps({k: preset[k] for k in FOLDER_FIELDS}, sort_keys=True)
     digest = hashlib.sha256(text.encode()).hexdigest()[:10]
-    readable = "".join(c if c.isalnum() or c in "._=-" else "_" for c in text)[:60] or "defaults"
+    readable = (
+        f"mu{preset['friction']}_{preset['object_during_closing']}"
+        f"_stroke{preset['shake']['translation_stroke']}"
+    )
     return cache / f"{readable}_{digest}" / f"s{seed}_n{grasps}"
 
 
@@ -213,6 +227,12 @@ def main() -> int:
     parser.add_argument("--param", action="append", default=[], help="key=v1,v2,... (a grid)")
     parser.add_argument("--cache", default="/tmp/acronym_fit", help="label runs kept here")
     parser.add_argument("--tag", default="", help="appended to the section's heading")
+    parser.add_argument(
+        "--exclude-seeds",
+        default="",
+        help="leave out the grasps of these seeds' samples (of --grasps each): the fit's, "
+        "when evaluating on other seeds",
+    )
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args()
     path = CALIBRATION / TABLE
@@ -222,7 +242,14 @@ def main() -> int:
     grid = parse_grid(args.param)
     seeds = [int(s) for s in args.seeds.split(",")]
     full = read_grasps(path, mesh_root=CALIBRATION)
-    samples = {seed: full.sample(args.grasps, seed) for seed in seeds}
+    excluded = set()
+    for seed in (int(s) for s in args.exclude_seeds.split(",") if s):
+        excluded.update(int(i) for i in full.sample(args.grasps, seed).grasp_ids)
+    samples = {}
+    for seed in seeds:
+        sample = full.sample(args.grasps, seed)
+        keep = [k for k, i in enumerate(sample.grasp_ids) if int(i) not in excluded]
+        samples[seed] = sample if len(keep) == len(sample) else sample.subset(np.array(keep))
     with h5py.File(path, "r") as h5:
         scale = float(h5["object/scale"][()])
         flex_all = np.asarray(h5[FLEX_SHAKING], dtype=float) * scale
@@ -278,7 +305,9 @@ def main() -> int:
     lines = [
         heading,
         "",
-        f"{len(indices)} grasps (seeds {args.seeds}, {args.grasps} each, their union) of "
+        f"{len(indices)} grasps (seeds {args.seeds}, {args.grasps} each, their union"
+        + (f", without those of seeds {args.exclude_seeds}" if args.exclude_seeds else "")
+        + ") of "
         f"ACRONYM's calibration table (`{TABLE}`, FleX success rate in the sample "
         f"{flex_rate:.2f}; {len(parts['top'])} on the top, {len(parts['legs'])} on the legs: "
         f"centre height >= {TOP_FRACTION:.0%} of the table's), labelled with the `acronym` preset "
