@@ -90,6 +90,23 @@ def grasp_parts(grasp_set, mesh_bounds_z) -> np.ndarray:
     return centres[:, 2] >= low + TOP_FRACTION * (high - low)
 
 
+def grid_preset(params: dict):
+    """The preset of one grid point: the faithful ``shake`` under the name ``acronym`` (the
+    column ``held_acronym``) with ``params`` set. Not the shipped ``acronym`` file: its fitted
+    values and its description would leak into every grid point and every run's identity."""
+    import dataclasses
+
+    from drake_grasp.field.presets import load_preset, with_params
+
+    base = dataclasses.replace(
+        load_preset("shake"),
+        name="acronym",
+        description="a grid point of benchmarks/studies/acronym_fit.py",
+        source="shake with the fit's parameters set",
+    )
+    return with_params(base, params)
+
+
 #: The preset's fields that name a label run's folder: those a fit may change.
 FOLDER_FIELDS = ("friction", "squeeze", "object_during_closing", "time_step", "shake")
 
@@ -100,9 +117,7 @@ def run_folder(cache: Path, params: dict, seed: int, grasps: int) -> Path:
     rows."""
     import dataclasses
 
-    from drake_grasp.field.presets import load_preset, with_params
-
-    preset = dataclasses.asdict(with_params(load_preset("acronym"), params))
+    preset = dataclasses.asdict(grid_preset(params))
     text = json.dumps({k: preset[k] for k in FOLDER_FIELDS}, sort_keys=True)
     digest = hashlib.sha256(text.encode()).hexdigest()[:10]
     readable = (
@@ -116,9 +131,8 @@ def label(grasp_set, params: dict, workers: int, out: Path) -> tuple[list[dict],
     """Rows of the sample under the acronym preset with ``params`` (resumed from ``out``);
     the wall time."""
     from drake_grasp.field.label import LabelOptions, label_grasps
-    from drake_grasp.field.presets import load_preset, with_params
 
-    preset = with_params(load_preset("acronym"), params)
+    preset = grid_preset(params)
     options = LabelOptions(preset=preset, hand="panda", workers=workers, out=str(out))
     options.resume = out.exists()
     start = time.perf_counter()
