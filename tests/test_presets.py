@@ -14,6 +14,7 @@ from scipy.spatial.transform import Rotation
 from drake_grasp.cli import main
 from drake_grasp.errors import GraspInputError
 from drake_grasp.field.label import LabelOptions, options_preset, row_from_result
+from drake_grasp.field.label_task import LabelTask, trial_for
 from drake_grasp.field.presets import (
     PRESET_NAMES,
     Preset,
@@ -35,7 +36,44 @@ def test_every_shipped_preset_loads_and_round_trips(name, tmp_path):
     copy = tmp_path / f"{name}.yaml"
     copy.write_text(preset.to_yaml(), encoding="utf-8")
     assert load_preset(copy) == preset  # every field, nulls included
-    assert preset.fitted is False and preset.fit == ""  # none of them is a fit yet
+    if not preset.fitted:
+        assert preset.fit == "", f"{name} is not a fit but says how it was fitted"
+
+
+def _flat(value, prefix=""):
+    """A preset's fields as {dotted name: value} (nested settings flattened)."""
+    out = {}
+    for key, item in value.items():
+        if isinstance(item, dict):
+            out.update(_flat(item, f"{prefix}{key}."))
+        else:
+            out[prefix + key] = item
+    return out
+
+
+#: The fields a fit of ``acronym`` may change from ``shake`` (docs/labelling.md, "The
+#: `acronym` preset is a fit"), and the ones that only describe it.
+ACRONYM_FREE = ("friction", "object_during_closing", "shake.translation_stroke")
+DESCRIPTIVE = ("name", "description", "source", "fitted", "fit")
+
+
+def test_the_fitted_acronym_changes_only_its_free_parameters_and_its_fit_names_them():
+    """The shipped acronym is a fit: everything but its free parameters is shake's physics,
+    and its ``fit`` names the data it was fitted to and every free parameter at the value the
+    file holds (an edit of one without the other fails here)."""
+    acronym, shake = load_preset("acronym"), load_preset("shake")
+    assert acronym.fitted and "acronym_fit.py" in acronym.fit
+    assert "Table_99cf659ae2fe4b87b72437fd995483b" in acronym.fit  # the calibration table
+    fitted, base = _flat(dataclasses.asdict(acronym)), _flat(dataclasses.asdict(shake))
+    changed = {k for k in fitted if fitted[k] != base[k]} - set(DESCRIPTIVE)
+    assert changed <= set(ACRONYM_FREE), f"the fit changed non-free fields {changed}"
+    for key in ACRONYM_FREE:
+        shown = "null" if fitted[key] is None else fitted[key]
+        assert f"{key} = {shown}" in acronym.fit, f"fit does not state {key} = {shown}"
+    task = LabelTask(1, 1, np.eye(4).tolist(), 1, "cube", 1.0, None, None, "panda", "x", 20.0)
+    trial = trial_for(task, acronym, 20.0)
+    assert trial.shake.translation_stroke == acronym.shake.translation_stroke
+    assert trial.object_during_closing == acronym.object_during_closing
 
 
 def test_the_old_protocols_are_their_presets():
@@ -241,7 +279,7 @@ def test_refine_refuses_a_preset_whose_numbers_it_cannot_validate(tmp_path):
     from drake_grasp.field.label import build_tasks
 
     assert load_preset("dexgraspbench").simulates_defaults()
-    assert load_preset("acronym").simulates_defaults()  # not fitted yet: shake's numbers
+    assert load_preset("acronym").simulates_defaults()  # its fit changes the friction only
     assert not load_preset("graspgen").simulates_defaults()
     assert not load_preset("dexgraspnet").simulates_defaults()
     with pytest.raises(GraspInputError, match="--refine validates"):
