@@ -376,7 +376,15 @@ def main() -> int:
     )
     lines += [
         "",
-        f"Chosen on the whole sample (best kappa, then accuracy): {_name(results[best][0])}.",
+        f"Best on the whole sample (kappa, then accuracy): {_name(results[best][0])}"
+        + (
+            " (an evaluation sample: the grid's best here is not a choice; the fit's choice "
+            f"was made on seeds {args.exclude_seeds})."
+            if args.exclude_seeds
+            else "."
+        ),
+        "The wall column is this run's: a combination whose label runs were kept in "
+        "`--cache` resumes them (a trial took about 5-8 s of wall here).",
     ]
     text = "\n".join(lines) + "\n"
     print(text)
