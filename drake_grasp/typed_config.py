@@ -188,6 +188,13 @@ def load_yaml(path, schema):
         raise GraspInputError(f"{where}: {' '.join(str(exc).split())}") from None
 
 
+def read_yaml_data(path, schema) -> dict:
+    """The mapping in the YAML file ``path`` unchecked (size, encoding and YAML errors as
+    GraspInputError naming the file; ``schema`` names what it must hold): to read one key
+    that decides the schema of the rest (a hand description's ``family``)."""
+    return _read_yaml(path, schema)[0]
+
+
 def _read_yaml(path, schema) -> tuple[dict, str, str]:
     """The mapping, the text and the error prefix of the YAML file ``path``."""
     import yaml
@@ -212,4 +219,4 @@ def _read_yaml(path, schema) -> tuple[dict, str, str]:
     return data, text, where
 
 
-__all__ = ["check_fields", "from_mapping", "load_yaml", "read_yaml_mapping"]
+__all__ = ["check_fields", "from_mapping", "load_yaml", "read_yaml_data", "read_yaml_mapping"]

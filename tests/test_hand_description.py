@@ -80,7 +80,7 @@ def test_hand_pose_for_targets_is_a_rigid_transform_through_G(wide_jaw):
         (("left_finger_sliding_joint", "no_such_joint"), r"fingers\[0\]\.joint: .*no joint"),
         (('pads: "pad_.*"\n    label: right', 'pads: "tip_.*"'), r"fingers\[1\]\.pads: no coll"),
         (("base_body: body", "base_body: palm"), r"base_body: .*no link 'palm'"),
-        (("family: prismatic", "family: linkage"), r"family: unknown closing family"),
+        (("family: prismatic", "family: cam"), r"family: unknown closing family .cam."),
         (("model: wide_jaw.sdf", "model: missing.sdf"), r"model file not found"),
         (("label: left", "label: left\n    body: right_finger"), r"fingers\[0\]\.body: "),
         (("base_body: body", "base_body: left_finger"), r"base_body: 'left_finger' is not free"),

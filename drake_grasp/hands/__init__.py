@@ -13,7 +13,8 @@ Drake's Allegro model on our palm carriage; fingertip IK and J^T f torques, docs
 Franka's description, point pads; ``"panda_hydroelastic"`` the same with hydroelastic pads) and
 ``"robotiq_2f_85"`` (:class:`~drake_grasp.hands.robotiq.RobotiqHand`, the four-bar linkage
 gripper of models/robotiq_2f_85); a ``*.yaml`` path is a description file
-(:mod:`~drake_grasp.hands.description`) and any other name may come from a plug-in (entry-point
+(:mod:`~drake_grasp.hands.description`, its other closing families
+:mod:`~drake_grasp.hands.families`) and any other name may come from a plug-in (entry-point
 group :data:`ENTRY_POINT_GROUP`). The
 interface is :class:`~drake_grasp.hands.base.Hand`; :func:`register_hand` adds one.
 """
@@ -25,7 +26,8 @@ from pathlib import Path
 from drake_grasp.errors import GraspInputError
 from drake_grasp.hands.allegro import AllegroHand
 from drake_grasp.hands.base import Hand
-from drake_grasp.hands.description import DescribedHand, is_description_path, load_description
+from drake_grasp.hands.description import DescribedHand, is_description_path
+from drake_grasp.hands.families import load_description
 from drake_grasp.hands.panda import PandaHand
 from drake_grasp.hands.parallel_jaw import ParallelJawHand
 from drake_grasp.hands.radial import RadialHand

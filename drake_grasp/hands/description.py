@@ -34,7 +34,6 @@ ParallelJawHand` whose frames come from G (docs/hands.md "A hand as a descriptio
 import math
 import re
 from dataclasses import dataclass, field
-from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -43,8 +42,9 @@ from drake_grasp.errors import GraspInputError
 from drake_grasp.hands.parallel_jaw import ParallelJawHand
 from drake_grasp.mechanics.contact import ContactModel
 
-#: The closing families a description may name (a new family needs Python: a Closing).
-FAMILIES = ("prismatic",)
+#: The closing families a description may name: ``prismatic`` read here, the others by
+#: :mod:`drake_grasp.hands.families` (a new family needs Python: a Closing).
+FAMILIES = ("prismatic", "linkage", "radial")
 #: How far the pad faces may be from the grasp centre at q = 0, the pads from the closing
 #: axis and X_HG's origin from the pads' midpoint [m].
 FACE_TOLERANCE = 1e-3
@@ -88,7 +88,8 @@ class HandDescription:
             the description file's folder.
         base_body: the body the palm carriage drives; its frame is the hand frame H.
         family: the closing family: ``"prismatic"`` (two prismatic fingers closing on one
-            axis, :mod:`drake_grasp.sim.prismatic_closing`).
+            axis, :mod:`drake_grasp.sim.prismatic_closing`); a ``linkage`` or ``radial`` file
+            has its family's fields instead (:mod:`drake_grasp.hands.families`).
         fingers: the two fingers, the first the one G_x points to.
         approach_H: the approach direction in H (3 numbers, need not be unit; [] = from H's
             origin towards the pads' midpoint, orthogonal to the closing axis).
@@ -198,7 +199,9 @@ def _angle_deg(a, b) -> float:
     return math.degrees(math.acos(max(-1.0, min(1.0, cosine))))
 
 
-def _model_url(description: HandDescription, folder: Path | None) -> str:
+def model_url(description, folder: Path | None) -> str:
+    """The URL of a description's ``model`` (a path relative to ``folder``, the description
+    file's, becomes a ``file://`` URL); GraspInputError when it names none."""
     model = description.model
     if not model:
         raise GraspInputError("model: the description names no model file")
@@ -306,10 +309,11 @@ def describe(description: HandDescription, folder: Path | None = None, path: str
     GraspInputError naming the field that disagrees with the model."""
     from drake_grasp.model_io.sdf import read_sdf
 
-    if description.family not in FAMILIES:
+    check_family(description.family)
+    if description.family != "prismatic":
         raise GraspInputError(
-            f"family: unknown closing family {description.family!r}; expected one of "
-            f"{list(FAMILIES)} (a new family needs Python: docs/hands.md)"
+            f"family: describe() builds the prismatic family, not {description.family!r} "
+            "(load its description file with load_hand)"
         )
     if not description.name:
         raise GraspInputError("name: the description names no hand")
@@ -324,7 +328,7 @@ def describe(description: HandDescription, folder: Path | None = None, path: str
             f"contact_model: {description.contact_model!r}; expected one of "
             f"{[m.value for m in ContactModel if m is not ContactModel.FRICTIONLESS]}"
         ) from None
-    url = _model_url(description, folder)
+    url = model_url(description, folder)
     facts = read_sdf(url)
     if description.base_body not in facts.links:
         raise GraspInputError(
@@ -522,21 +526,13 @@ def read_description(path) -> HandDescription:
     return load_yaml(path, HandDescription)
 
 
-@lru_cache(maxsize=32)
-def _load_cached(path: str, mtime: float) -> DescribedHand:
-    del mtime  # part of the cache key only: an edited file is read again
-    try:
-        return describe(read_description(path), Path(path).parent, path)
-    except GraspInputError as exc:
-        raise GraspInputError(f"{path}: {exc}") from None
-
-
-def load_description(path) -> DescribedHand:
-    """The hand described by the YAML file ``path`` (cached per file and modification time)."""
-    file = Path(path).expanduser().resolve()
-    if not file.is_file():
-        raise GraspInputError(f"hand description not found: {str(path)!r}")
-    return _load_cached(str(file), file.stat().st_mtime)
+def check_family(family: str) -> None:
+    """GraspInputError naming the field unless ``family`` is one of :data:`FAMILIES`."""
+    if family not in FAMILIES:
+        raise GraspInputError(
+            f"family: unknown closing family {family!r}; expected one of "
+            f"{list(FAMILIES)} (a new family needs Python: docs/hands.md)"
+        )
 
 
 def is_description_path(spec) -> bool:
@@ -548,8 +544,9 @@ __all__ = [
     "DescribedHand",
     "FingerDescription",
     "HandDescription",
+    "check_family",
     "describe",
     "is_description_path",
-    "load_description",
+    "model_url",
     "read_description",
 ]

@@ -59,6 +59,7 @@ class LinkageSpec:
     """What the 2F-85's model file cannot say (the rest is read from it).
 
     Attributes:
+        name: the hand's name (log columns, messages).
         model_url: the SDF.
         base_body: the body the palm carriage drives (its frame is H).
         sides: per finger (right, +H_y, first), (outer-knuckle joint, inner knuckle body,
@@ -77,6 +78,7 @@ class LinkageSpec:
             upper end is the SDF effort's per-pad force, the pair is the stand-in's range.
     """
 
+    name: str = "robotiq_2f_85"
     model_url: str = MODEL_URL
     base_body: str = "robotiq_arg2f_base_link"
     sides: tuple[tuple[str, str, str], ...] = (
@@ -199,6 +201,7 @@ class RobotiqHand(ParallelJawHand):
             max_force=0.0,
             opening_axes=tuple(tuple(-v for v in s.normal) for s in sides),
             finger_labels=spec.finger_labels,
+            name=spec.name,
             base_body=spec.base_body,
             spec=spec,
             sides=sides,
