@@ -175,15 +175,17 @@ def read_yaml_mapping(path, schema) -> dict:
     return data
 
 
-def load_yaml(path, schema):
+def load_yaml(path, schema, retain_map_defaults: bool = True):
     """The ``schema`` dataclass read from the YAML file ``path`` (fields not given keep their
-    defaults), every field type-checked first; GraspInputError naming the file and field."""
+    defaults), every field type-checked first; GraspInputError naming the file and field.
+    ``retain_map_defaults`` is pydrake's: True merges a mapping field given in the file into
+    its default, False replaces the default."""
     from pydrake.common.yaml import yaml_load_typed
 
     data, text, where = _read_yaml(path, schema)
     check_fields(data, schema, where)
     try:
-        return yaml_load_typed(schema=schema, data=text)
+        return yaml_load_typed(schema=schema, data=text, retain_map_defaults=retain_map_defaults)
     except (RuntimeError, TypeError, ValueError, AssertionError) as exc:
         raise GraspInputError(f"{where}: {' '.join(str(exc).split())}") from None
 

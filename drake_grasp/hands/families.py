@@ -43,7 +43,8 @@ _LINKAGE = LinkageSpec()
 class LinkageDescription:
     """A ``linkage`` description file: :class:`~drake_grasp.hands.robotiq.LinkageSpec`'s
     fields (documented there) as YAML writes them; those not given keep LinkageSpec's
-    defaults (the 2F-85's), except ``name`` and ``model``, which the file must give.
+    defaults (the 2F-85's), except ``name`` and ``model``, which the file must give; a
+    ``joint_multipliers`` given replaces the default mapping.
 
     Attributes:
         family: ``"linkage"``.
@@ -140,7 +141,9 @@ def _linkage(path: str):
     from drake_grasp.hands.robotiq import RobotiqHand
     from drake_grasp.typed_config import load_yaml
 
-    return RobotiqHand.from_model(linkage_spec(load_yaml(path, LinkageDescription), _folder(path)))
+    # A mapping the file gives (joint_multipliers) replaces the default, not merges into it.
+    description = load_yaml(path, LinkageDescription, retain_map_defaults=False)
+    return RobotiqHand.from_model(linkage_spec(description, _folder(path)))
 
 
 def _radial(path: str):
