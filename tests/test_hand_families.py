@@ -156,3 +156,16 @@ def test_the_2f85_from_its_file_holds_the_cube():
     points = np.vstack([c.points.positions for c in held.hold_contacts])
     assert len(points) == 24
     np.testing.assert_allclose(points.mean(axis=0), 0.0, atol=5e-4)
+
+
+def test_the_pages_linkage_file_is_the_shipped_one():
+    """docs/hands.md "The closing families" shows models/robotiq_2f_85.yaml: the same data."""
+    import re
+    from pathlib import Path
+
+    import yaml
+
+    page = (Path(__file__).resolve().parents[1] / "docs" / "hands.md").read_text()
+    section = page.split("**The closing families.**", 1)[1].split("\n### ", 1)[0]
+    (block,) = re.findall(r"```yaml\n(.*?)```", section, re.S)
+    assert yaml.safe_load(block) == yaml.safe_load(shipped_text("robotiq_2f_85.yaml"))
