@@ -175,17 +175,26 @@ def read_yaml_mapping(path, schema) -> dict:
     return data
 
 
-def load_yaml(path, schema):
+def load_yaml(path, schema, retain_map_defaults: bool = True):
     """The ``schema`` dataclass read from the YAML file ``path`` (fields not given keep their
-    defaults), every field type-checked first; GraspInputError naming the file and field."""
+    defaults), every field type-checked first; GraspInputError naming the file and field.
+    ``retain_map_defaults`` is pydrake's: True merges a mapping field given in the file into
+    its default, False replaces the default."""
     from pydrake.common.yaml import yaml_load_typed
 
     data, text, where = _read_yaml(path, schema)
     check_fields(data, schema, where)
     try:
-        return yaml_load_typed(schema=schema, data=text)
+        return yaml_load_typed(schema=schema, data=text, retain_map_defaults=retain_map_defaults)
     except (RuntimeError, TypeError, ValueError, AssertionError) as exc:
         raise GraspInputError(f"{where}: {' '.join(str(exc).split())}") from None
+
+
+def read_yaml_data(path, schema) -> dict:
+    """The mapping in the YAML file ``path`` unchecked (size, encoding and YAML errors as
+    GraspInputError naming the file; ``schema`` names what it must hold): to read one key
+    that decides the schema of the rest (a hand description's ``family``)."""
+    return _read_yaml(path, schema)[0]
 
 
 def _read_yaml(path, schema) -> tuple[dict, str, str]:
@@ -212,4 +221,4 @@ def _read_yaml(path, schema) -> tuple[dict, str, str]:
     return data, text, where
 
 
-__all__ = ["check_fields", "from_mapping", "load_yaml", "read_yaml_mapping"]
+__all__ = ["check_fields", "from_mapping", "load_yaml", "read_yaml_data", "read_yaml_mapping"]
