@@ -48,8 +48,8 @@ def test_a_grasp_starting_in_collision_fails_with_its_depth(tmp_path):
     from drake_grasp.field import read_grasps
     from drake_grasp.field.label import LabelOptions, label_grasps
     from drake_grasp.field.outputs import frame_agreement, results_frame, summary_markdown
-    from drake_grasp.sim.trial import run_grasp_trial
     from drake_grasp.sim.trial_types import COLLISION_AT_START, GraspTrial
+    from drake_grasp.trials import run_grasp_trial
 
     mesh, X_OA = _cube_grasp(tmp_path)
     trial = GraspTrial(
@@ -101,9 +101,10 @@ def test_a_grasp_starting_in_collision_fails_with_its_depth(tmp_path):
 def test_start_collision_is_checked():
     from drake_grasp.errors import GraspInputError
     from drake_grasp.sim.trial_types import GraspTrial
+    from drake_grasp.trials import validated
 
     with pytest.raises(GraspInputError, match="start_collision"):
-        GraspTrial(start_collision="ignore").validated()
+        validated(GraspTrial(start_collision="ignore"))
 
 
 def test_the_report_lists_a_collision_first_among_our_drops():
