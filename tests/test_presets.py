@@ -57,19 +57,24 @@ ACRONYM_FREE = ("friction", "object_during_closing", "shake.translation_stroke")
 DESCRIPTIVE = ("name", "description", "source", "fitted", "fit")
 
 
-def test_the_fitted_acronym_changes_only_its_free_parameters_and_its_fit_names_them():
-    """The shipped acronym is a fit: everything but its free parameters is shake's physics,
-    and its ``fit`` names the data it was fitted to and every free parameter at the value the
-    file holds (an edit of one without the other fails here)."""
+def test_the_shipped_acronym_changes_only_its_free_parameters_and_only_when_fitted():
+    """Everything but acronym's free parameters is shake's physics. Fitted, its ``fit`` names
+    the data and every free parameter at the value the file holds (an edit of one without the
+    other fails here); not fitted (its fit did not transfer, docs/labelling.md), it changes
+    none of them and claims no fit."""
     acronym, shake = load_preset("acronym"), load_preset("shake")
-    assert acronym.fitted and "acronym_fit.py" in acronym.fit
-    assert "Table_99cf659ae2fe4b87b72437fd995483b" in acronym.fit  # the calibration table
     fitted, base = _flat(dataclasses.asdict(acronym)), _flat(dataclasses.asdict(shake))
     changed = {k for k in fitted if fitted[k] != base[k]} - set(DESCRIPTIVE)
-    assert changed <= set(ACRONYM_FREE), f"the fit changed non-free fields {changed}"
-    for key in ACRONYM_FREE:
-        shown = "null" if fitted[key] is None else fitted[key]
-        assert f"{key} = {shown}" in acronym.fit, f"fit does not state {key} = {shown}"
+    assert changed <= set(ACRONYM_FREE), f"acronym changed non-free fields {changed}"
+    if acronym.fitted:
+        assert "acronym_fit.py" in acronym.fit
+        assert "Table_99cf659ae2fe4b87b72437fd995483b" in acronym.fit  # the calibration table
+        for key in ACRONYM_FREE:
+            shown = "null" if fitted[key] is None else fitted[key]
+            assert f"{key} = {shown}" in acronym.fit, f"fit does not state {key} = {shown}"
+    else:
+        assert not changed, f"an unfitted acronym changed {changed} from shake"
+        assert acronym.fit == "" and "not fitted" in acronym.description
     task = LabelTask(1, 1, np.eye(4).tolist(), 1, "cube", 1.0, None, None, "panda", "x", 20.0)
     trial = trial_for(task, acronym, 20.0)
     assert trial.shake.translation_stroke == acronym.shake.translation_stroke
@@ -279,7 +284,7 @@ def test_refine_refuses_a_preset_whose_numbers_it_cannot_validate(tmp_path):
     from drake_grasp.field.label import build_tasks
 
     assert load_preset("dexgraspbench").simulates_defaults()
-    assert load_preset("acronym").simulates_defaults()  # its fit changes the friction only
+    assert load_preset("acronym").simulates_defaults()  # a fit changes the friction at most
     assert not load_preset("graspgen").simulates_defaults()
     assert not load_preset("dexgraspnet").simulates_defaults()
     with pytest.raises(GraspInputError, match="--refine validates"):

@@ -31,7 +31,11 @@ interrupted fit loses at most the grasps in flight).
 
 Usage: ``python benchmarks/studies/acronym_fit.py [--grasps 40] [--seeds 0,1] [--folds 4]
 [--workers 2] [--param friction=0.5,1.0] [--param shake.translation_stroke=0.05,0.08]
-[--cache /tmp/acronym_fit] [--tag NAME] [--no-write]``.
+[--cache /tmp/acronym_fit] [--tag NAME] [--exclude-seeds 0,1 [--exclude-grasps 15]]
+[--balanced] [--no-write]``. ``--balanced`` draws each seed's sample half from FleX's
+successes and half from its failures (the table's failures are 22 %: a natural sample of 44
+held 3 of them, and its kappa hung on one grasp); with ``--exclude-seeds`` it is an evaluation
+on grasps a fit never saw.
 """
 
 from __future__ import annotations
@@ -90,6 +94,20 @@ def grasp_parts(grasp_set, mesh_bounds_z) -> np.ndarray:
     return centres[:, 2] >= low + TOP_FRACTION * (high - low)
 
 
+def balanced_sample(full, count: int, seed: int, excluded: set):
+    """``count // 2`` FleX successes and as many failures, drawn with ``seed`` from the
+    grasps whose ids are not in ``excluded``, in file order."""
+    ids = np.asarray(full.grasp_ids, dtype=int)
+    labels = np.asarray(full.source_labels, dtype=int)
+    free = ~np.isin(ids, sorted(excluded))
+    rng = np.random.default_rng(seed)
+    chosen = [
+        rng.choice(np.flatnonzero(free & (labels == label)), size=count // 2, replace=False)
+        for label in (1, 0)
+    ]
+    return full.subset(np.sort(np.concatenate(chosen)))
+
+
 def grid_preset(params: dict):
     """The preset of one grid point: the faithful ``shake`` under the name ``acronym`` (the
     column ``held_acronym``) with ``params`` set. Not the shipped ``acronym`` file: its fitted
@@ -111,7 +129,7 @@ def grid_preset(params: dict):
 FOLDER_FIELDS = ("friction", "squeeze", "object_during_closing", "time_step", "shake")
 
 
-def run_folder(cache: Path, params: dict, seed: int, grasps: int) -> Path:
+def run_folder(cache: Path, params: dict, seed: int, grasps: int, balanced: bool = False) -> Path:
     """The label run's folder of one (combination, seed, sample size), named by the fields
     of the preset it makes (:data:`FOLDER_FIELDS`): two grids that name one preset share its
     rows."""
@@ -124,7 +142,7 @@ def run_folder(cache: Path, params: dict, seed: int, grasps: int) -> Path:
         f"mu{preset['friction']}_{preset['object_during_closing']}"
         f"_stroke{preset['shake']['translation_stroke']}"
     )
-    return cache / f"{readable}_{digest}" / f"s{seed}_n{grasps}"
+    return cache / f"{readable}_{digest}" / f"s{seed}_n{grasps}{'_balanced' if balanced else ''}"
 
 
 def label(grasp_set, params: dict, workers: int, out: Path) -> tuple[list[dict], float]:
@@ -247,6 +265,19 @@ def main() -> int:
         help="leave out the grasps of these seeds' samples (of --grasps each): the fit's, "
         "when evaluating on other seeds",
     )
+    parser.add_argument(
+        "--balanced",
+        action="store_true",
+        help="each seed's sample is half FleX successes, half FleX failures (drawn with that "
+        "seed from the grasps --exclude-seeds leaves): kappa from as many failures as "
+        "successes instead of the table's 22 %% failures",
+    )
+    parser.add_argument(
+        "--exclude-grasps",
+        type=int,
+        default=None,
+        help="the sample size of the --exclude-seeds samples (default: --grasps)",
+    )
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args()
     path = CALIBRATION / TABLE
@@ -258,10 +289,15 @@ def main() -> int:
     full = read_grasps(path, mesh_root=CALIBRATION)
     excluded = set()
     for seed in (int(s) for s in args.exclude_seeds.split(",") if s):
-        excluded.update(int(i) for i in full.sample(args.grasps, seed).grasp_ids)
+        size = args.exclude_grasps or args.grasps
+        excluded.update(int(i) for i in full.sample(size, seed).grasp_ids)
     samples = {}
     for seed in seeds:
-        sample = full.sample(args.grasps, seed)
+        sample = (
+            balanced_sample(full, args.grasps, seed, excluded)
+            if args.balanced
+            else full.sample(args.grasps, seed)
+        )
         keep = [k for k, i in enumerate(sample.grasp_ids) if int(i) not in excluded]
         samples[seed] = sample if len(keep) == len(sample) else sample.subset(np.array(keep))
     with h5py.File(path, "r") as h5:
@@ -281,7 +317,7 @@ def main() -> int:
     by_combo = [({}, 0.0) for _ in grid]
     for seed, sample in samples.items():
         for k, params in enumerate(grid):
-            folder = run_folder(Path(args.cache), params, seed, args.grasps)
+            folder = run_folder(Path(args.cache), params, seed, args.grasps, args.balanced)
             rows, seconds = label(sample, params, args.workers, folder)
             print(f"seed {seed} {params}: {seconds:.0f} s", flush=True)
             rows_by_index, wall = by_combo[k]
@@ -320,6 +356,7 @@ def main() -> int:
         heading,
         "",
         f"{len(indices)} grasps (seeds {args.seeds}, {args.grasps} each, their union"
+        + (", each half FleX successes, half failures" if args.balanced else "")
         + (f", without those of seeds {args.exclude_seeds}" if args.exclude_seeds else "")
         + ") of "
         f"ACRONYM's calibration table (`{TABLE}`, FleX success rate in the sample "
@@ -378,8 +415,8 @@ def main() -> int:
         "",
         f"Best on the whole sample (kappa, then accuracy): {_name(results[best][0])}"
         + (
-            " (an evaluation sample: the grid's best here is not a choice; the fit's choice "
-            f"was made on seeds {args.exclude_seeds})."
+            " (an evaluation sample: the grid's best here is not a choice; the grasps of "
+            f"seeds {args.exclude_seeds}, the fit's and any earlier evaluation's, are left out)."
             if args.exclude_seeds
             else "."
         ),

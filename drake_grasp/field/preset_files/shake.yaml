@@ -6,8 +6,10 @@ name: shake
 description: close, lift, hold, then shake along and about the hand's axes (ours, after ACRONYM)
 source: "ACRONYM (Eppner et al. 2021) closes then shakes; amplitudes and frequencies are ours"
 protocol: shake
-# 1.5 ms, not the label's 5 ms: each step moves the free object along a chord of the hand's arc
-# in the rotation legs, r (omega h)^2 / 2 outward, 2.56 mm over the shake at 5 ms, 1.03 mm at
-# 2 ms and about 0.77 mm here (docs/simulation.md "Physics settings: the study"; benchmarks/
-# RESULTS.md "physics_settings"); verdicts are the same at 1, 2 and 5 ms.
+# 1.5 ms, not the label's 5 ms: at 5 ms the shake's rotation legs about the hand origin moved
+# the free object 2.56 mm along the chords of the hand's arc (docs/simulation.md "Physics
+# settings: the study"; verdicts were the same at 1, 2 and 5 ms). The legs now turn about the
+# object's centre of mass, which removes that drift; the step stays at 1.5 ms because SAP's
+# friction creep under a sustained load falls with it (docs/simulation.md "Shake motion:
+# where it comes from").
 time_step: 0.0015
