@@ -43,22 +43,23 @@ def penetrations(count: int | None) -> tuple[list[dict], dict]:
     from drake_grasp.field.label_task import task_preset, trial_for
     from drake_grasp.hands import load_hand
     from drake_grasp.sim.grasp_pose import hand_object_penetration
-    from drake_grasp.sim.scene import SceneConfig, build_scene, object_pose_transform
+    from drake_grasp.sim.scene import SceneConfig, object_pose_transform
     from drake_grasp.sim.trial_runner import TrialRunner
+    from drake_grasp.trials import build_scene, rest_opening
 
     grasps = read_grasps(H5, mesh_root=str(ACRONYM))
     tasks = build_tasks(grasps, LabelOptions(protocol="shake", hand="panda"))
     tasks = tasks[:count] if count else tasks
     with h5py.File(H5, "r") as h5:
         flex = h5["grasps/qualities/flex/object_in_gripper"][()].astype(int)
-    hand = load_hand("panda")
+    hand, opening = load_hand("panda"), rest_opening()
     preset = task_preset(tasks[0])
     scene = None
     rows = []
     start = time.process_time()
     for task in tasks:
-        trial = trial_for(task, preset, task.squeeze).validated(hand)
-        grasp_object = trial.grasp_object(hand)
+        trial = trial_for(task, preset, task.squeeze).validated(hand, opening)
+        grasp_object = trial.grasp_object(hand, opening)
         config = SceneConfig(
             kind=trial.scene,
             object=trial.object,
@@ -71,7 +72,7 @@ def penetrations(count: int | None) -> tuple[list[dict], dict]:
         )
         if scene is None:  # one object, one hand: one scene for every grasp
             scene = build_scene(config, hand=hand)
-        X_WO = object_pose_transform(config.rest_pose(hand))
+        X_WO = object_pose_transform(config.rest_pose(hand, opening))
         closing = hand.closing(trial, grasp_object, X_WO)
         runner = TrialRunner(trial, scene)
         closing.place(runner)
