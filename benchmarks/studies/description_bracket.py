@@ -26,7 +26,6 @@ import math
 import shutil
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
@@ -35,7 +34,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 sys.path.insert(0, str(HERE.parent))  # benchmarks/: results_md
 sys.path.insert(0, str(HERE))
-from panda_bracket import APPROACHES, F_STAR, MASS, MU, SHORT  # noqa: E402
+from panda_bracket import APPROACHES, F_STAR, bracket_trial  # noqa: E402
 from results_md import write_section  # noqa: E402
 
 SECTION = "## description_bracket: a held-back gripper from its description file alone"
@@ -52,23 +51,8 @@ def grasp_frame(approach, closing) -> list:
 
 
 def trial(hand: str, X_OG, factor: float):
-    """One trial of the cube in ``hand`` at ``factor`` f*, and its CPU seconds."""
-    from drake_grasp import GraspTrial, run_grasp_trial
-
-    cpu = time.process_time()
-    result = run_grasp_trial(
-        GraspTrial(
-            hand=hand,
-            scene="free",
-            mass=MASS,
-            friction=MU,
-            hand_pose=X_OG,
-            pose_convention="grasp_centre",
-            squeeze_force=factor * F_STAR,
-            **SHORT,
-        )
-    )
-    return result, time.process_time() - cpu
+    """One trial of the cube in ``hand`` at ``factor`` f*, G given: its result, CPU seconds."""
+    return bracket_trial(hand, X_OG, factor, pose_convention="grasp_centre")
 
 
 def verdict(result) -> str:

@@ -35,6 +35,28 @@ APPROACHES = {
 }
 
 
+def bracket_trial(hand: str, hand_pose, factor: float, **fields):
+    """One free-scene trial of the cube (MASS, MU, SHORT) in ``hand`` at ``factor`` f* (any
+    other GraspTrial ``fields``, e.g. ``pose_convention``), and its CPU seconds: the trial of
+    every bracket study (robotiq_bracket, description_bracket)."""
+    from drake_grasp import GraspTrial, run_grasp_trial
+
+    cpu = time.process_time()
+    result = run_grasp_trial(
+        GraspTrial(
+            hand=hand,
+            scene="free",
+            mass=MASS,
+            friction=MU,
+            hand_pose=hand_pose,
+            squeeze_force=factor * F_STAR,
+            **SHORT,
+            **fields,
+        )
+    )
+    return result, time.process_time() - cpu
+
+
 def main() -> None:
     from drake_grasp import GraspTrial, run_grasp_trial
 

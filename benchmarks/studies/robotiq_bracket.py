@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +28,8 @@ SECTION = "## Robotiq 2F-85: the bound bracketed from six directions"
 # The bracket's cube, squeezes, short trial and six approaches: the Panda's study's (one
 # definition for both hands).
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from panda_bracket import APPROACHES, F_STAR, MASS, MU, SHORT, G  # noqa: E402
+from panda_bracket import APPROACHES, F_STAR, MASS, G  # noqa: E402
+from panda_bracket import bracket_trial as trial  # noqa: E402
 
 
 def pose(hand, approach, closing) -> list:
@@ -39,24 +39,6 @@ def pose(hand, approach, closing) -> list:
     X[:3, :3] = R
     X[:3, 3] = -R @ hand.grasp_centre_at(0.025)
     return X.tolist()
-
-
-def trial(hand_name: str, hand_pose, factor: float):
-    from drake_grasp import GraspTrial, run_grasp_trial
-
-    cpu = time.process_time()
-    result = run_grasp_trial(
-        GraspTrial(
-            hand=hand_name,
-            scene="free",
-            mass=MASS,
-            friction=MU,
-            hand_pose=hand_pose,
-            squeeze_force=factor * F_STAR,
-            **SHORT,
-        )
-    )
-    return result, time.process_time() - cpu
 
 
 def main() -> int:
