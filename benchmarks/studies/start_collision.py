@@ -43,7 +43,8 @@ def penetrations(count: int | None) -> tuple[list[dict], dict]:
     from drake_grasp.field.label_task import task_preset, trial_for
     from drake_grasp.hands import load_hand
     from drake_grasp.sim.grasp_pose import hand_object_penetration
-    from drake_grasp.sim.scene import SceneConfig, object_pose_transform
+    from drake_grasp.sim.scene import object_pose_transform
+    from drake_grasp.sim.trial import scene_config_of
     from drake_grasp.sim.trial_runner import TrialRunner
     from drake_grasp.trials import build_scene, rest_opening
 
@@ -60,16 +61,7 @@ def penetrations(count: int | None) -> tuple[list[dict], dict]:
     for task in tasks:
         trial = trial_for(task, preset, task.squeeze).validated(hand, opening)
         grasp_object = trial.grasp_object(hand, opening)
-        config = SceneConfig(
-            kind=trial.scene,
-            object=trial.object,
-            hand=trial.hand,
-            scale=trial.scale,
-            mass=trial.mass,
-            friction=trial.friction,
-            time_step=trial.time_step,
-            log_period=trial.log_period,
-        )
+        config = scene_config_of(trial)
         if scene is None:  # one object, one hand: one scene for every grasp
             scene = build_scene(config, hand=hand)
         X_WO = object_pose_transform(config.rest_pose(hand, opening))

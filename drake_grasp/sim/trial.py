@@ -103,6 +103,27 @@ def clear_scene_cache() -> None:
     _SCENES.clear()
 
 
+def scene_config_of(trial: GraspTrial) -> SceneConfig:
+    """The scene ``trial`` runs in: its object, hand and physics settings, the object wrench
+    when a protocol or the closing pushes the object, no gravity for disturb6."""
+    return SceneConfig(
+        kind=trial.scene,
+        object_pose=trial.object_pose,
+        object=trial.object,
+        hand=trial.hand,
+        scale=trial.scale,
+        mass=trial.mass,
+        friction=trial.friction,
+        time_step=trial.time_step,
+        log_period=trial.log_period,
+        meshcat=trial.meshcat or trial.replay_path is not None,
+        object_wrench=(
+            trial.disturbance is not None or trial.protocol == "disturb6" or _floats(trial)
+        ),
+        gravity=0.0 if trial.protocol == "disturb6" else GRAVITY,
+    )
+
+
 def run_grasp_trial(trial: GraspTrial, hand: Hand, rest_opening: float) -> TrialResult:
     """Simulate one grasp trial; physics failures come back as ``status``, never raised.
 
@@ -122,22 +143,7 @@ def run_grasp_trial(trial: GraspTrial, hand: Hand, rest_opening: float) -> Trial
     trial = trial.validated(hand, rest_opening)
     wall_start = time.perf_counter()
     grasp_object = trial.grasp_object(hand, rest_opening)
-    scene_config = SceneConfig(
-        kind=trial.scene,
-        object_pose=trial.object_pose,
-        object=trial.object,
-        hand=trial.hand,
-        scale=trial.scale,
-        mass=trial.mass,
-        friction=trial.friction,
-        time_step=trial.time_step,
-        log_period=trial.log_period,
-        meshcat=trial.meshcat or trial.replay_path is not None,
-        object_wrench=(
-            trial.disturbance is not None or trial.protocol == "disturb6" or _floats(trial)
-        ),
-        gravity=0.0 if trial.protocol == "disturb6" else GRAVITY,
-    )
+    scene_config = scene_config_of(trial)
     X_WO = object_pose_transform(scene_config.rest_pose(hand, rest_opening))
     closing = hand.closing(trial, grasp_object, X_WO)
     force_factory = closing.force_controller_factory()
