@@ -50,21 +50,24 @@ def bracket() -> trimesh.Trimesh:
     return _prism(profile, 0.04)
 
 
+#: The bottle's wall profile (r, z) [m], revolved about z (module docstring).
+BOTTLE_PROFILE = np.array(
+    [
+        [0.0, 0.0],
+        [0.03, 0.0],
+        [0.032, 0.01],
+        [0.032, 0.09],
+        [0.022, 0.12],
+        [0.013, 0.13],
+        [0.013, 0.16],
+        [0.0, 0.16],
+    ]
+)
+
+
 def bottle() -> trimesh.Trimesh:
-    """The bottle (module docstring): its wall profile (r, z) revolved about z."""
-    profile = np.array(
-        [
-            [0.0, 0.0],
-            [0.03, 0.0],
-            [0.032, 0.01],
-            [0.032, 0.09],
-            [0.022, 0.12],
-            [0.013, 0.13],
-            [0.013, 0.16],
-            [0.0, 0.16],
-        ]
-    )
-    return trimesh.creation.revolve(profile, sections=48)
+    """The bottle (module docstring): :data:`BOTTLE_PROFILE` revolved about z."""
+    return trimesh.creation.revolve(BOTTLE_PROFILE, sections=48)
 
 
 MESHES = {"bracket": bracket, "bottle": bottle}

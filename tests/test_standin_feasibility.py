@@ -17,7 +17,7 @@ import pytest
 import trimesh
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-from new_user_meshes import write
+from new_user_meshes import BOTTLE_PROFILE, write
 
 from drake_grasp.errors import GraspInputError
 from drake_grasp.hands import load_hand
@@ -31,22 +31,11 @@ from drake_grasp.pipeline.config import PipelineConfig
 from drake_grasp.pipeline.run import _half_extent, build_jobs
 
 #: The meshes as the solids they tessellate (benchmarks/new_user_meshes.py), in the file's
-#: frame: the bracket's foot and upright as boxes (lo, hi); the bottle's wall profile (r, z).
+#: frame: the bracket's foot and upright as boxes (lo, hi); the bottle's wall profile (r, z) is
+#: the module's BOTTLE_PROFILE (its signed distance is computed here, independently).
 BRACKET_BOXES = (
     ((-0.035, -0.02, 0.0), (0.035, 0.02, 0.02)),
     ((-0.035, -0.02, 0.02), (-0.015, 0.02, 0.07)),
-)
-BOTTLE_PROFILE = np.array(
-    [
-        [0.0, 0.0],
-        [0.03, 0.0],
-        [0.032, 0.01],
-        [0.032, 0.09],
-        [0.022, 0.12],
-        [0.013, 0.13],
-        [0.013, 0.16],
-        [0.0, 0.16],
-    ]
 )
 
 
