@@ -137,6 +137,13 @@ def test_build_tasks_from_an_acronym_file(box_h5):
     assert tasks[0].squeeze == load_hand("parallel_jaw").max_force  # the effort limit
     # X_OH = X_OM X_MH: the mesh frame is 1, 2, 3 cm off the centre of mass.
     np.testing.assert_allclose(np.array(tasks[1].X_OH)[:3, 3], [0.0, -0.02, -0.03], atol=1e-12)
+    # The linear motions follow the file frame's origin, p_OM = (-1, -2, -3) cm, and the trial
+    # the label builds measures them there.
+    np.testing.assert_allclose(tasks[1].motion_point, [-0.01, -0.02, -0.03], atol=1e-12)
+    from drake_grasp.field.label_task import task_preset, trial_for
+
+    trial = trial_for(tasks[1], task_preset(tasks[1]), tasks[1].squeeze)
+    np.testing.assert_allclose(trial.motion_point, [-0.01, -0.02, -0.03], atol=1e-12)
     sampled = build_tasks(grasps.sample(2, seed=1), LabelOptions(hand="parallel_jaw"))
     assert len(sampled) == 2 and all(t.grasp_index in (0, 1, 2) for t in sampled)
 

@@ -223,3 +223,19 @@ def test_the_finger_frame_drop_rule_drops_a_rigid_grasp_in_a_rotation_leg(tmp_pa
     assert by_fingers.motion_protocol_linear < 0.01 and by_fingers.motion_protocol_angular < 0.01
     assert in_hand.held is True and in_hand.motion_protocol_angular < 0.01
     assert drakes.held is True and drakes.motion_protocol_linear < 0.01
+
+
+def test_the_shake_turns_the_hand_about_its_own_axis_exactly():
+    # The rotation legs' pivot turn (MujocoSettings.shake_pivot = "object"): Rodrigues against
+    # Drake's AngleAxis, and a point on the axis stays put.
+    from pydrake.common.eigen_geometry import AngleAxis
+    from pydrake.math import RotationMatrix
+
+    axis = np.array([0.3, -0.5, 0.8])
+    R = mjp._turn(axis, 0.41)
+    expected = RotationMatrix(AngleAxis(0.41, axis / np.linalg.norm(axis))).matrix()
+    np.testing.assert_allclose(R, expected, atol=1e-12)
+    np.testing.assert_allclose(R @ axis, axis, atol=1e-12)
+    with pytest.raises(ValueError, match="shake_pivot"):
+        scene = type("S", (), {"settings": mjp.MujocoSettings(shake_pivot="elbow")})()
+        mjp.run_trial(scene, np.eye(4), 1.0)

@@ -179,6 +179,11 @@ class MujocoSettings:
     stiff_object: bool = True
     #: Armature [kg] added to each finger joint while it closes (:func:`_close`).
     closing_armature: float = CLOSING_ARMATURE
+    #: What the shake's rotation legs turn the hand about (:data:`SHAKE_PIVOTS`): ``"object"``,
+    #: the axis through the object's centre of mass as the shake starts, an exact rotation
+    #: about the hand's axis (Drake's ``Shake.pivot = "object"``); ``"hand"``, the harness's
+    #: earlier legs: yaw, pitch, roll = theta (a_z, a_y, a_x) about the hand origin.
+    shake_pivot: str = "object"
 
 
 @dataclass
@@ -236,6 +241,17 @@ class MujocoOutcome:
     finger_forces: tuple = ()
     opening: tuple = ()
     lift: float = float("nan")
+
+
+#: The shake pivots :class:`MujocoSettings` knows.
+SHAKE_PIVOTS = ("object", "hand")
+
+
+def _turn(axis: np.ndarray, angle: float) -> np.ndarray:
+    """The rotation by ``angle`` about the unit ``axis`` (Rodrigues)."""
+    k = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (K @ K)
 
 
 def _rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
@@ -562,6 +578,10 @@ def run_trial(
         raise ValueError(
             f"closing_damping {scene.settings.closing_damping!r}: expected one of {CLOSING_DAMPING}"
         )
+    if scene.settings.shake_pivot not in SHAKE_PIVOTS:
+        raise ValueError(
+            f"shake_pivot {scene.settings.shake_pivot!r}: expected one of {SHAKE_PIVOTS}"
+        )
     if protocol not in ("lift", "shake"):
         raise ValueError(f"protocol {protocol!r}: the MuJoCo second opinion runs lift or shake")
     limit = scene.settings.force_limit
@@ -631,6 +651,9 @@ def run_trial(
         advance("lift", LIFT_DURATION, lift_path)
         advance("hold", HOLD_DURATION, lambda t: lifted)
         if protocol == "shake":
+            # The pivot, fixed in the hand while it shakes: the object's centre of mass as the
+            # shake starts (the hand is back at ``lifted`` between legs).
+            p_WP = d.xipos[scene.object_id].copy()
             for kind, axis, stroke, frequency in SHAKE_LEGS:
                 t_leg = d.time
                 a_W = R0[:, axis]
@@ -640,7 +663,11 @@ def run_trial(
                     X = lifted.copy()
                     if kind == "translation":
                         X[:3, 3] = lifted[:3, 3] + theta * a_W
-                    else:  # Drake's carriage: yaw, pitch, roll = theta (a_z, a_y, a_x)
+                    elif scene.settings.shake_pivot == "object":
+                        R = _turn(a_W, theta)
+                        X[:3, :3] = R @ R0
+                        X[:3, 3] = p_WP + R @ (lifted[:3, 3] - p_WP)
+                    else:  # the earlier legs: yaw, pitch, roll = theta (a_z, a_y, a_x)
                         X[:3, :3] = _rpy(theta * a_W[0], theta * a_W[1], theta * a_W[2]) @ R0
                     return X
 

@@ -7,8 +7,8 @@ the ``acronym`` preset at the given parameter values, and reports, against FleX'
 ``object_in_gripper``: accuracy, Cohen's kappa, the confusion, and the Spearman rank
 correlation of our protocol motion (``motion_protocol_linear``) with FleX's
 ``object_motion_during_shaking_linear`` over the grasps both hold (FleX's motion of a dropped
-object is not a grasp's motion), and both medians (FleX's motions multiplied by
-``object/scale``: they are in the unscaled mesh's units, docs/labelling.md "Against FleX").
+object is not a grasp's motion), and both medians (both the metres moved by the origin of the
+file's object frame, the point FleX's follow: docs/labelling.md "Against FleX").
 
 Transfer, not memory: each parameter combination (``--param key=v1,v2,...``: a grid over the
 preset's free fields, e.g. ``friction``, ``shake.translation_stroke``) labels every sampled
@@ -302,7 +302,7 @@ def main() -> int:
         samples[seed] = sample if len(keep) == len(sample) else sample.subset(np.array(keep))
     with h5py.File(path, "r") as h5:
         scale = float(h5["object/scale"][()])
-        flex_all = np.asarray(h5[FLEX_SHAKING], dtype=float) * scale
+        flex_all = np.asarray(h5[FLEX_SHAKING], dtype=float)
         mesh_file = CALIBRATION / h5["object/file"][()].decode()
     mesh = trimesh.load(str(mesh_file), force="mesh")
     mesh.apply_scale(scale)
@@ -366,7 +366,7 @@ def main() -> int:
         "(`+`: with uncommitted changes under drake_grasp/). Confusion: FleX held: we held / "
         "dropped; FleX dropped: we held / dropped. Spearman: our protocol motion against "
         "FleX's `object_motion_during_shaking_linear` over the grasps both hold; their medians "
-        "[mm] (FleX's scaled to metres). Statuses of the first combination's rows: "
+        "[mm] (both at the file frame's origin). Statuses of the first combination's rows: "
         + ", ".join(f"{k} {v}" for k, v in sorted(statuses.items()))
         + " (a row without `ok` has no verdict and is not scored).",
         "",

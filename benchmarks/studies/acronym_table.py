@@ -4,10 +4,10 @@
 (../shared/acronym_calibration: read, never copied; skipped when absent), then per sample:
 the verdicts against FleX's ``object_in_gripper`` (accuracy, Cohen's kappa, the confusion),
 the rows without a verdict, and the graded motions against FleX's own. FleX's
-``object_motion_during_*_linear`` are in the *unscaled* mesh's units: their ratio to the
-angular motions (1.8-2.2 "m" per rad) is a lever arm only the mesh units make sense of (the
-table is 0.20 m tall in metres, 20.5 units unscaled), so they are multiplied by
-``object/scale`` here (docs/labelling.md, "Against FleX: the ACRONYM table"). Issue 24's
+``object_motion_during_*_linear`` are metres moved by the origin of the file's object frame
+(the scaled mesh's frame, about 3 m from this table: ``flex_motion_frame.py``), and the label
+measures its linear motions at the same point (``LabelTask.motion_point``), so the two are
+compared as they stand (docs/labelling.md, "Against FleX: the ACRONYM table"). Issue 24's
 acceptance: our held grasps' median protocol motion within 3x of FleX's successes' median
 shaking motion.
 
@@ -39,16 +39,16 @@ FLEX = "grasps/qualities/flex"
 
 
 def flex_reference(indices) -> pd.DataFrame:
-    """FleX's label and motions (metres, radians) for ``indices`` of the table's grasps."""
+    """FleX's label and motions (metres of the file frame's origin, radians) for ``indices``
+    of the table's grasps."""
     import h5py
 
     with h5py.File(H5, "r") as h5:
-        scale = float(h5["object/scale"][()])
         q = h5[FLEX]
         idx = np.asarray(indices, dtype=int)
         out = {"flex": q["object_in_gripper"][()][idx].astype(int)}
         for phase in ("closing", "shaking"):
-            out[f"flex_{phase}_linear"] = q[f"object_motion_during_{phase}_linear"][()][idx] * scale
+            out[f"flex_{phase}_linear"] = q[f"object_motion_during_{phase}_linear"][()][idx]
             out[f"flex_{phase}_angular"] = q[f"object_motion_during_{phase}_angular"][()][idx]
     return pd.DataFrame(out, index=idx)
 
@@ -97,10 +97,24 @@ def measure(rows: pd.DataFrame, protocol: str) -> dict:
         "flex_closing_linear": float(np.median(flex_ok["flex_closing_linear"])),
         "flex_closing_angular": float(np.median(flex_ok["flex_closing_angular"])),
         "failure_phases": verdict.loc[ours == 0, "failure_time"].round(2).tolist(),
+        # the distance from the rotation axis of the point the linear motions follow
+        "ours_lever": _median_lever(
+            held["motion_protocol_linear"], held["motion_protocol_angular"]
+        ),
+        "flex_lever": _median_lever(
+            flex_ok["flex_shaking_linear"], flex_ok["flex_shaking_angular"]
+        ),
     }
     out["linear_ratio"] = out["ours_protocol_linear"] / out["flex_shaking_linear"]
     out["angular_ratio"] = out["ours_protocol_angular"] / out["flex_shaking_angular"]
     return out
+
+
+def _median_lever(linear, angular) -> float:
+    from flex_motion_frame import levers
+
+    lever = levers(linear, angular)
+    return float(np.median(lever)) if lever.size else float("nan")
 
 
 def section_lines(args, m: dict, wall: float) -> list[str]:
@@ -117,7 +131,7 @@ def section_lines(args, m: dict, wall: float) -> list[str]:
         f"| accuracy / Cohen's kappa vs FleX | {m['accuracy']:.2f} / {m['kappa']:.2f} | |",
         f"| confusion (FleX held: we held / dropped; FleX dropped: held / dropped) | "
         f"{tp} / {fn}; {fp} / {tn} | |",
-        f"| median protocol (shaking) motion of held grasps [mm, rad] | "
+        f"| median protocol (shaking) motion of held grasps [mm of the file frame's origin, rad] | "
         f"{m['ours_protocol_linear'] * 1e3:.2f}, {m['ours_protocol_angular']:.3f} | "
         f"{m['flex_shaking_linear'] * 1e3:.2f}, {m['flex_shaking_angular']:.3f} |",
         f"| ratio ours / FleX (issue 24: within 3x) | {m['linear_ratio']:.1f}x, "
@@ -125,6 +139,8 @@ def section_lines(args, m: dict, wall: float) -> list[str]:
         f"| median closing motion of held grasps [mm, rad] | "
         f"{m['ours_closing_linear'] * 1e3:.2f}, {m['ours_closing_angular']:.3f} | "
         f"{m['flex_closing_linear'] * 1e3:.2f}, {m['flex_closing_angular']:.3f} |",
+        f"| median lever of the protocol motion, linear / (2 sin(angular / 2)) [m] "
+        f"(flex_motion_frame.py) | {m['ours_lever']:.2f} | {m['flex_lever']:.2f} |",
     ]
 
 

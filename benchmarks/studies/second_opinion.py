@@ -256,6 +256,12 @@ VARIANTS = (
         {"stiff_object": False},
         "sink_in_hand",
     ),
+    (
+        "mj_pivot_hand",
+        "the rotation legs about the hand origin (the harness's earlier legs)",
+        {"shake_pivot": "hand"},
+        "sink_in_hand",
+    ),
 )
 
 

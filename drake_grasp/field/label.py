@@ -171,9 +171,8 @@ def build_tasks(grasp_set: GraspSet, options: LabelOptions) -> list[LabelTask]:
     squeeze = options.squeeze if options.squeeze is not None else preset.squeeze
     squeeze = hand.max_force if squeeze is None else float(squeeze)
     hand.check_squeeze(squeeze)
-    poses, convention = task_poses(
-        grasp_set, object_frame_offset(source, scale), options.source_hand
-    )
+    X_OM = object_frame_offset(source, scale)
+    poses, convention = task_poses(grasp_set, X_OM, options.source_hand)
     if options.source_hand is not None:
         hand.grasp_frame_of(np.eye(4), convention)  # a hand without a grasp frame: refused
     labels = grasp_set.source_labels
@@ -199,6 +198,7 @@ def build_tasks(grasp_set: GraspSet, options: LabelOptions) -> list[LabelTask]:
                 note=grasp_set.notes[i],
                 preset=preset,
                 pose_convention=convention,
+                motion_point=[float(v) for v in X_OM[:3, 3]],
             )
         )
     return tasks

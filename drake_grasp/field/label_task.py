@@ -68,6 +68,9 @@ class LabelTask:
     #: The protocol preset (None: the shipped preset named ``protocol``).
     preset: Preset | None = None
     pose_convention: str = "acronym"
+    #: p_OM: the origin of the grasp file's object frame M in O [m], the point whose
+    #: displacement the row's linear motions measure (FleX's in ACRONYM's h5 follow it).
+    motion_point: list | None = None
 
     def row_identity(self) -> dict:
         """What every row of this grasp keeps beside ``grasp_id``, a failure row's too (the
@@ -101,6 +104,7 @@ def trial_for(task: LabelTask, preset: Preset, squeeze: float):
         hand_pose=task.X_OH,
         pose_convention=task.pose_convention,
         squeeze_force=float(squeeze),
+        motion_point=task.motion_point,
         reuse_scene=True,
         # A grasp whose open hand intersects the object is a failure, as the field counts it
         # (docs/labelling.md, "A collision at the start"), not a row without a verdict.

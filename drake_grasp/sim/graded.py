@@ -3,7 +3,7 @@
 Definitions (docs/simulation.md, "Graded labels"; X_HO is the object's pose in the hand frame,
 :func:`~drake_grasp.sim.protocols.object_in_hand`):
 
-* ``motion_closing_linear`` / ``_angular`` [m, rad]: |p| and the rotation angle between X_HO
+* ``motion_closing_linear`` / ``_angular`` [m, rad]: |dp| and the rotation angle between X_HO
   at the grasp pose (the hand where the grasp puts it, the object at rest, before anything
   moves) and X_HO when the closing ends (the fingers stopped, before the object's weight comes
   on). ACRONYM's ``object_motion_during_closing_linear`` / ``_angular`` for FleX.
@@ -11,6 +11,9 @@ Definitions (docs/simulation.md, "Graded labels"; X_HO is the object's pose in t
   the protocol or its failure (the release of the object into the fingers included).
   ACRONYM's ``object_motion_during_shaking_*`` integrate the object's speed instead
   (NVlabs/acronym#14): ours are the net displacement, a lower bound of theirs.
+* dp in both is the displacement of the object's point ``GraspTrial.motion_point`` (O's
+  origin by default; the labeller's: the origin of the grasp file's object frame, the point
+  FleX's linear motions follow, docs/labelling.md "Against FleX: the ACRONYM table").
 * ``failure_time`` [s]: from the end of the closing to the failure: the drop check or the
   disturbance's limit firing, or the end of the protocol when the verdict fails only there
   (the held rule's final forces or lift); NaN when held or without a verdict.

@@ -312,9 +312,10 @@ def _motions(grasp_in_hand, closing_end, t_protocol: float, runner: TrialRunner)
     out = dict.fromkeys(GRADED_COLUMNS[:4], nan)
     if grasp_in_hand is None or closing_end is None or math.isnan(t_protocol):
         return out
-    linear, angular = relative_motion(grasp_in_hand, closing_end)
+    point = runner.trial.motion_point
+    linear, angular = relative_motion(grasp_in_hand, closing_end, point)
     out["motion_closing_linear"], out["motion_closing_angular"] = linear, angular
-    linear, angular = relative_motion(closing_end, object_in_hand(runner))
+    linear, angular = relative_motion(closing_end, object_in_hand(runner), point)
     out["motion_protocol_linear"], out["motion_protocol_angular"] = linear, angular
     return out
 

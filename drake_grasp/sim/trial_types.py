@@ -117,6 +117,11 @@ class GraspTrial(ObjectSpec):
     #: (docs/hands.md).
     max_back_off: float = 0.0
     squeeze_force: float = 40.0
+    #: p_OR [m]: the point of the object, in O, whose displacement the graded linear motions
+    #: (``motion_closing_linear``, ``motion_protocol_linear``) measure; None: O's origin. The
+    #: labeller sets it to the origin of the grasp file's object frame, the point ACRONYM's
+    #: FleX motions follow (docs/simulation.md, "Graded labels").
+    motion_point: list[float] | None = None
     #: How the fingers' forces are chosen: ``"squeeze"`` (every prismatic finger squeezes with
     #: ``squeeze_force``; a fingertip hand's fingers in the internal-force pattern of a thumb
     #: against the others, the largest ``squeeze_force``) or ``"optimized"`` (a fingertip
@@ -184,6 +189,8 @@ class GraspTrial(ObjectSpec):
             as_finite_array(self.object_pose, "object_pose", shape=(6,))
             if self.scene != "free":
                 raise GraspInputError("object_pose places the object in the free scene only")
+        if self.motion_point is not None:
+            as_finite_array(self.motion_point, "motion_point", shape=(3,))
         self.shake.validated()
         self.disturb6.validated()
         if self.protocol == "disturb6" and (self.scene != "free" or self.disturbance is not None):
