@@ -122,8 +122,12 @@ def grid_preset(params: dict):
         description="a grid point of benchmarks/studies/acronym_fit.py",
         source="shake with the fit's parameters set",
     )
-    return with_params(base, params)
+    return with_params(base, {k: v for k, v in params.items() if k != HAND})
 
+
+#: The grid key that picks the hand (a name or a description file, ``--hand``'s values)
+#: instead of a preset field: how a fit tries pad layouts (a hand's geometry, not protocol).
+HAND = "hand"
 
 #: The preset's fields that name a label run's folder: those a fit may change.
 FOLDER_FIELDS = ("friction", "squeeze", "object_during_closing", "time_step", "shake")
@@ -136,11 +140,16 @@ def run_folder(cache: Path, params: dict, seed: int, grasps: int, balanced: bool
     import dataclasses
 
     preset = dataclasses.asdict(grid_preset(params))
-    text = json.dumps({k: preset[k] for k in FOLDER_FIELDS}, sort_keys=True)
+    hand = str(params.get(HAND, "panda"))
+    fields = {k: preset[k] for k in FOLDER_FIELDS}
+    if hand != "panda":  # the folders of the Panda's runs keep their names
+        fields[HAND] = hand
+    text = json.dumps(fields, sort_keys=True)
     digest = hashlib.sha256(text.encode()).hexdigest()[:10]
     readable = (
         f"mu{preset['friction']}_{preset['object_during_closing']}"
         f"_stroke{preset['shake']['translation_stroke']}"
+        + ("" if hand == "panda" else "_" + Path(hand).stem)
     )
     return cache / f"{readable}_{digest}" / f"s{seed}_n{grasps}{'_balanced' if balanced else ''}"
 
@@ -151,7 +160,8 @@ def label(grasp_set, params: dict, workers: int, out: Path) -> tuple[list[dict],
     from drake_grasp.field.label import LabelOptions, label_grasps
 
     preset = grid_preset(params)
-    options = LabelOptions(preset=preset, hand="panda", workers=workers, out=str(out))
+    hand = str(params.get(HAND, "panda"))
+    options = LabelOptions(preset=preset, hand=hand, workers=workers, out=str(out))
     options.resume = out.exists()
     start = time.perf_counter()
     rows = label_grasps(grasp_set, options)
@@ -278,6 +288,11 @@ def main() -> int:
         default=None,
         help="the sample size of the --exclude-seeds samples (default: --grasps)",
     )
+    parser.add_argument(
+        "--exclude-balanced",
+        action="store_true",
+        help="the --exclude-seeds samples are balanced ones (a balanced fit's grasps)",
+    )
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args()
     path = CALIBRATION / TABLE
@@ -290,7 +305,12 @@ def main() -> int:
     excluded = set()
     for seed in (int(s) for s in args.exclude_seeds.split(",") if s):
         size = args.exclude_grasps or args.grasps
-        excluded.update(int(i) for i in full.sample(size, seed).grasp_ids)
+        drawn = (
+            balanced_sample(full, size, seed, set())
+            if args.exclude_balanced
+            else full.sample(size, seed)
+        )
+        excluded.update(int(i) for i in drawn.grasp_ids)
     samples = {}
     for seed in seeds:
         sample = (

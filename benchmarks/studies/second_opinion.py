@@ -257,6 +257,13 @@ VARIANTS = (
         "sink_in_hand",
     ),
     (
+        "mj_plain_friction",
+        "MuJoCo's own friction defaults: no torsional friction (condim 3), no noslip pass, "
+        "impratio 1",
+        {"condim": 3, "noslip_iterations": 0, "impratio": 1.0},
+        "sink_in_hand",
+    ),
+    (
         "mj_pivot_hand",
         "the rotation legs about the hand origin (the harness's earlier legs)",
         {"shake_pivot": "hand"},
@@ -272,7 +279,10 @@ def disagreement(row) -> str:
     if row["drake"] == "error":
         return "Drake error: its closing refused the grasp"
     if row["mujoco"] == "held" and row["dk_protocol_rad"] > PIVOT:
-        return f"Drake dropped after the object pivoted > {PIVOT} rad on its point pads"
+        return (
+            f"Drake dropped after the object turned > {PIVOT} rad in the hand (MuJoCo's "
+            "torsional friction held it: second_opinion_pivots.py)"
+        )
     if row["mujoco"] == "held":
         return "Drake dropped, MuJoCo held, without a pivot"
     if row["mj_closing_mm"] > SQUIRT:
