@@ -6,13 +6,19 @@
 #   friction                  effective Coulomb friction (null: the file's object/friction, 1.0)
 #   object_during_closing     free (FleX's floating object) or held
 #   shake.translation_stroke  the shake's amplitude [m] (its frequency stays 3 Hz)
-# NOT FITTED: these are `shake`'s numbers. The fit of 2026-12-25 (benchmarks/studies/
-# acronym_fit.py, 44 grasps of ACRONYM's table) chose friction 2.0 by kappa, and two samples
-# it never saw rejected it: 44 grasps (seeds 10-12) 0.773 / kappa 0.052 against mu = 1's
-# 0.818 / 0.102, and 100 grasps half FleX successes, half failures (seed 20, --balanced)
-# 0.53 / 0.06 against 0.59 / 0.18 (benchmarks/RESULTS.md, "acronym preset against FleX").
-# A fit that does worse than the faithful physics on grasps it was not fitted to is not
-# shipped; a fitted copy must set `fitted: true` and say in `fit` what it was fitted to.
+# NOT FITTED: these are `shake`'s numbers. Two fits were run and neither transferred
+# (benchmarks/RESULTS.md, "acronym preset against FleX"; docs/labelling.md "The `acronym`
+# preset reproduces FleX's ACRONYM labels (a fit)"):
+# * 2026-12-25, 44 grasps (seeds 0-2): friction 2.0 by kappa; unseen seeds 10-12 0.773 /
+#   kappa 0.052 against mu = 1's 0.818 / 0.102, balanced seed 20 0.53 / 0.06 against 0.59 / 0.18.
+# * 2026-12-25 (later), 100 grasps half FleX successes, half failures (balanced seed 30),
+#   friction 0.1-1.0: 0.2 by kappa (0.84 / 0.68, the same over grasp folds, 0.80 / 0.60 over
+#   the table's parts). Unseen balanced seed 31: 0.81 / 0.62 against mu = 1's 0.59 / 0.18;
+#   but unseen natural seed 8 (78 % FleX successes, as the field labels): 0.548 / 0.225
+#   against mu = 1's 0.710 / 0.261 (at mu = 0.2 the closing squirts out many of FleX's
+#   narrow pinches). A fit that does worse than the faithful physics on grasps it was not
+#   fitted to is not shipped; a fitted copy must set `fitted: true` and say in `fit` what it
+#   was fitted to.
 name: acronym
 description: close on the floating object, lift, shake (ACRONYM/FleX); not fitted (its fit did not transfer)
 source: "ACRONYM (Eppner et al. 2021; NVlabs/acronym): close then shake; the shake is ours (`shake`)"
