@@ -297,11 +297,8 @@ def object_centre_in_hand(runner) -> np.ndarray:
 def relative_motion(X_start, X_now, p_OR=None) -> tuple[float, float]:
     """(|dp|, angle) between two object poses: dp the displacement of the object's point
     ``p_OR`` (in its frame O; None: O's origin), the angle of the rotation between them."""
-    if p_OR is None:
-        dp = float(np.linalg.norm(X_now.translation() - X_start.translation()))
-    else:
-        p = np.asarray(p_OR, dtype=float)
-        dp = float(np.linalg.norm(X_now.multiply(p) - X_start.multiply(p)))
+    p = np.zeros(3) if p_OR is None else np.asarray(p_OR, dtype=float)
+    dp = float(np.linalg.norm(X_now.multiply(p) - X_start.multiply(p)))
     angle = float((X_start.rotation().inverse() @ X_now.rotation()).ToAngleAxis().angle())
     return dp, angle
 

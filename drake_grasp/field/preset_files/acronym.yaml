@@ -20,7 +20,7 @@
 #   fitted to is not shipped; a fitted copy must set `fitted: true` and say in `fit` what it
 #   was fitted to.
 name: acronym
-description: close on the floating object, lift, shake (ACRONYM/FleX); not fitted (its fit did not transfer)
+description: close on the floating object, lift, shake (ACRONYM/FleX); not fitted (no fit transferred)
 source: "ACRONYM (Eppner et al. 2021; NVlabs/acronym): close then shake; the shake is ours (`shake`)"
 fitted: false
 fit: ""
