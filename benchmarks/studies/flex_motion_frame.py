@@ -103,8 +103,9 @@ def main(argv=None) -> int:
         "",
         "The levers stop at the origin's farthest distance: FleX's linear motions are the metres "
         "moved by the origin of the file's object frame. Read as mesh units they would follow a "
-        "point within 3 cm of every rotation axis of every grasp, which no point of a 0.20 m "
-        "table is.",
+        "point within 3 cm of every grasp's rotation axis, with nothing to explain a ceiling at "
+        "3.1; our own held grasps measured at the origin give FleX's levers (acronym_table.py's "
+        "median lever row).",
     ]
     text = "\n".join(lines)
     print(text)
