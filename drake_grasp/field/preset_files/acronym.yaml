@@ -14,9 +14,9 @@
 # * 2026-12-25 (later), 100 grasps half FleX successes, half failures (balanced seed 30),
 #   friction 0.1-1.0: 0.2 by kappa (0.84 / 0.68, the same over grasp folds, 0.80 / 0.60 over
 #   the table's parts). Unseen balanced seed 31: 0.81 / 0.62 against mu = 1's 0.59 / 0.18;
-#   but unseen natural seed 8 (78 % FleX successes, as the field labels): 0.548 / 0.225
-#   against mu = 1's 0.710 / 0.261 (at mu = 0.2 the closing squirts out many of FleX's
-#   narrow pinches). A fit that does worse than the faithful physics on grasps it was not
+#   but unseen natural seeds 8 and 9 (78 % FleX successes, as the field labels), pooled:
+#   0.603 / 0.281 against mu = 1's 0.725 / 0.291 (at mu = 0.2 the closing squirts out many of
+#   FleX's narrow pinches). A fit that does worse than the faithful physics on grasps it was not
 #   fitted to is not shipped; a fitted copy must set `fitted: true` and say in `fit` what it
 #   was fitted to.
 name: acronym
