@@ -196,6 +196,47 @@ def test_a_non_convex_object_the_closing_lines_refused_gets_a_verdict(tmp_path, 
     _finite_graded(result, held=result.held)
 
 
+@pytest.mark.slow
+@pytest.mark.usefixtures("drake_models_path")
+def test_the_lift_is_measured_from_where_the_closing_left_the_object(tmp_path, monkeypatch):
+    """A 2 cm cube 2.5 cm above the grasp centre of a Panda closing vertically (approach
+    along O_x, closing line along O_z): the upper finger touches first and pushes the
+    weightless cube down until the lower one meets it, so the closing ends with the cube
+    near the grasp centre, 2.5 cm below where the trial started (the coupled fingers meet
+    at the centre: by hand). Held in the lift, it rises the lift's 10 cm from there, but
+    only about 7.5 cm from its start: below ``lift_height - held_tolerance`` = 8 cm, which
+    a verdict measured from the trial's start would call "not held"."""
+    import trimesh
+
+    from drake_grasp import run_grasp_trial
+    from drake_grasp.hands import load_hand
+
+    monkeypatch.setenv("DRAKE_GRASP_CACHE", str(tmp_path / "cache"))
+    path = tmp_path / "small_cube.obj"
+    trimesh.creation.box(extents=(0.02, 0.02, 0.02)).export(str(path))
+    hand = load_hand("panda")
+    R = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])  # H_y = O_z, H_z = O_x
+    pose = np.eye(4)
+    pose[:3, :3] = R
+    pose[:3, 3] = -R @ hand.grasp_centre_H() + np.array([0.0, 0.0, -0.025])
+    result = run_grasp_trial(
+        _cube_trial(
+            object=str(path),
+            mass=0.1,
+            object_pose=[0.0, 0.0, 0.5, 0.0, 0.0, 0.0],  # O = W turned: not its rest pose
+            hand_pose=pose.tolist(),
+            max_back_off=0.0,
+        )
+    )
+    assert result.status == "ok", result.summary()
+    z = result.logs["object_z"].to_numpy()
+    pushed = z[0] - result.logs.loc[result.logs["phase"] == "lift", "object_z"].iloc[0]
+    assert pushed == pytest.approx(0.025, abs=0.004)  # the closing's push, by hand
+    assert z[-1] - z[0] < 0.1 - 0.02  # short of the lift from the trial's start ...
+    assert result.lift == pytest.approx(0.1, abs=0.005)  # ... not from the lift's start
+    assert result.held, result.summary()
+
+
 # ----------------------------------------------------------------------------- rows
 
 

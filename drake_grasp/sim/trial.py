@@ -14,8 +14,10 @@ Measured quantities (frames as in :mod:`drake_grasp.sim.scene`):
   a rigid motion of hand + object is not slip).
 * ``held``, one rule for every hand: the trial ran to its end without a physics failure or a
   drop, every finger presses on the object with more than ``HELD_FORCE`` = 0.5 N (the mean
-  over the last 0.2 s) and the object rose by at least ``lift_height - held_tolerance`` (it
-  followed the palm); docs/hands.md, "One held rule".
+  over the last 0.2 s) and the object rose by at least ``lift_height - held_tolerance`` from
+  its height as the lift started (it followed the palm; measured from there, not from the
+  trial's start, because the closing may push a floating object down or up before the lift);
+  docs/hands.md, "One held rule".
 * a collision at the start: the open hand overlapping the object deeper than
   ``max_initial_penetration`` at the grasp pose is not simulated; ``start_collision`` makes it
   a refusal (``status`` says why) or a failure (``status`` "ok", not held,
@@ -250,7 +252,7 @@ def run_grasp_trial(trial: GraspTrial, hand: Hand, rest_opening: float) -> Trial
         normal_forces = last[force_columns].mean().to_numpy()
         commanded = last[[f"{label}_command" for label in hand.finger_labels]].mean().to_numpy()
         peak = logs[force_columns].max().to_numpy()
-        lift = float(logs["object_z"].iloc[-1] - runner.z0)
+        lift = float(logs["object_z"].iloc[-1] - runner.lift_z0)
     else:
         peak, lift = np.full(hand.num_fingers, np.nan), float("nan")
     lifted = trial.protocol == "disturb6" or lift >= trial.lift_height - trial.held_tolerance

@@ -58,7 +58,9 @@ class TrialRunner:
         self.sim_wall = 0.0
         self.sim_cpu = 0.0
         scene.apply_parameters(self.root)
-        self.z0 = float(
+        #: The object's height as the lift starts (:meth:`mark_drop_reference`; until then
+        #: its height at the start of the trial).
+        self.lift_z0 = float(
             plant.EvalBodyPoseInWorld(self.plant_context, scene.object_body).translation()[2]
         )
 
@@ -82,8 +84,14 @@ class TrialRunner:
         return float(self.object_above_fingers()[1][2])
 
     def mark_drop_reference(self) -> None:
-        """Remember where the object is relative to the fingers as the lift starts."""
+        """Remember where the object is relative to the fingers, and its height, as the lift
+        starts (the height :attr:`lift_z0` is what the lift is measured from: the closing may
+        have pushed a floating object up or down before it)."""
         self.drop_reference = self.object_above_fingers()
+        plant, ctx = self.scene.plant, self.plant_context
+        self.lift_z0 = float(
+            plant.EvalBodyPoseInWorld(ctx, self.scene.object_body).translation()[2]
+        )
 
     def p_MO_and_R(self):
         plant, ctx = self.scene.plant, self.plant_context
