@@ -163,6 +163,7 @@ def test_disturb6_frames_turn_the_pushes():
         ("name: x\npushes:\n  directions: [[0, 0, 0]]\n", "directions\\[0\\] must be finite"),
         ("name: x\nprotocol: shake\nsuccess: any_contact\n", "needs protocol 'disturb6'"),
         ("name: x\nfriction: -1\n", "friction must be > 0"),
+        ("name: x\ngravity: -9.81\n", "gravity must be >= 0"),
         ("name: 'a b'\n", "preset name must be"),
         ("name: x\nfitted: true\n", "fitted is true but fit is empty"),
         ("name: x\nfitted: true\nfit: '  '\n", "fitted is true but fit is empty"),
@@ -311,3 +312,24 @@ def test_the_presets_closing_mode_reaches_the_trial():
     trial = trial_for(task, held, 20.0)
     assert trial.object_during_closing == "held" and trial.protocol == "shake"
     assert trial_for(task, load_preset("acronym"), 20.0).object_during_closing == "free"
+
+
+def test_the_presets_gravity_reaches_the_trial_and_its_scene():
+    """gravity is one of the acronym fit's free parameters (FleX's grasp scenes run
+    weightless): a preset's value is the trial's and the scene's; null keeps 9.81; disturb6
+    runs without gravity whatever the trial says; a negative one is a typed error."""
+    from drake_grasp.field.label_task import LabelTask, trial_for
+    from drake_grasp.hands import load_hand
+    from drake_grasp.sim.trial import scene_config_of
+    from drake_grasp.trials import rest_opening
+
+    task = LabelTask(1, 1, np.eye(4).tolist(), 1, "cube", 1.0, None, None, "panda", "x", 20.0)
+    weightless = trial_for(task, with_params(load_preset("acronym"), {"gravity": 0.0}), 20.0)
+    assert weightless.gravity == 0.0 and scene_config_of(weightless).gravity == 0.0
+    default = trial_for(task, load_preset("acronym"), 20.0)
+    assert default.gravity == 9.81 and scene_config_of(default).gravity == 9.81
+    pushed = trial_for(task, with_params(load_preset("graspgen"), {"gravity": 9.81}), 20.0)
+    assert scene_config_of(pushed).gravity == 0.0
+    bad = dataclasses.replace(default, gravity=-1.0)
+    with pytest.raises(GraspInputError, match="gravity"):
+        bad.validated(load_hand("panda"), rest_opening())

@@ -144,12 +144,15 @@ def run_folder(cache: Path, params: dict, seed: int, grasps: int, balanced: bool
     fields = {k: preset[k] for k in FOLDER_FIELDS}
     if hand != "panda":  # the folders of the Panda's runs keep their names
         fields[HAND] = hand
+    if preset["gravity"] is not None:  # so do those at the default gravity
+        fields["gravity"] = preset["gravity"]
     text = json.dumps(fields, sort_keys=True)
     digest = hashlib.sha256(text.encode()).hexdigest()[:10]
     readable = (
         f"mu{preset['friction']}_{preset['object_during_closing']}"
         f"_stroke{preset['shake']['translation_stroke']}"
         + ("" if hand == "panda" else "_" + Path(hand).stem)
+        + ("" if preset["gravity"] is None else f"_g{preset['gravity']}")
     )
     return cache / f"{readable}_{digest}" / f"s{seed}_n{grasps}{'_balanced' if balanced else ''}"
 

@@ -114,6 +114,9 @@ class Preset:
     #: The object while the fingers close: ``free`` (floating, as FleX, Isaac and MuJoCo
     #: close) or ``held`` (locked until the closing ends).
     object_during_closing: str = "free"
+    #: |g| [m/s^2] of the lift and the shake (null: 9.81; 0: weightless, as FleX's grasp
+    #: scenes run); ``disturb6`` runs without gravity whatever this says.
+    gravity: float | None = None
     #: Simulation time step [s].
     time_step: float = LABEL_TRIAL["time_step"]
     #: The lift of ``lift`` and ``shake``: seconds to raise the hand 10 cm.
@@ -161,6 +164,8 @@ class Preset:
             value = getattr(self, attribute)
             if value is not None and not float(value) > 0.0:
                 raise GraspInputError(f"preset {self.name!r}: {attribute} must be > 0, got {value}")
+        if self.gravity is not None and not float(self.gravity) >= 0.0:
+            raise GraspInputError(f"preset {self.name!r}: gravity must be >= 0, got {self.gravity}")
         for attribute in ("time_step", "lift_duration", "hold_duration"):
             if not float(getattr(self, attribute)) > 0.0:
                 raise GraspInputError(
@@ -225,6 +230,7 @@ class Preset:
             "time_step": float(self.time_step),
             "lift_duration": float(self.lift_duration),
             "hold_duration": float(self.hold_duration),
+            **({} if self.gravity is None else {"gravity": float(self.gravity)}),
         }
 
     def to_yaml(self) -> str:

@@ -41,7 +41,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from drake_grasp.mechanics.wrenches import GRAVITY
 from drake_grasp.sim.contracts import Hand
 from drake_grasp.sim.graded import (
     GRADED_COLUMNS,
@@ -107,7 +106,8 @@ def clear_scene_cache() -> None:
 
 def scene_config_of(trial: GraspTrial) -> SceneConfig:
     """The scene ``trial`` runs in: its object, hand and physics settings, the object wrench
-    when a protocol or the closing pushes the object, no gravity for disturb6."""
+    when a protocol or the closing pushes the object, the trial's gravity (none for
+    disturb6)."""
     return SceneConfig(
         kind=trial.scene,
         object_pose=trial.object_pose,
@@ -122,7 +122,7 @@ def scene_config_of(trial: GraspTrial) -> SceneConfig:
         object_wrench=(
             trial.disturbance is not None or trial.protocol == "disturb6" or _floats(trial)
         ),
-        gravity=0.0 if trial.protocol == "disturb6" else GRAVITY,
+        gravity=0.0 if trial.protocol == "disturb6" else float(trial.gravity),
     )
 
 

@@ -16,6 +16,7 @@ from drake_grasp._validation import (
     choose,
 )
 from drake_grasp.errors import GraspInputError
+from drake_grasp.mechanics.wrenches import GRAVITY
 from drake_grasp.sim.contracts import Hand
 from drake_grasp.sim.graded import GRADED_COLUMNS
 from drake_grasp.sim.object_spec import ObjectSpec
@@ -134,6 +135,10 @@ class GraspTrial(ObjectSpec):
     force_scale: float = 1.0
     #: Re-plan the optimised forces with the contacts measured when the fingers have closed.
     replan: bool = True
+    #: |g| [m/s^2] along -W_z in the scene (disturb6 turns it off whatever this says). 0: a
+    #: weightless object, as FleX's grasp scenes run (ACRONYM: docs/labelling.md, "The
+    #: `acronym` preset"): the lift and the shake's accelerations are then the only loads.
+    gravity: float = GRAVITY
     lift_height: float = 0.10
     lift_duration: float = 2.0
     hold_duration: float = 2.0
@@ -234,6 +239,7 @@ class GraspTrial(ObjectSpec):
             "regrasp_timeout",
             "force_settle_duration",
             "held_tolerance",
+            "gravity",
         ):
             as_nonnegative_float(getattr(self, name), name)
         for name in (
