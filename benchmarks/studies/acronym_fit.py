@@ -212,12 +212,34 @@ def scores(rows: list[dict], flex_motion: dict, keep=None) -> dict:
     return out
 
 
-def choose(results: list[tuple[dict, list[dict]]], flex_motion, train) -> int:
-    """The index of the combination with the best kappa (then accuracy) on ``train``."""
+def at_prevalence(confusion, prevalence: float) -> tuple[float, float]:
+    """(accuracy, kappa) of ``confusion`` = (tp, fn, fp, tn) had FleX's success rate been
+    ``prevalence``: each FleX success weighs prevalence / (its share of the sample), each
+    failure (1 - prevalence) / (its share). A balanced sample measures both classes' rates
+    well; the labels a user extends have the table's rate (78 % successes), where a verdict
+    that drops a quarter of the successes costs more than a balanced kappa says."""
+    tp, fn, fp, tn = (float(v) for v in confusion)
+    positives, negatives = tp + fn, fp + tn
+    if positives == 0 or negatives == 0:
+        return float("nan"), float("nan")
+    tpr, tnr = tp / positives, tn / negatives
+    accuracy = prevalence * tpr + (1.0 - prevalence) * tnr
+    ours = prevalence * tpr + (1.0 - prevalence) * (1.0 - tnr)
+    chance = prevalence * ours + (1.0 - prevalence) * (1.0 - ours)
+    kappa = (accuracy - chance) / (1.0 - chance) if chance < 1.0 else float("nan")
+    return accuracy, kappa
+
+
+def choose(results: list[tuple[dict, list[dict]]], flex_motion, train, prevalence=None) -> int:
+    """The index of the combination with the best kappa (then accuracy) on ``train``; with a
+    ``prevalence``, of their values at that FleX success rate (:func:`at_prevalence`)."""
     keyed = []
     for index, (_, rows) in enumerate(results):
         s = scores(rows, flex_motion, train)
-        keyed.append((np.nan_to_num(s["kappa"], nan=-2.0), np.nan_to_num(s["accuracy"]), -index))
+        accuracy, kappa = s["accuracy"], s["kappa"]
+        if prevalence is not None and s["confusion"] is not None:
+            accuracy, kappa = at_prevalence(s["confusion"], prevalence)
+        keyed.append((np.nan_to_num(kappa, nan=-2.0), np.nan_to_num(accuracy), -index))
     return -max(keyed)[2]
 
 
@@ -234,6 +256,15 @@ def _mm(s: dict) -> str:
     if ours is None:
         return "—"
     return f"{ours * 1e3:.2f} / {flex * 1e3:.2f} ({ours / flex:.1f}x)"
+
+
+def _at(s: dict, prevalence: float) -> str:
+    """The table cell of a combination's accuracy / kappa at FleX's success rate
+    ``prevalence`` (:func:`at_prevalence`)."""
+    if s["confusion"] is None:
+        return " — |"
+    accuracy, kappa = at_prevalence(s["confusion"], prevalence)
+    return f" {_fmt(accuracy)} / {_fmt(kappa)} |"
 
 
 def _confusion(s: dict) -> str:
@@ -296,6 +327,13 @@ def main() -> int:
         action="store_true",
         help="the --exclude-seeds samples are balanced ones (a balanced fit's grasps)",
     )
+    parser.add_argument(
+        "--prevalence",
+        type=float,
+        default=None,
+        help="choose by kappa at this FleX success rate (the table's: 0.7795) instead of the "
+        "sample's own (a balanced sample's 0.5)",
+    )
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args()
     path = CALIBRATION / TABLE
@@ -357,17 +395,17 @@ def main() -> int:
     fold_scores, pooled = [], []
     for fold in folds:
         test = {int(i) for i in fold}
-        chosen = choose(results, flex_motion, set(indices) - test)
+        chosen = choose(results, flex_motion, set(indices) - test, args.prevalence)
         fold_scores.append((chosen, scores(results[chosen][1], flex_motion, test)))
         pooled += [r for r in results[chosen][1] if r["grasp_index"] in test]
     part_scores, pooled_parts = [], []
     for train, test in (("top", "legs"), ("legs", "top")):
-        chosen = choose(results, flex_motion, parts[train])
+        chosen = choose(results, flex_motion, parts[train], args.prevalence)
         part_scores.append(
             (train, test, chosen, scores(results[chosen][1], flex_motion, parts[test]))
         )
         pooled_parts += [r for r in results[chosen][1] if r["grasp_index"] in parts[test]]
-    best = choose(results, flex_motion, set(indices))
+    best = choose(results, flex_motion, set(indices), args.prevalence)
 
     flex_rate = float(np.mean([r["source_label"] for r in results[0][1]]))
     statuses = {}
@@ -375,6 +413,7 @@ def main() -> int:
         key = str(r.get("status")).split(":")[0]
         statuses[key] = statuses.get(key, 0) + 1
     heading = SECTION + (f" ({args.tag})" if args.tag else "")
+    prevalence = args.prevalence
     lines = [
         heading,
         "",
@@ -394,19 +433,28 @@ def main() -> int:
         + " (a row without `ok` has no verdict and is not scored).",
         "",
         "| parameters | n | held (ours) | accuracy | kappa | confusion | Spearman (n both held) "
-        "| median motion ours / FleX [mm] | wall [s] |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| median motion ours / FleX [mm] | wall [s] |"
+        + (" at prevalence |" if prevalence else ""),
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+        + (" --- |" if prevalence else ""),
     ]
     for (params, rows), wall in zip(results, walls, strict=True):
         s = scores(rows, flex_motion)
         lines.append(
             f"| {_name(params)} | {s['n']} | {_fmt(s['held_ours'])} | {_fmt(s['accuracy'])} | "
             f"{_fmt(s['kappa'])} | {_confusion(s)} | {_fmt(s['spearman'])} ({s['n_both_held']}) "
-            f"| {_mm(s)} | {wall:.0f} |"
+            f"| {_mm(s)} | {wall:.0f} |" + (_at(s, prevalence) if prevalence else "")
         )
     lines += [
         "",
-        f"Cross-validated over {args.folds} seeded grasp folds (the combination chosen by kappa "
+        (
+            f"`at prevalence`: accuracy / kappa had FleX's success rate been {prevalence} "
+            "(each class weighted to it: the table's rate); the choices below are made by "
+            "these.\n\n"
+            if prevalence
+            else ""
+        )
+        + f"Cross-validated over {args.folds} seeded grasp folds (the combination chosen by kappa "
         "on the other folds, scored on the held-out one; `pooled`: every fold's held-out "
         "verdicts together) and over the table's parts (chosen on one, scored on the other):",
         "",
@@ -436,7 +484,9 @@ def main() -> int:
     )
     lines += [
         "",
-        f"Best on the whole sample (kappa, then accuracy): {_name(results[best][0])}"
+        "Best on the whole sample (kappa, then accuracy"
+        + (f", at prevalence {prevalence}" if prevalence else "")
+        + f"): {_name(results[best][0])}"
         + (
             " (an evaluation sample: the grid's best here is not a choice; the grasps of "
             f"seeds {args.exclude_seeds}, the fit's and any earlier evaluation's, are left out)."
