@@ -53,7 +53,7 @@ def _flat(value, prefix=""):
 
 #: The fields a fit of ``acronym`` may change from ``shake`` (docs/labelling.md, "The
 #: `acronym` preset is a fit"), and the ones that only describe it.
-ACRONYM_FREE = ("friction", "object_during_closing", "shake.translation_stroke")
+ACRONYM_FREE = ("friction", "gravity", "object_during_closing", "shake.translation_stroke")
 DESCRIPTIVE = ("name", "description", "source", "fitted", "fit")
 
 
