@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from pydrake.solvers import GurobiSolver, SolutionResult
 
@@ -439,22 +439,48 @@ def cvxpy_optimum(grasp: Grasp, wrench, cone: str, objective: str, edges: int = 
     }[objective]
     problem = cp.Problem(cp.Minimize(expression), constraints)
     problem.solve(solver=cp.CLARABEL)
-    if problem.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
+    if problem.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE, cp.USER_LIMIT):
+        # infeasible, or Clarabel's iteration limit on a degenerate program (two point
+        # contacts whose line misses the centre of mass under a pure weight): no optimum
         return None
     assert problem.status == cp.OPTIMAL, problem.status
     return problem.value
+
+
+def _two_points_off_the_centre(second_tangent=(0.0, -1.0, 0.0), second_offset=-0.015625):
+    """Two point contacts (no torsion) on opposite faces whose line misses the centre of
+    mass, under a pure weight: nothing balances the weight's moment about that line, so it
+    is infeasible; both Clarabel programs may stop at their iteration limit instead (the
+    cases a CI run's search shrank to)."""
+    point = ContactModel.POINT_WITH_FRICTION
+    contacts = (
+        Contact(np.array([HALF, 0.015625, 0.0]), np.array([1.0, 0, 0]), point, [0, 1.0, 0]),
+        Contact(
+            np.array([-HALF, 0.0, second_offset]),
+            np.array([-1.0, 0, 0]),
+            point,
+            np.asarray(second_tangent, float),
+        ),
+    )
+    return Grasp(contacts, 1.0, 0.0, [0.0, 0.0, 0.0]), np.array([0, 0, -19.62, 0, 0, 0.0])
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("cone", ["lorentz", "pyramid"])
 @settings(max_examples=25, deadline=None, derandomize=True)
 @given(case=random_grasps(4), objective=st.sampled_from(["seed", "l2", "normal_sum"]))
+@example(case=_two_points_off_the_centre(), objective="seed")
+@example(
+    case=_two_points_off_the_centre((0.0, -0.99987793, -0.01562436), 0.0), objective="normal_sum"
+)
 def test_agrees_with_independent_cvxpy_formulation(cone, case, objective):
     grasp, wrench = case
     expected = cvxpy_optimum(grasp, wrench, cone, objective, edges=8)
     try:
         solution = optimize_grasp_forces(grasp, wrench, cone=cone, objective=objective, edges=8)
-    except InfeasibleGraspError:
+    except (InfeasibleGraspError, InaccurateSolutionError):
+        # a refusal (no forces, or none it could verify) only where the independent
+        # formulation found no optimum either
         assert expected is None
         return
     if expected is None:
