@@ -388,6 +388,18 @@ def random_grasps(draw, max_contacts=3):
     return Grasp(contacts, mu, gamma, com), GRAVITY + np.array(disturbance)
 
 
+@st.composite
+def conditioned_grasps(draw, max_contacts=3):
+    """:func:`random_grasps` with gamma either 0 or at least 1e-3 m: a soft finger whose
+    torsional friction is ~1e-7 m and must carry a moment needs forces ~1e6 x the load, where
+    two interior-point solvers agree to about 3e-4, not to the 1e-5 this comparison asks
+    (the forces' sizes are :func:`random_grasps`' business, and the optimiser's own tests
+    check that regime by hand)."""
+    grasp, wrench = draw(random_grasps(max_contacts))
+    gamma = draw(st.one_of(st.just(0.0), st.floats(1e-3, 0.05)))
+    return Grasp(grasp.contacts, grasp.friction, gamma, grasp.center_of_mass), wrench
+
+
 def cvxpy_optimum(grasp: Grasp, wrench, cone: str, objective: str, edges: int = 32):
     """The same problem written independently in cvxpy (solved by Clarabel).
 
@@ -438,7 +450,10 @@ def cvxpy_optimum(grasp: Grasp, wrench, cone: str, objective: str, edges: int = 
         "normal_sum": normal_sum,
     }[objective]
     problem = cp.Problem(cp.Minimize(expression), constraints)
-    problem.solve(solver=cp.CLARABEL)
+    try:
+        problem.solve(solver=cp.CLARABEL)
+    except cp.error.SolverError:  # Clarabel gave up on a degenerate program: no optimum
+        return None
     if problem.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE, cp.USER_LIMIT):
         # infeasible, or Clarabel's iteration limit on a degenerate program (two point
         # contacts whose line misses the centre of mass under a pure weight): no optimum
@@ -467,8 +482,8 @@ def _two_points_off_the_centre(second_tangent=(0.0, -1.0, 0.0), second_offset=-0
 
 @pytest.mark.slow
 @pytest.mark.parametrize("cone", ["lorentz", "pyramid"])
-@settings(max_examples=25, deadline=None, derandomize=True)
-@given(case=random_grasps(4), objective=st.sampled_from(["seed", "l2", "normal_sum"]))
+@settings(max_examples=25, deadline=None, derandomize=True, database=None)
+@given(case=conditioned_grasps(4), objective=st.sampled_from(["seed", "l2", "normal_sum"]))
 @example(case=_two_points_off_the_centre(), objective="seed")
 @example(
     case=_two_points_off_the_centre((0.0, -0.99987793, -0.01562436), 0.0), objective="normal_sum"
