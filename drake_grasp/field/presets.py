@@ -114,8 +114,8 @@ class Preset:
     #: The object while the fingers close: ``free`` (floating, as FleX, Isaac and MuJoCo
     #: close) or ``held`` (locked until the closing ends).
     object_during_closing: str = "free"
-    #: |g| [m/s^2] of the lift and the shake (null: 9.81; 0: weightless, as FleX's grasp
-    #: scenes run); ``disturb6`` runs without gravity whatever this says.
+    #: |g| [m/s^2] of the lift and the shake (null: 9.81; 0: weightless, as a FleX grasp
+    #: scene of ACRONYM's group runs); ``disturb6`` runs without gravity whatever this says.
     gravity: float | None = None
     #: Simulation time step [s].
     time_step: float = LABEL_TRIAL["time_step"]

@@ -136,8 +136,8 @@ class GraspTrial(ObjectSpec):
     #: Re-plan the optimised forces with the contacts measured when the fingers have closed.
     replan: bool = True
     #: |g| [m/s^2] along -W_z in the scene (disturb6 turns it off whatever this says). 0: a
-    #: weightless object, as FleX's grasp scenes run (ACRONYM: docs/labelling.md, "The
-    #: `acronym` preset"): the lift and the shake's accelerations are then the only loads.
+    #: weightless object, as a FleX grasp scene of ACRONYM's group runs (docs/labelling.md,
+    #: "The `acronym` preset"): the lift and the shake's accelerations are then the only loads.
     gravity: float = GRAVITY
     lift_height: float = 0.10
     lift_duration: float = 2.0
