@@ -360,11 +360,16 @@ def test_iteration_limit_is_not_returned():
 FACE_NORMALS = np.vstack([np.eye(3), -np.eye(3)])
 
 
+#: Gamma over the whole range the cube's tests use.
+ANY_GAMMA = st.floats(0.0, 0.05)
+
+
 @st.composite
-def random_grasps(draw, max_contacts=3):
+def random_grasps(draw, max_contacts=3, gammas=ANY_GAMMA):
     """Contacts on distinct faces of the cube (random point, tilted normal, random tangent
     frame, mixed models), random mu,
-    gamma and centre of mass, and a wrench of gravity plus a random disturbance."""
+    gamma (from ``gammas``) and centre of mass, and a wrench of gravity plus a random
+    disturbance."""
     n = draw(st.integers(2, max_contacts))
     faces = draw(st.permutations(range(6)))[:n]
     if n == 2:  # two fingers on opposite faces (adjacent faces are rarely feasible)
@@ -380,7 +385,7 @@ def random_grasps(draw, max_contacts=3):
         tangent = math.cos(angle) * np.roll(normal, 1) + math.sin(angle) * np.roll(normal, 2)
         contacts.append(Contact(position, normal + tilt * np.roll(normal, 1), model, tangent))
     mu = draw(st.floats(0.2, 1.0))
-    gamma = draw(st.floats(0.0, 0.05))
+    gamma = draw(gammas)
     com = [draw(st.floats(-0.005, 0.005)) for _ in range(3)]
     disturbance = [draw(st.floats(-3, 3)) for _ in range(3)] + [
         draw(st.floats(-0.05, 0.05)) for _ in range(3)
@@ -388,16 +393,10 @@ def random_grasps(draw, max_contacts=3):
     return Grasp(contacts, mu, gamma, com), GRAVITY + np.array(disturbance)
 
 
-@st.composite
-def conditioned_grasps(draw, max_contacts=3):
-    """:func:`random_grasps` with gamma either 0 or at least 1e-3 m: a soft finger whose
-    torsional friction is ~1e-7 m and must carry a moment needs forces ~1e6 x the load, where
-    two interior-point solvers agree to about 3e-4, not to the 1e-5 this comparison asks
-    (the forces' sizes are :func:`random_grasps`' business, and the optimiser's own tests
-    check that regime by hand)."""
-    grasp, wrench = draw(random_grasps(max_contacts))
-    gamma = draw(st.one_of(st.just(0.0), st.floats(1e-3, 0.05)))
-    return Grasp(grasp.contacts, grasp.friction, gamma, grasp.center_of_mass), wrench
+#: Gamma either 0 or at least 1e-3 m, for comparisons to 1e-5: a soft finger whose torsional
+#: friction is ~1e-7 m and must carry a moment needs forces ~1e6 x the load, where two
+#: interior-point solvers agree to about 3e-4 (the optimiser's own tests check that regime).
+CONDITIONED_GAMMAS = st.one_of(st.just(0.0), st.floats(1e-3, 0.05))
 
 
 def cvxpy_optimum(grasp: Grasp, wrench, cone: str, objective: str, edges: int = 32):
@@ -483,7 +482,10 @@ def _two_points_off_the_centre(second_tangent=(0.0, -1.0, 0.0), second_offset=-0
 @pytest.mark.slow
 @pytest.mark.parametrize("cone", ["lorentz", "pyramid"])
 @settings(max_examples=25, deadline=None, derandomize=True, database=None)
-@given(case=conditioned_grasps(4), objective=st.sampled_from(["seed", "l2", "normal_sum"]))
+@given(
+    case=random_grasps(4, CONDITIONED_GAMMAS),
+    objective=st.sampled_from(["seed", "l2", "normal_sum"]),
+)
 @example(case=_two_points_off_the_centre(), objective="seed")
 @example(
     case=_two_points_off_the_centre((0.0, -0.99987793, -0.01562436), 0.0), objective="normal_sum"
